@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs every Debian package POM needs. Idempotent: when everything is present it
+# prints nothing and returns in well under a second.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build ccache pkg-config
+  cyclonedds-dev cyclonedds-tools
+  libeigen3-dev libopencv-dev libpcl-dev liblcm-dev libyaml-cpp-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
+  nlohmann-json3-dev libcpp-httplib-dev
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  # dpkg-query prints "install ok installed" for a fully installed package.
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+echo "setup: installing ${#missing[@]} package(s): ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+apt_opts=(-y -q --no-install-recommends -o DPkg::Lock::Timeout=600)
+if ! $SUDO apt-get install "${apt_opts[@]}" "${missing[@]}" >/tmp/pom-setup.log 2>&1; then
+  # A fresh machine may have no package lists yet.
+  $SUDO apt-get update -q >>/tmp/pom-setup.log 2>&1 || true
+  if ! $SUDO apt-get install "${apt_opts[@]}" "${missing[@]}" >>/tmp/pom-setup.log 2>&1; then
+    echo "setup: apt-get install failed; last lines of /tmp/pom-setup.log:" >&2
+    tail -n 20 /tmp/pom-setup.log >&2
+    exit 1
+  fi
+fi
+echo "setup: done"

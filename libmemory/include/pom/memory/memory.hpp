@@ -1,0 +1,93 @@
+#pragma once
+// The authoritative in-process memory: the object map, the version counter, the temporal memory
+// and a spatial index. Updates are validated as a whole (prepare) and then applied without
+// failure (commit), so a persistent store can write the prepared batch in between and the two
+// never disagree.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "pom/memory/memory_update.hpp"
+#include "pom/memory/spatial_index.hpp"
+
+namespace pom {
+
+//! A validated batch with every resulting value computed; what a store persists.
+struct PreparedUpdate {
+  std::string update_id;
+  Role role = Role::kReid;
+  bool duplicate = false;               //!< update_id was applied before: nothing to do
+  std::uint64_t new_version = 0;
+  std::vector<ObjectEntry> upserts;     //!< final entries (revision already bumped), by id
+  std::vector<ObjectId> removals;
+  std::vector<std::pair<ObjectId, ObjectId>> merged_into;  //!< (removed, survivor)
+  std::vector<std::pair<ObjectId, ObjectId>> assigned;     //!< (placeholder, new id)
+  std::optional<FrameRecord> frame;     //!< with placeholders resolved, removed ids re-pointed
+  ObjectId next_id = 0;                 //!< id counter after the batch
+};
+
+struct ApplyResult {
+  bool duplicate = false;
+  std::uint64_t version = 0;
+  std::vector<std::pair<ObjectId, ObjectId>> assigned;
+  std::vector<ObjectId> changed;  //!< created or modified
+  std::vector<ObjectId> removed;
+};
+
+//! What a store loads back.
+struct MemorySnapshot {
+  std::vector<ObjectEntry> entries;
+  std::vector<FrameRecord> frames;
+  std::uint64_t version = 0;
+  ObjectId next_id = 0;
+  std::vector<std::string> applied_update_ids;
+};
+
+class Memory {
+ public:
+  explicit Memory(SpatialIndex::Config index_config = {});
+
+  const ObjectEntry* find(ObjectId id) const;
+  std::size_t size() const { return entries_.size(); }
+  std::uint64_t version() const { return version_; }
+  ObjectId next_id() const { return next_id_; }
+  //! Entries in id order.
+  const std::map<ObjectId, ObjectEntry>& entries() const { return entries_; }
+  const std::vector<FrameRecord>& frames() const { return frames_; }
+  //! The dynamic list D, in id order.
+  const std::set<ObjectId>& dynamic_ids() const { return dynamic_; }
+  const SpatialIndex& index() const { return index_; }
+  bool was_applied(const std::string& update_id) const;
+
+  //! Validates `update` against the current memory and computes its result. Throws
+  //! UpdateRejected (naming the op and the rule: unknown object, stale revision, role does not
+  //! own the op, placeholder reused, ...) or InputError (non-finite box or feature, unknown
+  //! feature model for a slot). Never changes the memory.
+  PreparedUpdate prepare(const MemoryUpdate& update) const;
+  //! Applies a batch returned by prepare() on this memory, unchanged since. Does not throw.
+  ApplyResult commit(const PreparedUpdate& prepared);
+  //! prepare + commit.
+  ApplyResult apply(const MemoryUpdate& update) { return commit(prepare(update)); }
+
+  //! Replaces the whole content (e.g. from a store on start).
+  void load(MemorySnapshot snapshot);
+  MemorySnapshot snapshot() const;
+
+ private:
+  std::map<ObjectId, ObjectEntry> entries_;
+  std::set<ObjectId> dynamic_;
+  std::vector<FrameRecord> frames_;
+  std::set<std::string> applied_;
+  SpatialIndex index_;
+  std::uint64_t version_ = 0;
+  ObjectId next_id_ = 0;
+};
+
+}  // namespace pom

@@ -1,0 +1,66 @@
+#pragma once
+// Memory operations: the plain-data changes that the update algorithms propose and the memory
+// owner applies (DESIGN.md, "Consistency"). The same structures travel over DDS later.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pom/memory/camera.hpp"
+#include "pom/memory/object_entry.hpp"
+
+namespace pom {
+
+//! Who proposes an update. Each role owns fields: reid the existence, box, features, category
+//! and dynamic flag; relations the related objects; state the STATE.
+enum class Role : std::uint8_t { kReid = 0, kRelations = 1, kState = 2 };
+std::string_view to_string(Role r);
+Role role_from_string(std::string_view s);
+
+enum class OpKind : std::uint8_t {
+  kCreate = 0,        //!< reid: a new object (object_id is a placeholder < 0, unique in the batch)
+  kUpdate = 1,        //!< reid: new values of the reid-owned fields of an existing object
+  kSetDynamic = 2,    //!< reid: move the object into / out of the dynamic list D
+  kMergeInto = 3,     //!< reid: object_id is a duplicate of into_id; remove it, keep its frames
+  kRemove = 4,        //!< reid: the object no longer exists
+  kSetRelations = 5,  //!< relations: the full related-object list of object_id
+  kSetState = 6,      //!< state: STATE of object_id
+};
+std::string_view to_string(OpKind k);
+Role owner_of(OpKind k);
+
+struct MemoryOp {
+  OpKind kind = OpKind::kUpdate;
+  ObjectId object_id = -1;
+  //! Revision of object_id the op was computed against (ignored for kCreate). Rule for stale
+  //! ops: reid ops (kUpdate, kSetDynamic, kMergeInto, kRemove) must match exactly or the whole
+  //! batch is refused; kSetRelations and kSetState are rebased onto the current revision (they
+  //! touch fields no other role writes), but refused if the object, or a related object, is gone.
+  std::uint64_t base_revision = 0;
+  ObjectEntry entry;                      //!< kCreate / kUpdate: reid-owned fields
+  ObjectId into_id = -1;                  //!< kMergeInto: the surviving object
+  bool dynamic = false;                   //!< kSetDynamic
+  std::vector<RelatedObject> relations;   //!< kSetRelations (other ids may be placeholders)
+  ObjectState state = ObjectState::kNormal;  //!< kSetState
+};
+
+//! The temporal memory of one processed frame (Appendix F's M_T, and Objects_Frames).
+struct FrameRecord {
+  FrameId frame_id = -1;
+  StampNs stamp = 0;
+  Pose pose;
+  Feature ctx_feat;                  //!< feature of the whole frame
+  std::vector<ObjectId> visible_ids;  //!< may hold placeholders of this batch's creates
+};
+
+struct MemoryUpdate {
+  std::string update_id;          //!< unique per update; a repeated id is applied once
+  Role role = Role::kReid;
+  std::uint64_t base_version = 0;  //!< memory version the ops were computed against
+  std::vector<MemoryOp> ops;
+  std::optional<FrameRecord> frame;  //!< reid only
+};
+
+}  // namespace pom

@@ -1,0 +1,71 @@
+#include "pom/memory/camera.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "pom/memory/errors.hpp"
+
+namespace pom {
+
+Intrinsics Intrinsics::from_hfov(int width, int height, double hfov_rad) {
+  if (!(hfov_rad > 0.0 && hfov_rad < M_PI)) {
+    throw InputError("intrinsics: hfov must be in (0, pi) radians, got " +
+                     std::to_string(hfov_rad));
+  }
+  Intrinsics K;
+  K.width = width;
+  K.height = height;
+  K.fx = K.fy = (width / 2.0) / std::tan(hfov_rad / 2.0);
+  K.cx = width / 2.0;
+  K.cy = height / 2.0;
+  K.validate();
+  return K;
+}
+
+void Intrinsics::validate() const {
+  auto bad = [](const char* field, double v) {
+    throw InputError(std::string("intrinsics: ") + field + " = " + std::to_string(v) +
+                     " is not valid");
+  };
+  if (!(std::isfinite(fx) && fx > 0)) bad("fx", fx);
+  if (!(std::isfinite(fy) && fy > 0)) bad("fy", fy);
+  if (!std::isfinite(cx)) bad("cx", cx);
+  if (!std::isfinite(cy)) bad("cy", cy);
+  if (width <= 0 || width > 16384) bad("width", width);
+  if (height <= 0 || height > 16384) bad("height", height);
+}
+
+Pose Pose::from_tum(double tx, double ty, double tz, double qx, double qy, double qz,
+                    double qw) {
+  Eigen::Quaterniond q(qw, qx, qy, qz);
+  const double n = q.norm();
+  if (!std::isfinite(n) || n < 1e-9) {
+    throw InputError("pose: quaternion (" + std::to_string(qx) + ", " + std::to_string(qy) +
+                     ", " + std::to_string(qz) + ", " + std::to_string(qw) +
+                     ") is zero or not finite");
+  }
+  Pose p;
+  p.R = q.normalized().toRotationMatrix();
+  p.t = Eigen::Vector3d(tx, ty, tz);
+  p.validate();
+  return p;
+}
+
+void Pose::validate() const {
+  if (!t.allFinite()) throw InputError("pose: translation is not finite");
+  if (!R.allFinite()) throw InputError("pose: rotation is not finite");
+  const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (ortho > 1e-3 || R.determinant() < 0) {
+    throw InputError("pose: rotation is not a proper rotation (|RᵀR − I| = " +
+                     std::to_string(ortho) + ", det = " + std::to_string(R.determinant()) + ")");
+  }
+}
+
+std::optional<PixelProjection> project(const Intrinsics& K, const Pose& pose,
+                                       const Eigen::Vector3d& p_world, double min_depth) {
+  const Eigen::Vector3d p = pose.to_camera(p_world);
+  if (!(p.z() > min_depth)) return std::nullopt;
+  return PixelProjection{K.cx + K.fx * p.x() / p.z(), K.cy + K.fy * p.y() / p.z(), p.z()};
+}
+
+}  // namespace pom
