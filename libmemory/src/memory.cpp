@@ -1,1 +1,347 @@
-// (being written)
+#include "pom/memory/memory.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "pom/memory/errors.hpp"
+
+namespace pom {
+
+std::string_view to_string(Role r) {
+  switch (r) {
+    case Role::kReid: return "reid";
+    case Role::kRelations: return "relations";
+    case Role::kState: return "state";
+  }
+  return "?";
+}
+
+Role role_from_string(std::string_view s) {
+  if (s == "reid") return Role::kReid;
+  if (s == "relations") return Role::kRelations;
+  if (s == "state") return Role::kState;
+  throw InputError("unknown role '" + std::string(s) + "' (expected reid, relations or state)");
+}
+
+std::string_view to_string(OpKind k) {
+  switch (k) {
+    case OpKind::kCreate: return "create";
+    case OpKind::kUpdate: return "update";
+    case OpKind::kSetDynamic: return "set_dynamic";
+    case OpKind::kMergeInto: return "merge_into";
+    case OpKind::kRemove: return "remove";
+    case OpKind::kSetRelations: return "set_relations";
+    case OpKind::kSetState: return "set_state";
+  }
+  return "?";
+}
+
+Role owner_of(OpKind k) {
+  switch (k) {
+    case OpKind::kSetRelations: return Role::kRelations;
+    case OpKind::kSetState: return Role::kState;
+    default: return Role::kReid;
+  }
+}
+
+namespace {
+
+void check_reid_fields(const ObjectEntry& e, const std::string& where) {
+  if (!e.box.valid()) throw InputError(where + ": box is not finite or has min > max");
+  if (e.category.empty()) throw InputError(where + ": category is empty");
+  check_finite(e.obj_feat, (where + ": obj_feat").c_str());
+  check_finite(e.dino_feat, (where + ": dino_feat").c_str());
+  check_finite(e.ctx_feat, (where + ": ctx_feat").c_str());
+}
+
+void check_same_model(const Feature& now, const Feature& next, const char* slot,
+                      const std::string& where) {
+  if (!now.empty() && !next.empty() && now.model != next.model) {
+    throw FeatureModelMismatch(where + ": " + slot + " of model '" + next.model +
+                               "' cannot replace one of model '" + now.model + "'");
+  }
+}
+
+// Copies the fields the reid role owns.
+void assign_reid_fields(ObjectEntry& dst, const ObjectEntry& src) {
+  dst.category = src.category;
+  dst.category_votes = src.category_votes;
+  dst.box = src.box;
+  dst.obj_feat = src.obj_feat;
+  dst.dino_feat = src.dino_feat;
+  dst.ctx_feat = src.ctx_feat;
+  dst.dynamic = src.dynamic;
+  dst.observation_count = src.observation_count;
+  dst.box_observation_count = src.box_observation_count;
+  dst.first_seen_frame = src.first_seen_frame;
+  dst.last_seen_frame = src.last_seen_frame;
+  dst.first_seen_stamp = src.first_seen_stamp;
+  dst.last_seen_stamp = src.last_seen_stamp;
+}
+
+}  // namespace
+
+Memory::Memory(SpatialIndexConfig index_config) : index_(index_config) {}
+
+const ObjectEntry* Memory::find(ObjectId id) const {
+  const auto it = entries_.find(id);
+  return it == entries_.end() ? nullptr : &it->second;
+}
+
+bool Memory::was_applied(const std::string& update_id) const {
+  return applied_.count(update_id) != 0;
+}
+
+PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
+  PreparedUpdate out;
+  out.update_id = update.update_id;
+  out.role = update.role;
+  if (update.update_id.empty()) throw UpdateRejected("update has an empty update_id");
+  if (applied_.count(update.update_id)) {
+    out.duplicate = true;
+    out.new_version = version_;
+    out.next_id = next_id_;
+    return out;
+  }
+  const std::string who = "update '" + update.update_id + "' (" +
+                          std::string(to_string(update.role)) + ")";
+  if (update.frame && update.role != Role::kReid) {
+    throw UpdateRejected(who + ": only reid may record frames");
+  }
+
+  std::map<ObjectId, ObjectEntry> work;  // touched entries, final values
+  std::set<ObjectId> removed;
+  std::map<ObjectId, ObjectId> placeholder;  // placeholder -> new id
+  std::map<ObjectId, ObjectId> survivor_of;  // removed -> survivor
+  ObjectId next = next_id_;
+
+  auto resolve = [&](ObjectId id) {
+    if (id >= 0) return id;
+    const auto it = placeholder.find(id);
+    return it == placeholder.end() ? ObjectId(-1) : it->second;
+  };
+  auto live = [&](ObjectId id) -> ObjectEntry* {
+    if (id < 0 || removed.count(id)) return nullptr;
+    auto w = work.find(id);
+    if (w != work.end()) return &w->second;
+    const auto e = entries_.find(id);
+    if (e == entries_.end()) return nullptr;
+    return &(work[id] = e->second);
+  };
+
+  for (std::size_t i = 0; i < update.ops.size(); ++i) {
+    const MemoryOp& op = update.ops[i];
+    const std::string where = who + " op " + std::to_string(i) + " (" +
+                              std::string(to_string(op.kind)) + " " +
+                              std::to_string(op.object_id) + ")";
+    if (owner_of(op.kind) != update.role) {
+      throw UpdateRejected(where + ": the field belongs to role " +
+                           std::string(to_string(owner_of(op.kind))));
+    }
+    if (op.kind == OpKind::kCreate) {
+      if (op.object_id >= 0) throw UpdateRejected(where + ": a create needs a placeholder id < 0");
+      if (placeholder.count(op.object_id)) throw UpdateRejected(where + ": placeholder reused");
+      check_reid_fields(op.entry, where);
+      const ObjectId id = next++;
+      placeholder[op.object_id] = id;
+      ObjectEntry e;
+      assign_reid_fields(e, op.entry);
+      e.id = id;
+      e.revision = 0;
+      work[id] = std::move(e);
+      continue;
+    }
+    const ObjectId id = resolve(op.object_id);
+    ObjectEntry* target = live(id);
+    if (target == nullptr) {
+      throw UpdateRejected(where + ": no such object (removed or never created)");
+    }
+    const auto existing = entries_.find(id);
+    const bool reid_op = owner_of(op.kind) == Role::kReid;
+    if (reid_op && existing != entries_.end() && op.object_id >= 0 &&
+        op.base_revision != existing->second.revision) {
+      throw UpdateRejected(where + ": stale, computed against revision " +
+                           std::to_string(op.base_revision) + " but the object is at " +
+                           std::to_string(existing->second.revision));
+    }
+    switch (op.kind) {
+      case OpKind::kUpdate:
+        check_reid_fields(op.entry, where);
+        check_same_model(target->obj_feat, op.entry.obj_feat, "obj_feat", where);
+        check_same_model(target->dino_feat, op.entry.dino_feat, "dino_feat", where);
+        check_same_model(target->ctx_feat, op.entry.ctx_feat, "ctx_feat", where);
+        assign_reid_fields(*target, op.entry);
+        break;
+      case OpKind::kSetDynamic:
+        target->dynamic = op.dynamic;
+        break;
+      case OpKind::kMergeInto: {
+        const ObjectId into = resolve(op.into_id);
+        if (into == id) throw UpdateRejected(where + ": cannot merge an object into itself");
+        if (live(into) == nullptr) {
+          throw UpdateRejected(where + ": merge target " + std::to_string(op.into_id) +
+                               " does not exist");
+        }
+        removed.insert(id);
+        survivor_of[id] = into;
+        break;
+      }
+      case OpKind::kRemove:
+        removed.insert(id);
+        break;
+      case OpKind::kSetRelations: {
+        std::vector<RelatedObject> rel;
+        for (const RelatedObject& r : op.relations) {
+          const ObjectId other = resolve(r.other_id);
+          if (other == id) throw UpdateRejected(where + ": an object cannot relate to itself");
+          if (live(other) == nullptr) {
+            throw UpdateRejected(where + ": related object " + std::to_string(r.other_id) +
+                                 " does not exist");
+          }
+          rel.push_back({r.relation, other});
+        }
+        std::sort(rel.begin(), rel.end());
+        rel.erase(std::unique(rel.begin(), rel.end()), rel.end());
+        target = live(id);  // live() may have grown `work`; re-fetch
+        target->related = std::move(rel);
+        break;
+      }
+      case OpKind::kSetState:
+        target->state = op.state;
+        break;
+      case OpKind::kCreate:
+        break;
+    }
+  }
+
+  // Chains of merges (a -> b, b -> c) end at a live survivor.
+  for (auto& [from, to] : survivor_of) {
+    for (int hops = 0; removed.count(to) && survivor_of.count(to) && hops < 1000; ++hops) {
+      to = survivor_of[to];
+    }
+    if (removed.count(to)) to = -1;
+  }
+  // Nothing may keep pointing at a removed object.
+  if (!removed.empty()) {
+    std::set<ObjectId> holders;
+    for (ObjectId r : removed) {
+      const ObjectEntry* e = find(r);
+      if (e) for (const RelatedObject& ro : e->related) holders.insert(ro.other_id);
+    }
+    for (auto& [id, e] : work) holders.insert(id);
+    for (ObjectId h : holders) {
+      ObjectEntry* e = live(h);
+      if (!e) continue;
+      auto gone = [&](const RelatedObject& ro) { return removed.count(ro.other_id) != 0; };
+      if (std::any_of(e->related.begin(), e->related.end(), gone)) {
+        e->related.erase(std::remove_if(e->related.begin(), e->related.end(), gone),
+                         e->related.end());
+      }
+    }
+  }
+
+  for (auto& [id, e] : work) {
+    if (removed.count(id)) continue;
+    const auto existing = entries_.find(id);
+    e.revision = (existing == entries_.end() ? 0 : existing->second.revision) + 1;
+    out.upserts.push_back(std::move(e));
+  }
+  for (ObjectId r : removed) {
+    if (entries_.count(r)) out.removals.push_back(r);  // created and removed in one batch: gone
+    const auto s = survivor_of.find(r);
+    if (s != survivor_of.end() && s->second >= 0 && entries_.count(r)) {
+      out.merged_into.emplace_back(r, s->second);
+    }
+  }
+  for (const auto& [ph, id] : placeholder) out.assigned.emplace_back(ph, id);
+  std::sort(out.assigned.begin(), out.assigned.end(),
+            [](const auto& a, const auto& b) { return a.second < b.second; });
+
+  if (update.frame) {
+    FrameRecord f = *update.frame;
+    if (!f.pose.t.allFinite() || !f.pose.R.allFinite()) {
+      throw InputError(who + ": frame record pose is not finite");
+    }
+    check_finite(f.ctx_feat, (who + ": frame ctx_feat").c_str());
+    std::vector<ObjectId> visible;
+    for (ObjectId v : f.visible_ids) {
+      ObjectId id = resolve(v);
+      if (id < 0) throw UpdateRejected(who + ": frame lists unknown placeholder " + std::to_string(v));
+      if (removed.count(id)) {
+        const auto s = survivor_of.find(id);
+        if (s == survivor_of.end() || s->second < 0) continue;
+        id = s->second;
+      }
+      if (!work.count(id) && !entries_.count(id)) {
+        throw UpdateRejected(who + ": frame lists unknown object " + std::to_string(id));
+      }
+      visible.push_back(id);
+    }
+    std::sort(visible.begin(), visible.end());
+    visible.erase(std::unique(visible.begin(), visible.end()), visible.end());
+    f.visible_ids = std::move(visible);
+    out.frame = std::move(f);
+  }
+  out.new_version = version_ + 1;
+  out.next_id = next;
+  return out;
+}
+
+ApplyResult Memory::commit(const PreparedUpdate& p) {
+  ApplyResult r;
+  r.duplicate = p.duplicate;
+  r.version = p.duplicate ? version_ : p.new_version;
+  if (p.duplicate) return r;
+  for (ObjectId id : p.removals) {
+    entries_.erase(id);
+    dynamic_.erase(id);
+    index_.erase(id);
+    r.removed.push_back(id);
+  }
+  for (const ObjectEntry& e : p.upserts) {
+    const auto old = entries_.find(e.id);
+    if (old == entries_.end() || !(old->second.box == e.box)) index_.update(e.id, e.box);
+    if (e.dynamic) {
+      dynamic_.insert(e.id);
+    } else {
+      dynamic_.erase(e.id);
+    }
+    entries_[e.id] = e;
+    r.changed.push_back(e.id);
+  }
+  if (p.frame) frames_.push_back(*p.frame);
+  applied_.insert(p.update_id);
+  version_ = p.new_version;
+  next_id_ = p.next_id;
+  r.assigned = p.assigned;
+  return r;
+}
+
+void Memory::load(MemorySnapshot s) {
+  entries_.clear();
+  dynamic_.clear();
+  index_.clear();
+  for (ObjectEntry& e : s.entries) {
+    index_.insert(e.id, e.box);
+    if (e.dynamic) dynamic_.insert(e.id);
+    next_id_ = std::max(next_id_, e.id + 1);
+    const ObjectId id = e.id;
+    entries_[id] = std::move(e);
+  }
+  frames_ = std::move(s.frames);
+  applied_ = std::set<std::string>(s.applied_update_ids.begin(), s.applied_update_ids.end());
+  version_ = s.version;
+  next_id_ = std::max(next_id_, s.next_id);
+}
+
+MemorySnapshot Memory::snapshot() const {
+  MemorySnapshot s;
+  for (const auto& [id, e] : entries_) s.entries.push_back(e);
+  s.frames = frames_;
+  s.version = version_;
+  s.next_id = next_id_;
+  s.applied_update_ids.assign(applied_.begin(), applied_.end());
+  return s;
+}
+
+}  // namespace pom

@@ -52,7 +52,7 @@ struct MemorySnapshot {
 
 class Memory {
  public:
-  explicit Memory(SpatialIndex::Config index_config = {});
+  explicit Memory(SpatialIndexConfig index_config = {});
 
   const ObjectEntry* find(ObjectId id) const;
   std::size_t size() const { return entries_.size(); }

@@ -3,6 +3,7 @@
 // (Objects(object_id, category, volume), Objects_Frames(object_id, frame_id)) plus richer
 // tables for everything else; a prepared batch is written in one transaction.
 
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,14 +35,25 @@ class ObjectStore {
   //! Runs a read-only SQL query (the query_db tool) and returns the rows as text; the first row
   //! holds the column names. Anything but a single read-only statement is refused with
   //! InputError (sqlite3_stmt_readonly), so hostile SQL cannot change the memory.
+  //! NULL is "NULL", a BLOB is "<blob of N bytes>". At most kMaxQueryRows rows are returned;
+  //! when there were more, one last row holds a note in its first cell.
   std::vector<std::vector<std::string>> query(const std::string& sql) const;
 
   const std::string& path() const { return path_; }
+  //! How long a write waits for another connection's lock before failing (default 2000 ms).
+  void set_busy_timeout_ms(int ms);
+
+  static constexpr int kSchemaVersion = 1;              //!< meta.schema_version of this code
+  static constexpr std::size_t kMaxQueryRows = 10000;   //!< cap of query() (without the header)
+  static constexpr double kMaxQuerySeconds = 10.0;      //!< query() is interrupted after this
 
  private:
+  struct Statements;  // prepared once per store: commit() runs every frame
   void exec(const char* sql) const;
+  void open_schema();
   std::string path_;
   sqlite3* db_ = nullptr;
+  std::unique_ptr<Statements> stmts_;
 };
 
 }  // namespace pom

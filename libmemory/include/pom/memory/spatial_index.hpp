@@ -12,11 +12,13 @@
 
 namespace pom {
 
+struct SpatialIndexConfig {
+  double cell_size = 0.5;  //!< metres; objects are a few cm to a few m
+};
+
 class SpatialIndex {
  public:
-  struct Config {
-    double cell_size = 0.5;  //!< metres; objects are a few cm to a few m
-  };
+  using Config = SpatialIndexConfig;
   explicit SpatialIndex(Config config = {});
 
   void insert(ObjectId id, const Aabb& box);
