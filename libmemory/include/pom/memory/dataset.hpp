@@ -2,7 +2,7 @@
 // Reading a dataset folder into frames. The layout is detected from the files present, in this
 // order (the first match wins):
 //
-//  - "tum_keyframes_bbox" (truth_cam_poses.txt present): the keyframe layout of
+//  - "tum_keyframes_bbox" (truth_cam_poses.txt or bbox_2d_yolov2/ present): the keyframe layout of
 //    ../shared/data/tum_fr3_cabinet_kf58_bbox exactly as it is. rgb.txt / depth.txt are
 //    `index path` (the first column is the keyframe index, not a time); line i of
 //    truth_cam_poses.txt (tab separated, a trailing tab allowed) is keyframe i:
@@ -11,7 +11,7 @@
 //    category "cabinet" (the source repository's loader hard-codes it); a missing or empty file
 //    means no detection. Intrinsics: intrinsics.yaml if present, else the TUM fr3 preset
 //    (the images are undistorted). Depth scale 5000.
-//  - "pom" (poses.txt present): our own layout, what the simulator writes.
+//  - "pom" (poses.txt present, or intrinsics.yaml without groundtruth.txt): our own layout, what the simulator writes.
 //    intrinsics.yaml (required): width, height, depth_scale and either fx, fy, cx, cy or
 //    hfov_deg (Intrinsics::from_hfov: fx = fy = (W/2)/tan(hfov/2), cx = W/2, cy = H/2); any other
 //    key is an error (a typo must not fall back to a default silently).

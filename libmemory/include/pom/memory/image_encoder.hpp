@@ -33,6 +33,10 @@ struct EncoderConfig {
   std::vector<double> stddev = {0.229, 0.224, 0.225};
   bool swap_rb = true;                     //!< onnx: feed RGB (true) or BGR
   std::string output;                      //!< onnx: output layer name (default: the last)
+  //! onnx: the image is resized so that the input box covers it, then centre-cropped to the box;
+  //! the box spans this fraction of the resized shorter side. 1.0 is CLIP's Resize(224) +
+  //! CenterCrop(224); 0.875 is DINOv2's Resize(256) + CenterCrop(224). Must be in (0, 1].
+  double crop_fraction = 1.0;
 };
 
 //! Builds the backend named by config.type. Throws InputError on an unknown type or a model

@@ -1,0 +1,76 @@
+# POM engine configuration: every threshold and window of the memory update (Algorithm 4).
+# Values are the paper's (or the authors' code's, where the paper gives none); each key names
+# the appendix section it comes from. Unknown keys are an error. Units: metres, pixels.
+
+lifting:                    # Appendix B, ALGORITHMS.md §2
+  border_fraction: 0.06     # code: drop boxes with x1 <= 0.06 W, y1 <= 0.06 H, x2 >= 0.94 W, y2 >= 0.94 H
+  trim_fraction: 0.1        # B: drop the nearest and farthest 10 % of points along the camera ray
+  min_points: 10            # code (implicit): fewer valid points drops the detection
+  min_depth: 0.05           # depth readings outside [min_depth, max_depth] are holes (sensor range)
+  max_depth: 20.0
+  outlier_removal: false    # ours: PCL statistical outlier removal before the trim
+  outlier_mean_k: 16
+  outlier_stddev: 2.0
+  pixel_stride: 1           # 1 = every mask pixel
+
+segmentation:               # B: built-in stand-in for SAM-2 when a detection has a box but no mask
+  enabled: true
+  pixel_stride: 2
+  plane_distance: 0.02      # RANSAC support-plane inlier distance
+  plane_max_iterations: 200
+  min_plane_fraction: 0.15  # remove a plane only if it holds this share of the box's points
+  cluster_tolerance: 0.04   # Euclidean clustering distance
+  min_cluster_points: 30
+
+dynamic_mode: true          # Algorithm 4: split + dynamic re-ID (false = static memory)
+
+split:                      # C.3, ALGORITHMS.md §6
+  method: depth             # depth (code's test, fixed) | visual (paper) | depth_and_visual | off
+  depth_tolerance: 0.05     # ours: margin for depth noise (the code has none)
+  depth_samples: 9          # 1 = box centre only (code); 9 = centre + 8 half-way points
+  see_through_fraction: 0.5 # dynamic when this share of valid samples sees past the object
+  min_depth: 0.1            # ours: an object must be in front of the camera to be tested
+  max_depth: 8.0            # objects farther away are not tested
+  visual_threshold: 0.45    # C.3: Visual(crop where it should be, stored) < 0.45 => dynamic
+  min_crop_pixels: 256
+  revalidate: true          # ours: D objects seen again at their old place return to static
+
+static_reid:                # Algorithm 2 as coded
+  iou_gate: 0.2             # IoU > 0.2, or
+  ios_gate: 0.2             # MaxIoS > 0.2 with the same category
+
+dynamic_reid:               # Algorithm 3
+  visual_gate: 0.45         # Visual >= 0.45 (code: non-strict)
+  volsim_gate: 0.7          # VolSim >= 0.7
+
+visual:                     # C.1: Visual = 0.15 sigmoid(20 (cos_clip - 0.925)) + 0.85 cos_dino
+  clip_weight: 0.15
+  dino_weight: 0.85
+  clip_sigmoid_center: 0.925
+  clip_sigmoid_slope: 20.0
+
+merge:                      # C: moving averages
+  averaging: window         # window (paper: windows 10 / 2) | fixed (code: rates 0.2 / 1.0)
+  static_window: 10
+  dynamic_window: 2
+  static_rate: 0.2
+  dynamic_rate: 1.0
+  reset_box_on_move: true   # ours: after a dynamic re-ID the box restarts at the new place
+
+dedup:                      # duplicate removal (union-find as coded)
+  iou_gate: 0.2
+  ios_gate: 0.2
+
+relations:                  # A / ALGORITHMS.md §8
+  enabled: true
+  up_axis: z                # z (default), y (habitat), with an optional sign: -y
+  contact_tolerance: 0.05   # |bottom of A - top of B| <= 5 cm
+
+features:                   # A: OBJ / DINO / CTX features; builtin_* need no download
+  enabled: true
+  obj:  {type: builtin_color}     # CLIP slot; {type: onnx, model: clip_visual.onnx} for a real one
+  dino: {type: builtin_texture}   # DINOv2 slot
+  ctx:  {type: builtin_color}     # frame feature (CLIP slot)
+
+index:
+  cell_size: 0.5            # spatial hash grid cell (candidate generation, frustum culling)

@@ -1,0 +1,63 @@
+#pragma once
+// Splitting the memory into static and dynamic objects for the current frame (Appendix C.3,
+// ALGORITHMS.md §6), with the depth test of the authors' code fixed and the paper's visual test.
+
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "pom/memory/aabb.hpp"
+#include "pom/memory/camera.hpp"
+
+namespace pom {
+
+struct SplitConfig {
+  //! "depth": the code's depth test, fixed; "visual": the paper's test (crop where the object
+  //! should be vs. stored feature); "depth_and_visual": dynamic only when both agree; "off".
+  std::string method = "depth";
+  double depth_tolerance = 0.05;  //!< metres of margin for depth noise (the code has none)
+  //! Depth samples per object: 1 = the box centre only (the code); 9 = the centre and the eight
+  //! points half-way to the corners, so that one see-through pixel (a chair's legs, a hole in
+  //! the depth) does not flip an object.
+  int depth_samples = 9;
+  //! Dynamic when at least this share of the valid samples see past the object and none sees
+  //! its surface.
+  double see_through_fraction = 0.5;
+  double min_depth = 0.1;         //!< the object's centre must be this far in front of the camera
+  double max_depth = 8.0;         //!< objects farther than this are not tested (sensor range)
+  double visual_threshold = 0.45;  //!< C.3: Visual(crop, stored) < 0.45 ⇒ dynamic
+  int min_crop_pixels = 256;       //!< visual test: smaller crops are not tested
+  //! Dynamic objects whose old place is in view and seen again (depth on its surface and, when
+  //! features exist, Visual >= the threshold) return to the static list: D is re-validated.
+  bool revalidate = true;
+  void validate() const;
+};
+
+enum class SplitVerdict { kStatic, kDynamic, kNotTestable };
+const char* to_string(SplitVerdict v);
+
+struct DepthEvidence {
+  int samples = 0;      //!< in front of the camera and inside the image
+  int valid = 0;        //!< of those, with a depth reading
+  int see_through = 0;  //!< the sensor sees past the sample and the surface is not the box's
+  int on_surface = 0;   //!< the surface seen belongs to the box (within the tolerance)
+  int occluded = 0;     //!< something is in front of the sample
+};
+
+//! Depth evidence for `box` in this frame (depth CV_32FC1 metres).
+DepthEvidence depth_evidence(const Aabb& box, const cv::Mat& depth, const Intrinsics& K,
+                             const Pose& pose, const SplitConfig& config);
+
+//! The fixed depth test: kNotTestable when the box centre is behind the camera, beyond
+//! max_depth, out of the image or without a depth reading; kDynamic when the evidence says
+//! the sensor sees through the place the object should be; else kStatic (occluders keep it).
+SplitVerdict depth_test(const Aabb& box, const cv::Mat& depth, const Intrinsics& K,
+                        const Pose& pose, const SplitConfig& config);
+
+//! The paper's visibility precondition: all 8 corners project inside the image in front of the
+//! camera and the box is not occluded at its samples. Returns the 2D crop of the projected box.
+std::optional<cv::Rect> visible_crop(const Aabb& box, const cv::Mat& depth, const Intrinsics& K,
+                                     const Pose& pose, const SplitConfig& config);
+
+}  // namespace pom

@@ -1,0 +1,99 @@
+#pragma once
+// Algorithm 4 (Memory Update) for one frame, including Related_Object_Update: lifting (B),
+// static/dynamic split (C.3), static re-ID (Alg. 2), dynamic re-ID (Alg. 3), new objects,
+// duplicate removal, relations. It proposes plain MemoryUpdate batches; the Memory (or, over
+// DDS, the memory owner) applies them.
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pom/memory/box_segmentation.hpp"
+#include "pom/memory/dedup.hpp"
+#include "pom/memory/dynamic_split.hpp"
+#include "pom/memory/frame.hpp"
+#include "pom/memory/image_encoder.hpp"
+#include "pom/memory/lifting.hpp"
+#include "pom/memory/memory.hpp"
+#include "pom/memory/merge.hpp"
+#include "pom/memory/relations.hpp"
+#include "pom/memory/reid.hpp"
+
+namespace pom {
+
+class ObjectStore;
+
+struct UpdaterConfig {
+  LiftingConfig lifting;
+  //! Detections without a mask are segmented from depth inside their box (the SAM-2 stand-in);
+  //! when false the whole box is lifted.
+  bool segment_boxes = true;
+  BoxSegmentationConfig segmentation;
+  //! Algorithm 4's "dynamic mode": split + dynamic re-ID. Off = static memory only.
+  bool dynamic_mode = true;
+  SplitConfig split;
+  StaticReidConfig static_reid;
+  DynamicReidConfig dynamic_reid;
+  MergeConfig merge;
+  DedupConfig dedup;
+  bool relations_enabled = true;
+  RelationConfig relations;
+  //! Feature backends (Appendix A: OBJ = CLIP of the crop, DINO, CTX = CLIP of the frame).
+  bool compute_features = true;
+  EncoderConfig obj_encoder{"builtin_color"};
+  EncoderConfig dino_encoder{"builtin_texture"};
+  EncoderConfig ctx_encoder{"builtin_color"};
+  SpatialIndexConfig index;
+  //! Throws InputError naming the first bad key.
+  void validate() const;
+};
+
+//! What happened to one frame (for progress lines, health and tests).
+struct FrameReport {
+  FrameId frame_id = -1;
+  int detections = 0;
+  int lifted = 0;
+  std::map<std::string, int> rejected;  //!< reason -> detections dropped
+  int static_matches = 0;
+  int dynamic_matches = 0;
+  int created = 0;
+  int duplicates_merged = 0;
+  int newly_dynamic = 0;
+  int revalidated = 0;
+  int relation_changes = 0;
+  std::uint64_t version = 0;
+  std::vector<ObjectId> visible;  //!< memory ids seen in this frame (after the update)
+};
+
+class MemoryUpdater {
+ public:
+  //! Validates the config and builds the encoders (throws InputError).
+  explicit MemoryUpdater(UpdaterConfig config);
+  ~MemoryUpdater();
+  const UpdaterConfig& config() const { return config_; }
+
+  //! Algorithm 4 up to dedup for `frame` against `memory`: one reid batch (creates with
+  //! placeholders, updates, dynamic marks, merges of duplicates) plus the frame record. Throws
+  //! InputError on a bad frame. Not thread-safe (scratch buffers are reused).
+  MemoryUpdate compute_reid_update(const FrameInput& frame, const Memory& memory,
+                                   FrameReport* report = nullptr);
+
+  //! Related_Object_Update: a relations batch for the objects whose boxes changed (`changed`),
+  //! their old and new partners. Empty ops when nothing changed.
+  MemoryUpdate compute_relation_update(const Memory& memory, const std::vector<ObjectId>& changed,
+                                       const std::string& update_id) const;
+
+  //! The whole of Algorithm 4 for one frame, applied to `memory` (and written to `store` in the
+  //! same step when given). A bad frame throws InputError and changes nothing.
+  FrameReport process(const FrameInput& frame, Memory& memory, ObjectStore* store = nullptr);
+
+ private:
+  std::vector<Observation> observe(const FrameInput& frame, FrameReport& report);
+
+  UpdaterConfig config_;
+  std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;
+  std::vector<Eigen::Vector3d> scratch_;
+};
+
+}  // namespace pom

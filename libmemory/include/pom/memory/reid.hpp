@@ -1,0 +1,54 @@
+#pragma once
+// Object re-identification (Appendix C; Algorithms 2 and 3 as the authors coded them,
+// ALGORITHMS.md §5).
+
+#include <optional>
+#include <vector>
+
+#include "pom/memory/object_entry.hpp"
+#include "pom/memory/observation.hpp"
+#include "pom/memory/visual.hpp"
+
+namespace pom {
+
+struct StaticReidConfig {
+  double iou_gate = 0.2;  //!< Alg. 2 (code): IoU > 0.2, or
+  double ios_gate = 0.2;  //!< MaxIoS > 0.2 with the same category
+};
+
+struct DynamicReidConfig {
+  double visual_gate = 0.45;  //!< Alg. 3: Visual >= 0.45 (code: non-strict)
+  double volsim_gate = 0.7;   //!< Alg. 3: VolSim >= 0.7
+  VisualConfig visual;        //!< C.1 weights
+};
+
+//! Algorithm 2 edge: max(0, IoU − g) + [same category] · max(0, MaxIoS − g), or nullopt when
+//! the gate (IoU > g_iou, or MaxIoS > g_ios with the same category) fails.
+std::optional<double> static_edge_weight(const Aabb& obs_box, const std::string& obs_category,
+                                         const Aabb& mem_box, const std::string& mem_category,
+                                         const StaticReidConfig& config = {});
+
+//! Algorithm 3 edge: Visual + VolSim when Visual >= 0.45 and VolSim >= 0.7, else nullopt.
+std::optional<double> dynamic_edge_weight(const Observation& obs, const ObjectEntry& mem,
+                                          const DynamicReidConfig& config = {});
+
+struct ReidMatch {
+  int observation = -1;  //!< index into the observation list
+  ObjectId object = -1;
+  double weight = 0.0;
+};
+
+//! Matches the observations listed in `pending` to `candidates` (static objects) with the exact
+//! maximum-cardinality maximum-weight matching. Sorted by observation.
+std::vector<ReidMatch> static_reid(const std::vector<Observation>& observations,
+                                   const std::vector<int>& pending,
+                                   const std::vector<const ObjectEntry*>& candidates,
+                                   const StaticReidConfig& config = {});
+
+//! The same for the dynamic list D with Algorithm 3's gate and weight.
+std::vector<ReidMatch> dynamic_reid(const std::vector<Observation>& observations,
+                                    const std::vector<int>& pending,
+                                    const std::vector<const ObjectEntry*>& candidates,
+                                    const DynamicReidConfig& config = {});
+
+}  // namespace pom

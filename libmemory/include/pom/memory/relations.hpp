@@ -1,0 +1,43 @@
+#pragma once
+// Related objects (Appendix A; ALGORITHMS.md §8): on / uphold / in / contain from world boxes.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "pom/memory/aabb.hpp"
+#include "pom/memory/object_entry.hpp"
+
+namespace pom {
+
+struct RelationConfig {
+  //! World up axis: "z" (default), "y" (habitat), "x", or with a sign ("-y").
+  std::string up_axis = "z";
+  double contact_tolerance = 0.05;  //!< metres between bottom of A and top of B (code: ±5 cm)
+  void validate() const;
+};
+
+//! The up axis as an index and sign, parsed from the config. Throws InputError.
+struct UpAxis {
+  int axis = 2;
+  double sign = 1.0;
+  static UpAxis parse(const std::string& s);
+  double top(const Aabb& b) const { return sign > 0 ? b.max[axis] : -b.min[axis]; }
+  double bottom(const Aabb& b) const { return sign > 0 ? b.min[axis] : -b.max[axis]; }
+};
+
+//! A in B: A's centre strictly inside B and A smaller than B (a container holds smaller things).
+bool is_in(const Aabb& a, const Aabb& b);
+//! A on B: not A in B; A's footprint centre strictly inside B's footprint; |bottom A − top B|
+//! <= tolerance; top A > top B (A is higher).
+bool is_on(const Aabb& a, const Aabb& b, const UpAxis& up, double contact_tolerance);
+
+//! The full related-object list of `id` against its neighbours (ids whose box is near `box`,
+//! from `neighbours`; `get` returns an entry or nullptr). Dynamic objects have no relations:
+//! their box is stale. Sorted.
+std::vector<RelatedObject> relations_of(
+    ObjectId id, const std::function<const ObjectEntry*(ObjectId)>& get,
+    const std::function<std::vector<ObjectId>(const Aabb&)>& neighbours,
+    const RelationConfig& config);
+
+}  // namespace pom

@@ -1,0 +1,198 @@
+#include "pom/memory/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "pom/memory/errors.hpp"
+
+namespace pom {
+namespace {
+
+// Reads the keys of one YAML map into fields, remembering which keys it knows so that the
+// rest can be reported as unknown.
+class Section {
+ public:
+  Section(const YAML::Node& node, std::string path, const std::string& source)
+      : node_(node), path_(std::move(path)), source_(source) {
+    if (node_ && !node_.IsNull() && !node_.IsMap()) fail(path_.empty() ? "<root>" : path_, "must be a map");
+  }
+
+  template <typename T>
+  void get(const char* key, T& value) {
+    known_.insert(key);
+    if (!node_ || node_.IsNull()) return;
+    const YAML::Node v = node_[key];
+    if (!v) return;
+    try {
+      value = v.as<T>();
+    } catch (const YAML::Exception&) {
+      fail(name(key), "has the wrong type");
+    }
+  }
+
+  Section child(const char* key) {
+    known_.insert(key);
+    YAML::Node v;
+    if (node_ && node_.IsMap()) v = node_[key];
+    return Section(v, name(key), source_);
+  }
+
+  void finish() const {
+    if (!node_ || !node_.IsMap()) return;
+    for (const auto& kv : node_) {
+      const std::string k = kv.first.as<std::string>();
+      if (!known_.count(k)) fail(name(k.c_str()), "is not a known key");
+    }
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw InputError("config " + source_ + ": key '" + key + "' " + what);
+  }
+
+ private:
+  std::string name(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
+  YAML::Node node_;
+  std::string path_;
+  const std::string& source_;
+  std::set<std::string> known_;
+};
+
+void read_encoder(Section s, EncoderConfig& e) {
+  s.get("type", e.type);
+  s.get("model", e.model_path);
+  s.get("name", e.name);
+  s.get("input_width", e.input_width);
+  s.get("input_height", e.input_height);
+  s.get("mean", e.mean);
+  s.get("std", e.stddev);
+  s.get("swap_rb", e.swap_rb);
+  s.get("output", e.output);
+  s.finish();
+}
+
+}  // namespace
+
+UpdaterConfig updater_config_from_yaml(const std::string& text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError("config " + source + ": not valid YAML: " + e.what());
+  }
+  UpdaterConfig c;
+  Section top(root, "", source);
+  {
+    Section s = top.child("lifting");
+    s.get("border_fraction", c.lifting.border_fraction);
+    s.get("trim_fraction", c.lifting.trim_fraction);
+    s.get("min_points", c.lifting.min_points);
+    s.get("min_depth", c.lifting.min_depth);
+    s.get("max_depth", c.lifting.max_depth);
+    s.get("outlier_removal", c.lifting.outlier_removal);
+    s.get("outlier_mean_k", c.lifting.outlier_mean_k);
+    s.get("outlier_stddev", c.lifting.outlier_stddev);
+    s.get("pixel_stride", c.lifting.pixel_stride);
+    s.finish();
+  }
+  {
+    Section s = top.child("segmentation");
+    s.get("enabled", c.segment_boxes);
+    s.get("pixel_stride", c.segmentation.pixel_stride);
+    s.get("plane_distance", c.segmentation.plane_distance);
+    s.get("plane_max_iterations", c.segmentation.plane_max_iterations);
+    s.get("min_plane_fraction", c.segmentation.min_plane_fraction);
+    s.get("cluster_tolerance", c.segmentation.cluster_tolerance);
+    s.get("min_cluster_points", c.segmentation.min_cluster_points);
+    s.finish();
+  }
+  top.get("dynamic_mode", c.dynamic_mode);
+  {
+    Section s = top.child("split");
+    s.get("method", c.split.method);
+    s.get("depth_tolerance", c.split.depth_tolerance);
+    s.get("depth_samples", c.split.depth_samples);
+    s.get("see_through_fraction", c.split.see_through_fraction);
+    s.get("min_depth", c.split.min_depth);
+    s.get("max_depth", c.split.max_depth);
+    s.get("visual_threshold", c.split.visual_threshold);
+    s.get("min_crop_pixels", c.split.min_crop_pixels);
+    s.get("revalidate", c.split.revalidate);
+    s.finish();
+  }
+  {
+    Section s = top.child("static_reid");
+    s.get("iou_gate", c.static_reid.iou_gate);
+    s.get("ios_gate", c.static_reid.ios_gate);
+    s.finish();
+  }
+  {
+    Section s = top.child("dynamic_reid");
+    s.get("visual_gate", c.dynamic_reid.visual_gate);
+    s.get("volsim_gate", c.dynamic_reid.volsim_gate);
+    s.finish();
+  }
+  {
+    Section s = top.child("visual");
+    s.get("clip_weight", c.dynamic_reid.visual.clip_weight);
+    s.get("dino_weight", c.dynamic_reid.visual.dino_weight);
+    s.get("clip_sigmoid_center", c.dynamic_reid.visual.clip_sigmoid_center);
+    s.get("clip_sigmoid_slope", c.dynamic_reid.visual.clip_sigmoid_slope);
+    s.finish();
+  }
+  {
+    Section s = top.child("merge");
+    s.get("averaging", c.merge.averaging);
+    s.get("static_window", c.merge.static_window);
+    s.get("dynamic_window", c.merge.dynamic_window);
+    s.get("static_rate", c.merge.static_rate);
+    s.get("dynamic_rate", c.merge.dynamic_rate);
+    s.get("reset_box_on_move", c.merge.reset_box_on_move);
+    s.finish();
+  }
+  {
+    Section s = top.child("dedup");
+    s.get("iou_gate", c.dedup.iou_gate);
+    s.get("ios_gate", c.dedup.ios_gate);
+    s.finish();
+  }
+  {
+    Section s = top.child("relations");
+    s.get("enabled", c.relations_enabled);
+    s.get("up_axis", c.relations.up_axis);
+    s.get("contact_tolerance", c.relations.contact_tolerance);
+    s.finish();
+  }
+  {
+    Section s = top.child("features");
+    s.get("enabled", c.compute_features);
+    read_encoder(s.child("obj"), c.obj_encoder);
+    read_encoder(s.child("dino"), c.dino_encoder);
+    read_encoder(s.child("ctx"), c.ctx_encoder);
+    s.finish();
+  }
+  {
+    Section s = top.child("index");
+    s.get("cell_size", c.index.cell_size);
+    s.finish();
+  }
+  top.finish();
+  try {
+    c.validate();
+  } catch (const InputError& e) {
+    throw InputError("config " + source + ": " + e.what());
+  }
+  return c;
+}
+
+UpdaterConfig load_updater_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("config " + path + ": cannot be read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return updater_config_from_yaml(ss.str(), path);
+}
+
+}  // namespace pom

@@ -1,0 +1,520 @@
+#include "pom/memory/image_encoder.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+#include <opencv2/core/check.hpp>
+#include <opencv2/dnn.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pom/memory/errors.hpp"
+
+// Three backends behind one registry (see make_encoder at the bottom):
+//  - builtin_color   : colour-layout descriptor, the stand-in for CLIP in the OBJ and CTX slots;
+//  - builtin_texture : gradient texture descriptor, the stand-in for DINOv2 in the DINO slot;
+//  - onnx            : any image model (CLIP image tower, DINOv2) through OpenCV DNN.
+// The builtins exist so that the memory runs (and re-identifies plausibly) with no model file.
+// They are centred so that unrelated images score near 0 rather than near 0.8, which keeps the
+// C.1 score (0.15·sigmoid(20·(c − 0.925)) + 0.85·cos_dino, gate 0.45) meaningful for them.
+
+namespace pom {
+namespace {
+
+void check_bgr_image(const cv::Mat& bgr, const std::string& model) {
+  if (bgr.empty()) {
+    throw InputError("image encoder '" + model + "': the image is empty");
+  }
+  if (bgr.type() != CV_8UC3) {
+    throw InputError("image encoder '" + model + "': expected a CV_8UC3 BGR image, got " +
+                     cv::typeToString(bgr.type()) + " (" + std::to_string(bgr.cols) + "x" +
+                     std::to_string(bgr.rows) + ")");
+  }
+}
+
+//! Area-averaging when shrinking (it removes the per-pixel noise), bilinear when enlarging.
+cv::Mat resize_to(const cv::Mat& img, cv::Size size) {
+  if (img.size() == size) return img;
+  cv::Mat out;
+  const bool shrink = size.width <= img.cols && size.height <= img.rows;
+  cv::resize(img, out, size, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return out;
+}
+
+//! Shrinks so that the longer side is at most `max_side`; never enlarges.
+cv::Mat shrink_to(const cv::Mat& img, int max_side) {
+  const int longer = std::max(img.cols, img.rows);
+  if (longer <= max_side) return img;
+  const double s = double(max_side) / longer;
+  return resize_to(img, cv::Size(std::max(1, int(std::lround(img.cols * s))),
+                                 std::max(1, int(std::lround(img.rows * s)))));
+}
+
+//! Soft assignment of a value to three neighbouring bins with a Gaussian kernel (width in bin
+//! units). Soft binning is what keeps the descriptors stable under brightness ×0.9 and noise:
+//! with hard bins a colour near a bin edge flips bins and the Hellinger cosine drops to ~0.
+struct SoftBin {
+  std::array<int, 3> bin{};
+  std::array<float, 3> weight{};
+};
+
+//! `pos` is the value in bin units (bin i is centred at i). Circular bins wrap around; linear
+//! ones fold the mass that falls off either end into the end bin.
+SoftBin soft_bin(double pos, int bins, bool circular, double sigma) {
+  SoftBin sb;
+  const int nearest = int(std::lround(pos));
+  double total = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int b = nearest + k - 1;
+    const double d = b - pos;
+    const double w = std::exp(-d * d / (2 * sigma * sigma));
+    sb.bin[k] = circular ? ((b % bins) + bins) % bins : std::clamp(b, 0, bins - 1);
+    sb.weight[k] = float(w);
+    total += w;
+  }
+  for (float& w : sb.weight) w = float(w / total);
+  return sb;
+}
+
+//! Removes the mean of a block (its component along the all-ones direction) so that two
+//! histograms with nothing in common get a cosine near 0 instead of a positive one.
+void centre(float* v, int n) {
+  double mean = 0;
+  for (int i = 0; i < n; ++i) mean += v[i];
+  mean /= n;
+  for (int i = 0; i < n; ++i) v[i] = float(v[i] - mean);
+}
+
+void l2_normalise(std::vector<float>& v) {
+  double n2 = 0;
+  for (float x : v) n2 += double(x) * x;
+  if (n2 <= 0) return;
+  const float inv = float(1.0 / std::sqrt(n2));
+  for (float& x : v) x *= inv;
+}
+
+// ------------------------------------------------------------------------------------------------
+// builtin_color: joint HSV histogram (8 hue × 3 sat × 3 val, plus 4 grey bins for pixels without
+// a reliable hue) of the whole image and of each 2×2 quadrant, Hellinger (sqrt), centred per
+// block, whole image weighted 1 and each quadrant 1/2 (so layout and global colour weigh the
+// same), L2-normalised. 5 blocks × 76 = 380 values.
+
+class ColorLayoutEncoder final : public ImageEncoder {
+ public:
+  static constexpr int kHueBins = 8, kSatBins = 3, kValBins = 3, kGreyBins = 4;
+  static constexpr int kChromaticBins = kHueBins * kSatBins * kValBins;
+  static constexpr int kBlockSize = kChromaticBins + kGreyBins;  // 76
+  static constexpr int kBlocks = 5;                              // whole image + 2×2 grid
+  //! Work on a copy whose longer side is at most this: a colour histogram needs few pixels,
+  //! and area-averaging down to it also removes most sensor noise.
+  static constexpr int kMaxSide = 32;
+  //! Gaussian soft-binning width, in bins.
+  static constexpr double kSoftBinSigma = 0.6;
+  //! Chroma (max − min of B, G, R, 0..1) below kGreyChroma has no reliable hue and goes to the
+  //! grey bins; above kColourChroma it is fully chromatic; linear blend in between. Noise of
+  //! σ = 5 grey levels gives a chroma of about 0.03 on a grey surface.
+  static constexpr double kGreyChroma = 0.06, kColourChroma = 0.18;
+  static constexpr float kWholeWeight = 1.0f, kQuadrantWeight = 0.5f;
+
+  ColorLayoutEncoder() : name_("builtin_color_v1") {
+    for (int i = 0; i < 256; ++i) {
+      // HSV_FULL: hue 0..255 covers 0..360 degrees; bin 0 is centred on red.
+      hue_[i] = soft_bin(i * kHueBins / 256.0, kHueBins, true, kSoftBinSigma);
+      sat_[i] = soft_bin(i / 255.0 * kSatBins - 0.5, kSatBins, false, kSoftBinSigma);
+      val_[i] = soft_bin(i / 255.0 * kValBins - 0.5, kValBins, false, kSoftBinSigma);
+      grey_[i] = soft_bin(i / 255.0 * kGreyBins - 0.5, kGreyBins, false, kSoftBinSigma);
+      const double t = (i / 255.0 - kGreyChroma) / (kColourChroma - kGreyChroma);
+      chromatic_[i] = float(std::clamp(t, 0.0, 1.0));
+    }
+  }
+
+  const std::string& model_name() const override { return name_; }
+  int dimension() const override { return kBlocks * kBlockSize; }
+
+  Feature encode(const cv::Mat& bgr) const override {
+    check_bgr_image(bgr, name_);
+    cv::Mat hsv;
+    cv::cvtColor(shrink_to(bgr, kMaxSide), hsv, cv::COLOR_BGR2HSV_FULL);
+
+    // Quadrant histograms; the whole-image one is their sum.
+    std::array<std::array<float, kBlockSize>, 4> quad{};
+    // A pixel is in the right (bottom) half when its centre x + 0.5 is past cols / 2.
+    for (int y = 0; y < hsv.rows; ++y) {
+      const unsigned char* p = hsv.ptr<unsigned char>(y);
+      const int qy = (2 * y + 1 > hsv.rows) ? 2 : 0;
+      for (int x = 0; x < hsv.cols; ++x, p += 3) {
+        float* h = quad[qy + ((2 * x + 1 > hsv.cols) ? 1 : 0)].data();
+        const int s = p[1], v = p[2];
+        const int chroma = (s * v + 127) / 255;
+        const float wc = chromatic_[chroma];
+        if (wc > 0) {
+          const SoftBin& hb = hue_[p[0]];
+          const SoftBin& sb = sat_[s];
+          const SoftBin& vb = val_[v];
+          for (int i = 0; i < 3; ++i) {
+            const float wh = wc * hb.weight[i];
+            float* hrow = h + hb.bin[i] * (kSatBins * kValBins);
+            for (int j = 0; j < 3; ++j) {
+              const float whs = wh * sb.weight[j];
+              float* srow = hrow + sb.bin[j] * kValBins;
+              srow[vb.bin[0]] += whs * vb.weight[0];
+              srow[vb.bin[1]] += whs * vb.weight[1];
+              srow[vb.bin[2]] += whs * vb.weight[2];
+            }
+          }
+        }
+        if (wc < 1) {
+          const SoftBin& gb = grey_[v];
+          const float wg = 1 - wc;
+          for (int k = 0; k < 3; ++k) h[kChromaticBins + gb.bin[k]] += wg * gb.weight[k];
+        }
+      }
+    }
+
+    Feature f;
+    f.model = name_;
+    f.values.assign(std::size_t(kBlocks) * kBlockSize, 0.0f);
+    float* whole = f.values.data();
+    for (int q = 0; q < 4; ++q) {
+      for (int i = 0; i < kBlockSize; ++i) whole[i] += quad[q][i];
+    }
+    put_block(whole, whole, kWholeWeight);
+    for (int q = 0; q < 4; ++q) {
+      put_block(quad[q].data(), f.values.data() + (q + 1) * kBlockSize, kQuadrantWeight);
+    }
+    l2_normalise(f.values);
+    return f;
+  }
+
+ private:
+  //! Hellinger map of one histogram (sqrt of the mass fractions: a unit vector), centred and
+  //! weighted. An empty quadrant (a 1-pixel-wide image) stays zero.
+  static void put_block(const float* hist, float* out, float weight) {
+    double total = 0;
+    for (int i = 0; i < kBlockSize; ++i) total += hist[i];
+    if (total <= 0) {
+      std::fill(out, out + kBlockSize, 0.0f);
+      return;
+    }
+    for (int i = 0; i < kBlockSize; ++i) out[i] = float(std::sqrt(hist[i] / total));
+    centre(out, kBlockSize);
+    for (int i = 0; i < kBlockSize; ++i) out[i] *= weight;
+  }
+
+  std::string name_;
+  std::array<SoftBin, 256> hue_, sat_, val_, grey_;
+  std::array<float, 256> chromatic_{};
+};
+
+// ------------------------------------------------------------------------------------------------
+// builtin_texture: on a 64×64 grey copy, Sobel gradients; per cell of a 4×4 grid (bilinear
+// spatial weights) an unsigned orientation histogram (8 bins of 22.5°, linear interpolation,
+// weighted by gradient magnitude) plus a "flat" bin holding a fixed noise-floor mass, the nine
+// mass-normalised (contrast invariant) and centred; then the cell's orientation coherence as a
+// double-angle vector (Jxx − Jyy, 2·Jxy)/(Jxx + Jyy + floor²), which is what separates a
+// checkerboard (both orientations in a cell, coherence 0) from stripes (one, coherence 1). Last
+// the mean colour in an opponent space (L − ½, (R − G)/2, (R + G)/4 − B/2). L2-normalised.
+// 16 cells × 11 + 3 = 179 values.
+
+class TextureEncoder final : public ImageEncoder {
+ public:
+  static constexpr int kSide = 64;                 //!< working size, pixels
+  static constexpr int kGrid = 4;                  //!< cells per side
+  static constexpr int kCellSide = kSide / kGrid;  //!< 16 px
+  static constexpr int kOrientationBins = 8;       //!< over 0..180 degrees
+  static constexpr int kHistSize = kOrientationBins + 1;  //!< + the flat bin
+  static constexpr int kCellSize = kHistSize + 2;         //!< + the coherence vector
+  static constexpr int kColourSize = 3;
+  //! Noise floor of the gradient magnitude, in Sobel-3 units (8 × grey levels per pixel): a
+  //! cell whose mean magnitude is well below it counts as flat. Noise of σ = 5 grey levels gives
+  //! a mean magnitude of about 15 after the resize.
+  static constexpr double kFlatMagnitude = 40.0;
+  //! Weight of the coherence vector relative to the (unit-mass) cell histogram.
+  static constexpr double kCoherenceWeight = 1.0;
+  //! Weight of the mean-colour block: at most about a tenth of the descriptor's energy, since
+  //! the DINO slot is mostly about structure.
+  static constexpr double kColourWeight = 2.0;
+
+  TextureEncoder() : name_("builtin_texture_v1") {
+    // Bilinear cell weights along one axis; pixels beyond the outer cell centres fold into the
+    // outer cell, so every pixel carries weight 1 and every cell the same total (16 per axis).
+    for (int x = 0; x < kSide; ++x) {
+      const double c = (x + 0.5) / kCellSide - 0.5;
+      int c0 = int(std::floor(c));
+      double f = c - c0;
+      if (c0 < 0) {
+        c0 = 0;
+        f = 0;
+      } else if (c0 >= kGrid - 1) {
+        c0 = kGrid - 1;
+        f = 0;
+      }
+      axis_[x] = {c0, std::min(c0 + 1, kGrid - 1), float(1 - f), float(f)};
+    }
+  }
+
+  const std::string& model_name() const override { return name_; }
+  int dimension() const override { return kGrid * kGrid * kCellSize + kColourSize; }
+
+  Feature encode(const cv::Mat& bgr) const override {
+    check_bgr_image(bgr, name_);
+    const cv::Mat small = resize_to(bgr, cv::Size(kSide, kSide));
+    cv::Mat grey, gx, gy, mag, ang;
+    cv::cvtColor(small, grey, cv::COLOR_BGR2GRAY);
+    cv::Sobel(grey, gx, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+    cv::Sobel(grey, gy, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+    cv::cartToPolar(gx, gy, mag, ang, true);
+
+    struct Cell {
+      std::array<float, kOrientationBins> hist{};
+      float jxx = 0, jyy = 0, jxy = 0;
+    };
+    std::array<Cell, kGrid * kGrid> cells{};
+    constexpr float kBinsPerDegree = kOrientationBins / 180.0f;
+    for (int y = 0; y < kSide; ++y) {
+      const float* pgx = gx.ptr<float>(y);
+      const float* pgy = gy.ptr<float>(y);
+      const float* pm = mag.ptr<float>(y);
+      const float* pa = ang.ptr<float>(y);
+      const AxisWeights& ay = axis_[y];
+      for (int x = 0; x < kSide; ++x) {
+        const float m = pm[x];
+        if (m <= 0) continue;
+        float pos = pa[x] * kBinsPerDegree;  // 0..16 over 0..360 degrees
+        if (pos >= kOrientationBins) pos -= kOrientationBins;
+        if (pos >= kOrientationBins) pos -= kOrientationBins;  // 360 exactly
+        const int b0 = int(pos);
+        const float fb = pos - b0;
+        const int b1 = (b0 + 1) % kOrientationBins;
+        const float m0 = m * (1 - fb), m1 = m * fb;
+        const float xx = pgx[x] * pgx[x], yy = pgy[x] * pgy[x], xy = pgx[x] * pgy[x];
+        const AxisWeights& ax = axis_[x];
+        for (int j = 0; j < 2; ++j) {
+          for (int i = 0; i < 2; ++i) {
+            const float w = ay.w[j] * ax.w[i];
+            if (w == 0) continue;
+            Cell& c = cells[ay.cell[j] * kGrid + ax.cell[i]];
+            c.hist[b0] += w * m0;
+            c.hist[b1] += w * m1;
+            c.jxx += w * xx;
+            c.jyy += w * yy;
+            c.jxy += w * xy;
+          }
+        }
+      }
+    }
+
+    Feature f;
+    f.model = name_;
+    f.values.assign(std::size_t(dimension()), 0.0f);
+    const double cell_weight = double(kCellSide) * kCellSide;  // total pixel weight per cell
+    const double flat_mass = kFlatMagnitude * cell_weight;
+    const double tensor_floor = kFlatMagnitude * kFlatMagnitude * cell_weight;
+    for (int c = 0; c < kGrid * kGrid; ++c) {
+      float* out = f.values.data() + c * kCellSize;
+      double total = flat_mass;
+      for (float h : cells[c].hist) total += h;
+      for (int b = 0; b < kOrientationBins; ++b) out[b] = float(cells[c].hist[b] / total);
+      out[kOrientationBins] = float(flat_mass / total);
+      centre(out, kHistSize);
+      const double energy = cells[c].jxx + cells[c].jyy + tensor_floor;
+      out[kHistSize] = float(kCoherenceWeight * (cells[c].jxx - cells[c].jyy) / energy);
+      out[kHistSize + 1] = float(kCoherenceWeight * 2 * cells[c].jxy / energy);
+    }
+    const cv::Scalar mean = cv::mean(small);  // B, G, R in 0..255
+    const double b = mean[0] / 255, g = mean[1] / 255, r = mean[2] / 255;
+    float* colour = f.values.data() + kGrid * kGrid * kCellSize;
+    colour[0] = float(kColourWeight * ((r + g + b) / 3 - 0.5));
+    colour[1] = float(kColourWeight * (r - g) / 2);
+    colour[2] = float(kColourWeight * ((r + g) / 4 - b / 2));
+    l2_normalise(f.values);
+    return f;
+  }
+
+ private:
+  struct AxisWeights {
+    std::array<int, 2> cell;
+    std::array<float, 2> w;
+  };
+  std::string name_;
+  std::array<AxisWeights, kSide> axis_{};
+};
+
+// ------------------------------------------------------------------------------------------------
+// onnx: the preprocessing CLIP and DINOv2 were trained with: resize so that the input box covers
+// the image's shorter side (divided by crop_fraction), centre-crop the box, scale to 0..1,
+// subtract the mean and divide by the stddev per channel, NCHW float. Resizing uses area
+// averaging when shrinking (close to PIL's antialiased bicubic) and bicubic when enlarging. The
+// output (the named one, or the last) is flattened as is; CLIP/DINO towers are not L2-normalised
+// here since the cosine does not need it.
+
+class OnnxEncoder final : public ImageEncoder {
+ public:
+  explicit OnnxEncoder(const EncoderConfig& config) : config_(config) {
+    validate();
+    const std::filesystem::path path(config_.model_path);
+    name_ = "onnx:" + (config_.name.empty() ? path.stem().string() : config_.name);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) {
+      throw InputError("onnx encoder: model file '" + config_.model_path +
+                       "' does not exist or is not a regular file");
+    }
+    try {
+      net_ = cv::dnn::readNetFromONNX(config_.model_path);
+    } catch (const cv::Exception& e) {
+      throw InputError("onnx encoder: cannot load model '" + config_.model_path +
+                       "': " + e.what());
+    }
+    if (net_.empty()) {
+      throw InputError("onnx encoder: model '" + config_.model_path + "' has no layers");
+    }
+    // Dry run on a mid-grey image to learn the output size (and fail now, not on frame 1).
+    const cv::Mat grey(config_.input_height, config_.input_width, CV_8UC3, cv::Scalar::all(128));
+    try {
+      dimension_ = int(run(preprocess(grey)).size());
+    } catch (const InputError& e) {
+      throw InputError("onnx encoder: model '" + config_.model_path +
+                       "' fails on a test input: " + e.what());
+    }
+    if (dimension_ == 0) {
+      throw InputError("onnx encoder: model '" + config_.model_path + "' produces no output");
+    }
+  }
+
+  const std::string& model_name() const override { return name_; }
+  int dimension() const override { return dimension_; }
+
+  Feature encode(const cv::Mat& bgr) const override {
+    check_bgr_image(bgr, name_);
+    Feature f;
+    f.model = name_;
+    f.values = run(preprocess(bgr));
+    if (int(f.values.size()) != dimension_) {
+      throw InputError("onnx encoder '" + name_ + "': output has " +
+                       std::to_string(f.values.size()) + " values, expected " +
+                       std::to_string(dimension_));
+    }
+    return f;
+  }
+
+ private:
+  void validate() const {
+    auto bad = [](const std::string& key, const std::string& rule) {
+      throw InputError("onnx encoder: " + key + " " + rule);
+    };
+    if (config_.model_path.empty()) bad("model_path", "is required");
+    if (config_.input_width <= 0 || config_.input_height <= 0) {
+      bad("input_width/input_height", "must be positive");
+    }
+    if (config_.mean.size() != 3 && config_.mean.size() != 1) bad("mean", "needs 1 or 3 values");
+    if (config_.stddev.size() != 3 && config_.stddev.size() != 1) {
+      bad("stddev", "needs 1 or 3 values");
+    }
+    for (double s : config_.stddev) {
+      if (!(s > 0) || !std::isfinite(s)) bad("stddev", "values must be positive and finite");
+    }
+    for (double m : config_.mean) {
+      if (!std::isfinite(m)) bad("mean", "values must be finite");
+    }
+    if (!(config_.crop_fraction > 0 && config_.crop_fraction <= 1)) {
+      bad("crop_fraction", "must be in (0, 1]");
+    }
+  }
+
+  cv::Mat preprocess(const cv::Mat& bgr) const {
+    const int w = config_.input_width, h = config_.input_height;
+    const double scale =
+        std::max(double(w) / bgr.cols, double(h) / bgr.rows) / config_.crop_fraction;
+    const cv::Size resized(std::max(w, int(std::lround(bgr.cols * scale))),
+                           std::max(h, int(std::lround(bgr.rows * scale))));
+    cv::Mat img = bgr;
+    if (resized != bgr.size()) {
+      cv::resize(bgr, img, resized, 0, 0, scale < 1 ? cv::INTER_AREA : cv::INTER_CUBIC);
+    }
+    const cv::Mat crop = img(cv::Rect((img.cols - w) / 2, (img.rows - h) / 2, w, h));
+    cv::Mat blob = cv::dnn::blobFromImage(crop, 1.0 / 255, cv::Size(), cv::Scalar(),
+                                          config_.swap_rb, false, CV_32F);
+    // config.mean / stddev are listed R, G, B; the blob's channel 0 is R when swap_rb, B if not.
+    for (int c = 0; c < 3; ++c) {
+      const int rgb = config_.swap_rb ? c : 2 - c;
+      const double m = config_.mean.size() == 3 ? config_.mean[rgb] : config_.mean[0];
+      const double s = config_.stddev.size() == 3 ? config_.stddev[rgb] : config_.stddev[0];
+      cv::Mat plane(h, w, CV_32F, blob.ptr<float>(0, c));
+      plane.convertTo(plane, CV_32F, 1.0 / s, -m / s);
+    }
+    return blob;
+  }
+
+  std::vector<float> run(const cv::Mat& blob) const {
+    cv::Mat out;
+    try {
+      std::lock_guard<std::mutex> lock(mutex_);  // cv::dnn::Net::forward is not const/reentrant
+      net_.setInput(blob);
+      out = config_.output.empty() ? net_.forward() : net_.forward(config_.output);
+    } catch (const cv::Exception& e) {
+      throw InputError("onnx encoder '" + name_ + "': forward pass failed" +
+                       (config_.output.empty() ? "" : " (output '" + config_.output + "')") +
+                       ": " + e.what());
+    }
+    if (out.depth() != CV_32F) out.convertTo(out, CV_32F);
+    if (!out.isContinuous()) out = out.clone();
+    const float* p = out.ptr<float>();
+    return std::vector<float>(p, p + out.total() * out.channels());
+  }
+
+  EncoderConfig config_;
+  std::string name_;
+  int dimension_ = 0;
+  mutable std::mutex mutex_;
+  mutable cv::dnn::Net net_;
+};
+
+// ------------------------------------------------------------------------------------------------
+// The registry: config.type -> factory. Adding a backend is one line here.
+
+using EncoderFactory = std::unique_ptr<ImageEncoder> (*)(const EncoderConfig&);
+struct Backend {
+  const char* type;
+  EncoderFactory make;
+};
+
+const std::array<Backend, 3>& backends() {
+  static const std::array<Backend, 3> kBackends = {{
+      {"builtin_color",
+       [](const EncoderConfig&) -> std::unique_ptr<ImageEncoder> {
+         return std::make_unique<ColorLayoutEncoder>();
+       }},
+      {"builtin_texture",
+       [](const EncoderConfig&) -> std::unique_ptr<ImageEncoder> {
+         return std::make_unique<TextureEncoder>();
+       }},
+      {"onnx",
+       [](const EncoderConfig& c) -> std::unique_ptr<ImageEncoder> {
+         return std::make_unique<OnnxEncoder>(c);
+       }},
+  }};
+  return kBackends;
+}
+
+}  // namespace
+
+std::unique_ptr<ImageEncoder> make_encoder(const EncoderConfig& config) {
+  for (const Backend& b : backends()) {
+    if (config.type == b.type) return b.make(config);
+  }
+  std::string known;
+  for (const Backend& b : backends()) known += (known.empty() ? "" : ", ") + std::string(b.type);
+  throw InputError("encoder type '" + config.type + "' is unknown (known: " + known + ")");
+}
+
+std::vector<std::string> encoder_types() {
+  std::vector<std::string> types;
+  for (const Backend& b : backends()) types.emplace_back(b.type);
+  return types;
+}
+
+}  // namespace pom

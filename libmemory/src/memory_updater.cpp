@@ -1,0 +1,370 @@
+#include "pom/memory/memory_updater.hpp"
+
+#include <algorithm>
+#include <set>
+#include <string>
+
+#include "pom/memory/errors.hpp"
+#include "pom/memory/object_store.hpp"
+
+namespace pom {
+
+void UpdaterConfig::validate() const {
+  if (!(lifting.trim_fraction >= 0 && lifting.trim_fraction < 0.5)) {
+    throw InputError("lifting.trim_fraction must be in [0, 0.5)");
+  }
+  if (!(lifting.border_fraction >= 0 && lifting.border_fraction < 0.5)) {
+    throw InputError("lifting.border_fraction must be in [0, 0.5)");
+  }
+  if (lifting.min_points < 1) throw InputError("lifting.min_points must be >= 1");
+  if (lifting.pixel_stride < 1) throw InputError("lifting.pixel_stride must be >= 1");
+  if (!(lifting.min_depth >= 0 && lifting.max_depth > lifting.min_depth)) {
+    throw InputError("lifting.min_depth/max_depth must satisfy 0 <= min_depth < max_depth");
+  }
+  if (segmentation.pixel_stride < 1) throw InputError("segmentation.pixel_stride must be >= 1");
+  split.validate();
+  merge.validate();
+  relations.validate();
+  if (!(index.cell_size > 0)) throw InputError("index.cell_size must be > 0");
+}
+
+MemoryUpdater::MemoryUpdater(UpdaterConfig config) : config_(std::move(config)) {
+  config_.validate();
+  if (config_.compute_features) {
+    obj_encoder_ = make_encoder(config_.obj_encoder);
+    dino_encoder_ = make_encoder(config_.dino_encoder);
+    ctx_encoder_ = make_encoder(config_.ctx_encoder);
+  }
+}
+
+MemoryUpdater::~MemoryUpdater() = default;
+
+std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport& report) {
+  std::vector<Observation> out;
+  Feature ctx;
+  const bool features = config_.compute_features && !f.rgb.empty();
+  if (features) ctx = ctx_encoder_->encode(f.rgb);
+  const cv::Rect image(0, 0, f.intrinsics.width, f.intrinsics.height);
+  for (int i = 0; i < int(f.detections.size()); ++i) {
+    const Detection& d = f.detections[i];
+    cv::Mat mask = d.mask;
+    if (mask.empty() && config_.segment_boxes &&
+        !touches_border(d.box, image.width, image.height, config_.lifting.border_fraction)) {
+      mask = segment_box_from_depth(f.depth, d.box, f.intrinsics, config_.segmentation);
+      if (mask.empty()) {
+        ++report.rejected["no object segmented in the box"];
+        continue;
+      }
+    }
+    const LiftResult lr = lift_detection(f.depth, mask, d.box, f.intrinsics, f.pose,
+                                         config_.lifting, scratch_);
+    if (!lr.ok()) {
+      ++report.rejected[to_string(lr.status)];
+      continue;
+    }
+    Observation o;
+    o.detection = i;
+    o.category = d.category;
+    o.score = d.score;
+    o.box2d = d.box & image;
+    o.box = lr.box;
+    o.points = lr.kept_points;
+    if (features) {  // only for kept detections (the code encodes dropped ones too)
+      const cv::Mat crop = f.rgb(o.box2d);
+      o.obj_feat = obj_encoder_->encode(crop);
+      o.dino_feat = dino_encoder_->encode(crop);
+      o.ctx_feat = ctx;
+    }
+    out.push_back(std::move(o));
+  }
+  report.lifted = int(out.size());
+  return out;
+}
+
+MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memory& memory,
+                                                FrameReport* report_out) {
+  validate_frame(f);
+  FrameReport local;
+  FrameReport& report = report_out ? *report_out : local;
+  report = FrameReport{};
+  report.frame_id = f.frame_id;
+  report.detections = int(f.detections.size());
+
+  std::vector<Observation> obs = observe(f, report);
+  const bool have_features = config_.compute_features && !f.rgb.empty();
+
+  // Working copies of every entry this frame changes; created objects get provisional ids
+  // after the memory's counter (they are older-than nothing, so dedup keeps existing ones).
+  std::map<ObjectId, ObjectEntry> work;
+  const ObjectId first_new = memory.next_id();
+  auto get = [&](ObjectId id) -> const ObjectEntry* {
+    const auto w = work.find(id);
+    return w != work.end() ? &w->second : memory.find(id);
+  };
+  auto edit = [&](ObjectId id) -> ObjectEntry& {
+    const auto w = work.find(id);
+    if (w != work.end()) return w->second;
+    return work[id] = *memory.find(id);
+  };
+  // Boxes near `box`: the index holds the boxes before this frame, `work` the new ones.
+  auto neighbours = [&](const Aabb& box) {
+    std::vector<ObjectId> ids = memory.index().query_box(box);
+    for (const auto& [id, e] : work) {
+      if (e.box.intersects(box)) ids.push_back(id);
+    }
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    return ids;
+  };
+  auto visual_of_crop = [&](const ObjectEntry& e, const cv::Rect& crop) {
+    const cv::Mat img = f.rgb(crop);
+    return visual_similarity(obj_encoder_->encode(img), dino_encoder_->encode(img), e.obj_feat,
+                             e.dino_feat, config_.dynamic_reid.visual);
+  };
+
+  // Step 4 (C.3): split the memory in view into static and dynamic objects.
+  const SplitConfig& sc = config_.split;
+  if (config_.dynamic_mode && sc.method != "off") {
+    const bool visual_ok = have_features;
+    for (ObjectId id : memory.index().query_frustum(f.intrinsics, f.pose, sc.min_depth,
+                                                    sc.max_depth)) {
+      const ObjectEntry& e = *memory.find(id);
+      if (e.dynamic) {
+        // Re-validation of D: the old place is in view and shows the object again.
+        if (!sc.revalidate) continue;
+        const auto centre = project(f.intrinsics, f.pose, e.box.center(), sc.min_depth);
+        if (!centre || !in_image(f.intrinsics, centre->u, centre->v)) continue;
+        const DepthEvidence ev = depth_evidence(e.box, f.depth, f.intrinsics, f.pose, sc);
+        if (ev.valid == 0 || 2 * ev.on_surface <= ev.valid) continue;
+        if (visual_ok && !e.obj_feat.empty()) {
+          const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc);
+          if (!crop || visual_of_crop(e, *crop) < sc.visual_threshold) continue;
+        }
+        edit(id).dynamic = false;
+        ++report.revalidated;
+        continue;
+      }
+      bool dynamic = false;
+      if (sc.method == "depth" || sc.method == "depth_and_visual") {
+        dynamic = depth_test(e.box, f.depth, f.intrinsics, f.pose, sc) == SplitVerdict::kDynamic;
+      }
+      if ((sc.method == "visual" || (sc.method == "depth_and_visual" && dynamic)) && visual_ok &&
+          !e.obj_feat.empty()) {
+        // The paper's test: the crop where the object should be no longer looks like it.
+        // With depth_and_visual, a testable crop that still looks like the object vetoes depth.
+        if (const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc)) {
+          dynamic = visual_of_crop(e, *crop) < sc.visual_threshold;
+        }
+      }
+      if (dynamic) {
+        edit(id).dynamic = true;
+        ++report.newly_dynamic;
+      }
+    }
+  }
+
+  std::vector<int> pending(obs.size());
+  for (int i = 0; i < int(obs.size()); ++i) pending[i] = i;
+  std::vector<ObjectId> updated;                 // U of the code
+  std::map<int, ObjectId> observed_as;           // observation -> memory id
+  auto take = [&](const std::vector<ReidMatch>& matches) {
+    std::set<int> done;
+    for (const ReidMatch& m : matches) done.insert(m.observation);
+    pending.erase(std::remove_if(pending.begin(), pending.end(),
+                                 [&](int o) { return done.count(o) != 0; }),
+                  pending.end());
+  };
+
+  // Step 5 (Alg. 2): static re-ID against the static objects near each observation.
+  {
+    std::vector<ObjectId> ids;
+    for (int o : pending) {
+      for (ObjectId id : neighbours(obs[o].box)) ids.push_back(id);
+    }
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    std::vector<const ObjectEntry*> candidates;
+    for (ObjectId id : ids) {
+      const ObjectEntry* e = get(id);
+      if (e && !e->dynamic) candidates.push_back(e);
+    }
+    const auto matches = static_reid(obs, pending, candidates, config_.static_reid);
+    for (const ReidMatch& m : matches) {
+      merge_observation(edit(m.object), obs[m.observation], MergeKind::kStatic, config_.merge,
+                        f.frame_id, f.stamp);
+      updated.push_back(m.object);
+      observed_as[m.observation] = m.object;
+    }
+    report.static_matches = int(matches.size());
+    take(matches);
+  }
+
+  // Step 6 (Alg. 3): dynamic re-ID of the rest against the whole dynamic list D.
+  if (config_.dynamic_mode && !pending.empty()) {
+    std::set<ObjectId> dyn(memory.dynamic_ids().begin(), memory.dynamic_ids().end());
+    for (const auto& [id, e] : work) {
+      if (e.dynamic) {
+        dyn.insert(id);
+      } else {
+        dyn.erase(id);
+      }
+    }
+    std::vector<const ObjectEntry*> candidates;
+    for (ObjectId id : dyn) candidates.push_back(get(id));
+    const auto matches = dynamic_reid(obs, pending, candidates, config_.dynamic_reid);
+    for (const ReidMatch& m : matches) {
+      merge_observation(edit(m.object), obs[m.observation], MergeKind::kDynamic, config_.merge,
+                        f.frame_id, f.stamp);
+      updated.push_back(m.object);  // unlike the code, moved objects are deduplicated too
+      observed_as[m.observation] = m.object;
+    }
+    report.dynamic_matches = int(matches.size());
+    take(matches);
+  }
+
+  // Step 7: every remaining observation is a new object.
+  ObjectId next = first_new;
+  for (int o : pending) {
+    ObjectEntry e = entry_from_observation(obs[o], f.frame_id, f.stamp);
+    e.id = next;
+    work[next] = std::move(e);
+    updated.push_back(next);
+    observed_as[o] = next;
+    ++next;
+  }
+  report.created = int(pending.size());
+
+  // Step 8: duplicate removal over U; the oldest (smallest id) survives and absorbs the rest.
+  std::map<ObjectId, ObjectId> merged_into;
+  for (const auto& group :
+       find_duplicate_groups(updated, get, neighbours, config_.dedup)) {
+    const ObjectId survivor = group.front();
+    for (std::size_t k = 1; k < group.size(); ++k) {
+      merge_duplicate(edit(survivor), *get(group[k]), config_.merge);
+      merged_into[group[k]] = survivor;
+      ++report.duplicates_merged;
+    }
+  }
+  report.created -= int(std::count_if(merged_into.begin(), merged_into.end(),
+                                      [&](const auto& kv) { return kv.first >= first_new; }));
+
+  // Step 9: the batch.
+  MemoryUpdate u;
+  u.update_id = "reid/" + std::to_string(f.frame_id) + "/" + std::to_string(f.stamp);
+  u.role = Role::kReid;
+  u.base_version = memory.version();
+  auto placeholder = [&](ObjectId id) { return id >= first_new ? -(id - first_new + 1) : id; };
+  for (const auto& [id, e] : work) {
+    if (merged_into.count(id)) {
+      if (id < first_new) {
+        MemoryOp op;
+        op.kind = OpKind::kMergeInto;
+        op.object_id = id;
+        op.base_revision = memory.find(id)->revision;
+        op.into_id = merged_into[id];
+        u.ops.push_back(std::move(op));
+      }
+      continue;
+    }
+    MemoryOp op;
+    op.object_id = placeholder(id);
+    if (id >= first_new) {
+      op.kind = OpKind::kCreate;
+      op.entry = e;
+      op.entry.id = -1;
+    } else {
+      const ObjectEntry& before = *memory.find(id);
+      op.base_revision = before.revision;
+      ObjectEntry probe = before;
+      probe.dynamic = e.dynamic;
+      if (probe.observation_count == e.observation_count && probe.box == e.box &&
+          probe.category_votes == e.category_votes) {
+        if (before.dynamic == e.dynamic) continue;
+        op.kind = OpKind::kSetDynamic;
+        op.dynamic = e.dynamic;
+      } else {
+        op.kind = OpKind::kUpdate;
+        op.entry = e;
+      }
+    }
+    u.ops.push_back(std::move(op));
+  }
+  FrameRecord rec;
+  rec.frame_id = f.frame_id;
+  rec.stamp = f.stamp;
+  rec.pose = f.pose;
+  if (!obs.empty()) rec.ctx_feat = obs.front().ctx_feat;
+  else if (have_features) rec.ctx_feat = ctx_encoder_->encode(f.rgb);
+  for (const auto& [o, id] : observed_as) {
+    ObjectId seen = id;
+    while (merged_into.count(seen)) seen = merged_into[seen];
+    rec.visible_ids.push_back(placeholder(seen));
+  }
+  std::sort(rec.visible_ids.begin(), rec.visible_ids.end());
+  rec.visible_ids.erase(std::unique(rec.visible_ids.begin(), rec.visible_ids.end()),
+                        rec.visible_ids.end());
+  u.frame = std::move(rec);
+  return u;
+}
+
+MemoryUpdate MemoryUpdater::compute_relation_update(const Memory& memory,
+                                                    const std::vector<ObjectId>& changed,
+                                                    const std::string& update_id) const {
+  MemoryUpdate u;
+  u.update_id = update_id;
+  u.role = Role::kRelations;
+  u.base_version = memory.version();
+  auto get = [&](ObjectId id) { return memory.find(id); };
+  auto neighbours = [&](const Aabb& box) { return memory.index().query_box(box); };
+  std::map<ObjectId, std::vector<RelatedObject>> fresh;
+  std::set<ObjectId> affected;
+  for (ObjectId id : changed) {
+    const ObjectEntry* e = memory.find(id);
+    if (!e) continue;
+    affected.insert(id);
+    for (const RelatedObject& r : e->related) affected.insert(r.other_id);  // old partners
+    auto rel = relations_of(id, get, neighbours, config_.relations);
+    for (const RelatedObject& r : rel) affected.insert(r.other_id);  // new partners
+    fresh[id] = std::move(rel);
+  }
+  for (ObjectId id : affected) {
+    const ObjectEntry* e = memory.find(id);
+    if (!e) continue;
+    auto it = fresh.find(id);
+    std::vector<RelatedObject> rel =
+        it != fresh.end() ? it->second : relations_of(id, get, neighbours, config_.relations);
+    if (rel == e->related) continue;
+    MemoryOp op;
+    op.kind = OpKind::kSetRelations;
+    op.object_id = id;
+    op.base_revision = e->revision;
+    op.relations = std::move(rel);
+    u.ops.push_back(std::move(op));
+  }
+  return u;
+}
+
+FrameReport MemoryUpdater::process(const FrameInput& frame, Memory& memory, ObjectStore* store) {
+  FrameReport report;
+  const MemoryUpdate reid = compute_reid_update(frame, memory, &report);
+  const PreparedUpdate prepared = memory.prepare(reid);
+  if (store) store->commit(prepared);
+  const ApplyResult applied = memory.commit(prepared);
+  if (config_.relations_enabled) {
+    std::vector<ObjectId> changed = applied.changed;
+    const MemoryUpdate rel = compute_relation_update(
+        memory, changed, "relations/" + std::to_string(frame.frame_id) + "/" +
+                             std::to_string(frame.stamp));
+    if (!rel.ops.empty()) {
+      const PreparedUpdate rp = memory.prepare(rel);
+      if (store) store->commit(rp);
+      memory.commit(rp);
+      report.relation_changes = int(rel.ops.size());
+    }
+  }
+  report.version = memory.version();
+  if (prepared.frame) report.visible = prepared.frame->visible_ids;
+  return report;
+}
+
+}  // namespace pom

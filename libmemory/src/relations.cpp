@@ -1,0 +1,76 @@
+#include "pom/memory/relations.hpp"
+
+#include <algorithm>
+
+#include "pom/memory/errors.hpp"
+
+namespace pom {
+
+UpAxis UpAxis::parse(const std::string& s) {
+  UpAxis up;
+  std::string a = s;
+  up.sign = 1.0;
+  if (!a.empty() && (a[0] == '-' || a[0] == '+')) {
+    up.sign = a[0] == '-' ? -1.0 : 1.0;
+    a = a.substr(1);
+  }
+  if (a == "x") {
+    up.axis = 0;
+  } else if (a == "y") {
+    up.axis = 1;
+  } else if (a == "z") {
+    up.axis = 2;
+  } else {
+    throw InputError("relations.up_axis must be x, y or z with an optional sign, got '" + s + "'");
+  }
+  return up;
+}
+
+void RelationConfig::validate() const {
+  UpAxis::parse(up_axis);
+  if (!(contact_tolerance >= 0)) throw InputError("relations.contact_tolerance must be >= 0");
+}
+
+bool is_in(const Aabb& a, const Aabb& b) {
+  const Eigen::Vector3d c = a.center();
+  return (c.array() > b.min.array()).all() && (c.array() < b.max.array()).all() &&
+         a.volume() < b.volume();
+}
+
+bool is_on(const Aabb& a, const Aabb& b, const UpAxis& up, double tol) {
+  if (is_in(a, b)) return false;
+  const Eigen::Vector3d c = a.center();
+  for (int i = 0; i < 3; ++i) {
+    if (i == up.axis) continue;
+    if (!(c[i] > b.min[i] && c[i] < b.max[i])) return false;  // footprint centre inside
+  }
+  return std::abs(up.bottom(a) - up.top(b)) <= tol && up.top(a) > up.top(b);
+}
+
+std::vector<RelatedObject> relations_of(
+    ObjectId id, const std::function<const ObjectEntry*(ObjectId)>& get,
+    const std::function<std::vector<ObjectId>(const Aabb&)>& neighbours,
+    const RelationConfig& config) {
+  std::vector<RelatedObject> out;
+  const ObjectEntry* a = get(id);
+  if (!a || a->dynamic) return out;
+  const UpAxis up = UpAxis::parse(config.up_axis);
+  for (ObjectId j : neighbours(a->box.grown(config.contact_tolerance))) {
+    if (j == id) continue;
+    const ObjectEntry* b = get(j);
+    if (!b || b->dynamic) continue;
+    if (is_in(a->box, b->box)) {
+      out.push_back({Relation::kIn, j});
+    } else if (is_in(b->box, a->box)) {
+      out.push_back({Relation::kContain, j});
+    } else if (is_on(a->box, b->box, up, config.contact_tolerance)) {
+      out.push_back({Relation::kOn, j});
+    } else if (is_on(b->box, a->box, up, config.contact_tolerance)) {
+      out.push_back({Relation::kUphold, j});
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace pom
