@@ -23,6 +23,7 @@ segmentation:               # B: built-in stand-in for SAM-2 when a detection ha
   min_cluster_points: 30
 
 dynamic_mode: true          # Algorithm 4: split + dynamic re-ID (false = static memory)
+up_axis: z                  # world up: z (default), y (habitat), with an optional sign: -y
 
 split:                      # C.3, ALGORITHMS.md §6
   method: depth             # depth (code's test, fixed) | visual (paper) | depth_and_visual | off
@@ -63,7 +64,6 @@ dedup:                      # duplicate removal (union-find as coded)
 
 relations:                  # A / ALGORITHMS.md §8
   enabled: true
-  up_axis: z                # z (default), y (habitat), with an optional sign: -y
   contact_tolerance: 0.05   # |bottom of A - top of B| <= 5 cm
 
 features:                   # A: OBJ / DINO / CTX features; builtin_* need no download

@@ -7,7 +7,7 @@ file(GLOB POM_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_te
 foreach(src ${POM_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE pom_memory GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE pom_memory pom_sim_core GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
@@ -17,7 +17,7 @@ file(GLOB POM_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/in
 foreach(src ${POM_INTEGRATION_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE pom_memory GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE pom_memory pom_sim_core GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     POM_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -103,7 +103,6 @@ BoxSegmentationResult segment_box(const cv::Mat& depth, const cv::Rect& box, con
   seg.setDistanceThreshold(config.plane_distance);
   seg.setMaxIterations(config.plane_max_iterations);
   seg.setInputCloud(cloud);
-  const double min_inliers = config.min_plane_fraction * n;
   for (int attempt = 0; attempt < config.max_plane_attempts &&
                         res.support_planes_removed < config.max_planes;
        ++attempt) {
@@ -111,6 +110,10 @@ BoxSegmentationResult segment_box(const cv::Mat& depth, const cv::Rect& box, con
     for (int i = 0; i < n; ++i) {
       if (state[std::size_t(i)] == kActive) active->push_back(i);
     }
+    // The share is of the points still in play: once the object's faces are set aside, the
+    // floor strip around its base is most of what is left (real keyframes: 10-13 % of all).
+    const double min_inliers =
+        std::max(double(config.min_cluster_points), config.min_plane_fraction * active->size());
     if (double(active->size()) < min_inliers || active->size() < 3) break;
     seg.setIndices(active);
     pcl::PointIndices inliers;

@@ -109,6 +109,8 @@ UpdaterConfig updater_config_from_yaml(const std::string& text, const std::strin
     s.finish();
   }
   top.get("dynamic_mode", c.dynamic_mode);
+  top.get("up_axis", c.relations.up_axis);
+  c.split.up_axis = c.relations.up_axis;
   {
     Section s = top.child("split");
     s.get("method", c.split.method);
@@ -161,7 +163,6 @@ UpdaterConfig updater_config_from_yaml(const std::string& text, const std::strin
   {
     Section s = top.child("relations");
     s.get("enabled", c.relations_enabled);
-    s.get("up_axis", c.relations.up_axis);
     s.get("contact_tolerance", c.relations.contact_tolerance);
     s.finish();
   }

@@ -1,5 +1,6 @@
 #include "pom/memory/dynamic_split.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -19,6 +20,7 @@ void SplitConfig::validate() const {
   if (!(see_through_fraction > 0 && see_through_fraction <= 1)) {
     throw InputError("split.see_through_fraction must be in (0, 1]");
   }
+  UpAxis::parse(up_axis);
   if (!(min_depth > 0 && max_depth > min_depth)) {
     throw InputError("split.min_depth/max_depth must satisfy 0 < min_depth < max_depth");
   }
@@ -61,6 +63,9 @@ DepthEvidence depth_evidence(const Aabb& box, const cv::Mat& depth, const Intrin
     }
   }
   const double tol = config.depth_tolerance;
+  const UpAxis up = UpAxis::parse(config.up_axis);
+  const double band = std::min(tol, 0.2 * (up.top(box) - up.bottom(box)));
+  const double support_top = up.bottom(box) + band;
   for (int i = 0; i < n; ++i) {
     const auto px = project(K, pose, pts[i], config.min_depth);
     if (!px || !in_image(K, px->u, px->v)) continue;
@@ -69,7 +74,7 @@ DepthEvidence depth_evidence(const Aabb& box, const cv::Mat& depth, const Intrin
     if (!std::isfinite(z_obs)) continue;
     ++ev.valid;
     const Eigen::Vector3d q = pose.to_world(back_project(K, px->u, px->v, z_obs));
-    if (box.contains(q, tol)) {
+    if (box.contains(q, tol) && up.height(q) > support_top) {
       ++ev.on_surface;
     } else if (z_obs > px->depth + tol) {
       ++ev.see_through;

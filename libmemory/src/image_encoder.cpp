@@ -36,12 +36,20 @@ void check_bgr_image(const cv::Mat& bgr, const std::string& model) {
   }
 }
 
-//! Area-averaging when shrinking (it removes the per-pixel noise), bilinear when enlarging.
+//! Resize for the builtin descriptors. OpenCV 4.6's INTER_AREA is exact but slow for
+//! non-integer ratios (about 50 µs for 80x80 -> 64x64 and 0.9 ms for 640x480 -> 64x64 here),
+//! bilinear costs about 5 µs and only aliases badly beyond a ratio of 2. So: bilinear for small
+//! ratios; for large ones bilinear to twice the size, then OpenCV's fast exact 2x area step.
 cv::Mat resize_to(const cv::Mat& img, cv::Size size) {
   if (img.size() == size) return img;
   cv::Mat out;
-  const bool shrink = size.width <= img.cols && size.height <= img.rows;
-  cv::resize(img, out, size, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+  if (img.cols >= 2 * size.width && img.rows >= 2 * size.height) {
+    cv::Mat twice;
+    cv::resize(img, twice, size * 2, 0, 0, cv::INTER_LINEAR);
+    cv::resize(twice, out, size, 0, 0, cv::INTER_AREA);
+  } else {
+    cv::resize(img, out, size, 0, 0, cv::INTER_LINEAR);
+  }
   return out;
 }
 
@@ -105,15 +113,16 @@ void l2_normalise(std::vector<float>& v) {
 
 class ColorLayoutEncoder final : public ImageEncoder {
  public:
-  static constexpr int kHueBins = 8, kSatBins = 3, kValBins = 3, kGreyBins = 4;
+  static constexpr int kHueBins = 12, kSatBins = 3, kValBins = 3, kGreyBins = 4;
   static constexpr int kChromaticBins = kHueBins * kSatBins * kValBins;
   static constexpr int kBlockSize = kChromaticBins + kGreyBins;  // 76
   static constexpr int kBlocks = 5;                              // whole image + 2×2 grid
   //! Work on a copy whose longer side is at most this: a colour histogram needs few pixels,
   //! and area-averaging down to it also removes most sensor noise.
   static constexpr int kMaxSide = 32;
-  //! Gaussian soft-binning width, in bins.
-  static constexpr double kSoftBinSigma = 0.6;
+  //! Gaussian soft-binning widths, in bins. Hue is narrower: it does not move with brightness,
+  //! and red vs yellow (57 degrees apart) must stay apart.
+  static constexpr double kHueSigma = 0.5, kSoftBinSigma = 0.6;
   //! Chroma (max − min of B, G, R, 0..1) below kGreyChroma has no reliable hue and goes to the
   //! grey bins; above kColourChroma it is fully chromatic; linear blend in between. Noise of
   //! σ = 5 grey levels gives a chroma of about 0.03 on a grey surface.
@@ -123,7 +132,7 @@ class ColorLayoutEncoder final : public ImageEncoder {
   ColorLayoutEncoder() : name_("builtin_color_v1") {
     for (int i = 0; i < 256; ++i) {
       // HSV_FULL: hue 0..255 covers 0..360 degrees; bin 0 is centred on red.
-      hue_[i] = soft_bin(i * kHueBins / 256.0, kHueBins, true, kSoftBinSigma);
+      hue_[i] = soft_bin(i * kHueBins / 256.0, kHueBins, true, kHueSigma);
       sat_[i] = soft_bin(i / 255.0 * kSatBins - 0.5, kSatBins, false, kSoftBinSigma);
       val_[i] = soft_bin(i / 255.0 * kValBins - 0.5, kValBins, false, kSoftBinSigma);
       grey_[i] = soft_bin(i / 255.0 * kGreyBins - 0.5, kGreyBins, false, kSoftBinSigma);
@@ -211,7 +220,7 @@ class ColorLayoutEncoder final : public ImageEncoder {
 };
 
 // ------------------------------------------------------------------------------------------------
-// builtin_texture: on a 64×64 grey copy, Sobel gradients; per cell of a 4×4 grid (bilinear
+// builtin_texture: on a 64×64 grey copy, slightly blurred, central-difference gradients; per cell of a 4×4 grid (bilinear
 // spatial weights) an unsigned orientation histogram (8 bins of 22.5°, linear interpolation,
 // weighted by gradient magnitude) plus a "flat" bin holding a fixed noise-floor mass, the nine
 // mass-normalised (contrast invariant) and centred; then the cell's orientation coherence as a
@@ -229,11 +238,17 @@ class TextureEncoder final : public ImageEncoder {
   static constexpr int kHistSize = kOrientationBins + 1;  //!< + the flat bin
   static constexpr int kCellSize = kHistSize + 2;         //!< + the coherence vector
   static constexpr int kColourSize = 3;
-  //! Noise floor of the gradient magnitude, in Sobel-3 units (8 × grey levels per pixel): a
-  //! cell whose mean magnitude is well below it counts as flat. Noise of σ = 5 grey levels gives
-  //! a mean magnitude of about 15 after the resize.
-  static constexpr double kFlatMagnitude = 40.0;
-  //! Weight of the coherence vector relative to the (unit-mass) cell histogram.
+  //! Blur (σ, pixels of the 64×64 copy) before the gradients. Without it a fine pattern near
+  //! the resolution limit (a 4-px checkerboard) changes its horizontal/vertical balance with the
+  //! sub-pixel phase, so a 3-px shift of the crop dropped the cosine to 0.7.
+  static constexpr double kBlurSigma = 0.8;
+  //! Noise floor of the gradient magnitude (central differences, grey levels over 2 px): each
+  //! cell's flat bin holds this much mass per pixel, so a cell whose mean magnitude is well
+  //! below it reads as flat. Noise of σ = 5 grey levels gives a mean magnitude of about 2–3
+  //! after the resize and blur; a 100-level checkerboard about 30.
+  static constexpr double kFlatMagnitude = 6.0;
+  //! Weight of the coherence vector relative to the (unit-mass) cell histogram. 1.0 puts
+  //! stripes vs checkerboard at 0.28 (0.40 with 0.5) and keeps perturbed copies at ≥ 0.96.
   static constexpr double kCoherenceWeight = 1.0;
   //! Weight of the mean-colour block: at most about a tenth of the descriptor's energy, since
   //! the DINO slot is mostly about structure.
@@ -265,8 +280,9 @@ class TextureEncoder final : public ImageEncoder {
     const cv::Mat small = resize_to(bgr, cv::Size(kSide, kSide));
     cv::Mat grey, gx, gy, mag, ang;
     cv::cvtColor(small, grey, cv::COLOR_BGR2GRAY);
-    cv::Sobel(grey, gx, CV_32F, 1, 0, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
-    cv::Sobel(grey, gy, CV_32F, 0, 1, 3, 1.0, 0.0, cv::BORDER_REPLICATE);
+    cv::GaussianBlur(grey, grey, cv::Size(5, 5), kBlurSigma, kBlurSigma, cv::BORDER_REPLICATE);
+    cv::Sobel(grey, gx, CV_32F, 1, 0, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
+    cv::Sobel(grey, gy, CV_32F, 0, 1, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
     cv::cartToPolar(gx, gy, mag, ang, true);
 
     struct Cell {

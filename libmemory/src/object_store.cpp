@@ -6,6 +6,8 @@
 #include <cctype>
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -130,10 +132,20 @@ std::string column_string(sqlite3_stmt* s, int i) {
   return t ? std::string(t, static_cast<std::size_t>(sqlite3_column_bytes(s, i))) : std::string();
 }
 
+// The shortest of %.15g / %.17g that reads back as the same double (SQLite's own text has 15
+// digits and loses the last bits).
+std::string real_text(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.15g", v);
+  if (std::strtod(buf, nullptr) != v) std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 // ---- query(): guards for the query_db tool ------------------------------------------------
 
 struct QueryGuard {
-  std::string denied;  // first action the authorizer refused, for the message
+  std::string denied;         // first action the authorizer refused, for the message
+  bool schema_write = false;  // the statement would write sqlite_master
   std::chrono::steady_clock::time_point deadline;
   bool timed_out = false;
 };
@@ -199,12 +211,28 @@ int query_authorizer(void* user, int action, const char* a1, const char* a2, con
     default:
       allow = false;
   }
-  if (!allow && guard->denied.empty()) {
+  if (allow) return SQLITE_OK;
+  // DDL first asks to write sqlite_master and only then names itself (DROP TABLE x): let the
+  // parse go on to the statement's own action so the message can name it. Nothing runs during
+  // preparation, and query() refuses any statement that met a refusal, so this is still a no.
+  const bool schema_write =
+      (action == SQLITE_INSERT || action == SQLITE_UPDATE || action == SQLITE_DELETE) && a1 &&
+      (strcasecmp(a1, "sqlite_master") == 0 || strcasecmp(a1, "sqlite_temp_master") == 0 ||
+       strcasecmp(a1, "sqlite_schema") == 0 || strcasecmp(a1, "sqlite_temp_schema") == 0);
+  if (schema_write) {
+    guard->schema_write = true;
+    return SQLITE_OK;
+  }
+  if (guard->denied.empty()) {
     guard->denied = action_name(action);
     if (action == SQLITE_PRAGMA && a1) guard->denied += std::string(" ") + a1;
     if (action == SQLITE_FUNCTION && a2) guard->denied += std::string(" ") + a2 + "()";
+    if (a1 && action != SQLITE_PRAGMA && action != SQLITE_FUNCTION &&
+        action != SQLITE_TRANSACTION && action != SQLITE_SAVEPOINT) {
+      guard->denied += std::string(" ") + a1;
+    }
   }
-  return allow ? SQLITE_OK : SQLITE_DENY;
+  return SQLITE_DENY;
 }
 
 int query_progress(void* user) {
@@ -821,13 +849,15 @@ std::vector<std::vector<std::string>> ObjectStore::query(const std::string& sql)
     const int rc =
         sqlite3_prepare_v2(db_, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
     stmt.reset(raw);
-    if (rc != SQLITE_OK) {
-      if (!guard.denied.empty()) {
-        throw InputError("query refused: " + guard.denied +
-                         " is not allowed, the database is read-only for queries");
-      }
-      throw InputError(std::string("query refused: ") + sqlite3_errmsg(db_));
+    if (!guard.denied.empty()) {
+      throw InputError("query refused: " + guard.denied +
+                       " is not allowed, the database is read-only for queries");
     }
+    if (guard.schema_write) {
+      throw InputError("query refused: changing the schema is not allowed, the database is "
+                       "read-only for queries");
+    }
+    if (rc != SQLITE_OK) throw InputError(std::string("query refused: ") + sqlite3_errmsg(db_));
     if (!stmt) throw InputError("query refused: the SQL holds no statement");
     if (tail != nullptr && !only_trivia(tail, sql.c_str() + sql.size())) {
       throw InputError("query refused: only one statement is allowed, but more SQL follows '" +
@@ -867,6 +897,9 @@ std::vector<std::vector<std::string>> ObjectStore::query(const std::string& sql)
         switch (sqlite3_column_type(stmt.get(), i)) {
           case SQLITE_NULL:
             row.emplace_back("NULL");
+            break;
+          case SQLITE_FLOAT:
+            row.push_back(real_text(sqlite3_column_double(stmt.get(), i)));
             break;
           case SQLITE_BLOB:
             row.push_back("<blob of " + std::to_string(sqlite3_column_bytes(stmt.get(), i)) +

@@ -1,3 +1,3 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_update bench_update.cpp)
-target_link_libraries(bench_update PRIVATE pom_memory benchmark::benchmark)
+target_link_libraries(bench_update PRIVATE pom_memory pom_sim_core benchmark::benchmark)

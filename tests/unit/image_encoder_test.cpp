@@ -178,7 +178,7 @@ TEST(ImageEncoderBuiltin, StampsModelNameAndDimensionOnEveryFeature) {
       EXPECT_EQ(enc->encode(img), f) << model << ": deterministic";
     }
   }
-  EXPECT_EQ(builtin("builtin_color")->dimension(), 380);
+  EXPECT_EQ(builtin("builtin_color")->dimension(), 560);
   EXPECT_EQ(builtin("builtin_texture")->dimension(), 179);
 }
 

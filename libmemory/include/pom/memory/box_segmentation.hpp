@@ -7,8 +7,9 @@
 //  1. Sample the box's pixels with `pixel_stride`, keep valid depth, back-project into the
 //     camera frame.
 //  2. Planes. Up to `max_plane_attempts` times: fit a plane (pcl::SACSegmentation, RANSAC,
-//     fixed seed, so the result is deterministic) to the points not yet removed or set aside.
-//     Stop when it holds fewer than `min_plane_fraction` of all sampled points. Otherwise it is
+//     fixed seed, so the result is deterministic) to the points not yet removed or set aside
+//     (the points "in play"). Stop when it holds fewer than `min_plane_fraction` of the points
+//     in play (or fewer than min_cluster_points). Otherwise it is
 //     a *support* plane (floor, wall, table top) when at least `support_side_fraction` of the
 //     other points that are clearly off it (> plane_distance) lie on the camera's side: things
 //     stand in front of a support, while the rest of a convex object lies behind one of its own
@@ -35,8 +36,11 @@ struct BoxSegmentationConfig {
   double min_depth = 0.05, max_depth = 20.0;  //!< metres; other readings are holes
   double plane_distance = 0.02;     //!< RANSAC inlier distance, metres
   int plane_max_iterations = 200;
-  double min_plane_fraction = 0.15;  //!< remove the plane only if it holds this share of points
-  double cluster_tolerance = 0.04;  //!< Euclidean clustering distance, metres
+  //! remove the plane only if it holds this share of the points in play (see rule 2 above)
+  double min_plane_fraction = 0.15;
+  //! Euclidean clustering distance, metres. Must exceed the sample spacing on the most oblique
+  //! surface of the object (pixel_stride × z / fx / sin(viewing angle)), or its faces split.
+  double cluster_tolerance = 0.04;
   int min_cluster_points = 30;      //!< sampled points (after the stride)
   int max_planes = 2;               //!< support planes removed at most (floor + wall)
   int max_plane_attempts = 4;       //!< plane fits at most (support or object face)

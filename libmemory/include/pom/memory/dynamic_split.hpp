@@ -9,6 +9,7 @@
 
 #include "pom/memory/aabb.hpp"
 #include "pom/memory/camera.hpp"
+#include "pom/memory/up_axis.hpp"
 
 namespace pom {
 
@@ -31,6 +32,10 @@ struct SplitConfig {
   //! Dynamic objects whose old place is in view and seen again (depth on its surface and, when
   //! features exist, Visual >= the threshold) return to the static list: D is re-validated.
   bool revalidate = true;
+  //! World up axis. A surface point in the bottom band of the box (min(depth_tolerance, 20 % of
+  //! its height)) is the support the object stood on, not the object: without this an object
+  //! taken off a table looks present, because the table top is on the box's bottom face.
+  std::string up_axis = "z";
   void validate() const;
 };
 
@@ -41,7 +46,7 @@ struct DepthEvidence {
   int samples = 0;      //!< in front of the camera and inside the image
   int valid = 0;        //!< of those, with a depth reading
   int see_through = 0;  //!< the sensor sees past the sample and the surface is not the box's
-  int on_surface = 0;   //!< the surface seen belongs to the box (within the tolerance)
+  int on_surface = 0;   //!< the surface seen lies in the box (within the tolerance), above its support band
   int occluded = 0;     //!< something is in front of the sample
 };
 

@@ -7,24 +7,18 @@
 
 #include "pom/memory/aabb.hpp"
 #include "pom/memory/object_entry.hpp"
+#include "pom/memory/up_axis.hpp"
 
 namespace pom {
 
 struct RelationConfig {
-  //! World up axis: "z" (default), "y" (habitat), "x", or with a sign ("-y").
+  //! World up axis: "z" (default), "y" (habitat), "x", or with a sign ("-y"). The YAML's
+  //! top-level `up_axis` sets this and SplitConfig::up_axis together.
   std::string up_axis = "z";
   double contact_tolerance = 0.05;  //!< metres between bottom of A and top of B (code: ±5 cm)
   void validate() const;
 };
 
-//! The up axis as an index and sign, parsed from the config. Throws InputError.
-struct UpAxis {
-  int axis = 2;
-  double sign = 1.0;
-  static UpAxis parse(const std::string& s);
-  double top(const Aabb& b) const { return sign > 0 ? b.max[axis] : -b.min[axis]; }
-  double bottom(const Aabb& b) const { return sign > 0 ? b.min[axis] : -b.max[axis]; }
-};
 
 //! A in B: A's centre strictly inside B and A smaller than B (a container holds smaller things).
 bool is_in(const Aabb& a, const Aabb& b);

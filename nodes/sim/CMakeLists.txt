@@ -1,0 +1,4 @@
+# Box-scene ray caster (tests, benchmark, demo scene).
+add_library(pom_sim_core STATIC box_scene.cpp)
+target_include_directories(pom_sim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(pom_sim_core PUBLIC pom_memory)
