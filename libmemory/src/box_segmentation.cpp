@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "pom/memory/errors.hpp"
@@ -147,22 +148,65 @@ BoxSegmentationResult segment_box(const cv::Mat& depth, const cv::Rect& box, con
     }
   }
 
-  // 3. Euclidean clusters of what is left.
+  // 3. Euclidean clusters of what is left. Clustering every sample costs ~0.3 s for a
+  // 640x480 box (hundreds of neighbours within 4 cm each), so the samples are first binned
+  // into voxels of cluster_leaf_fraction × cluster_tolerance, the voxel centroids are
+  // clustered with the full tolerance, and each sample takes its voxel's cluster. Samples of
+  // one voxel are within 0.87 × leaf of each other, so they belong together anyway.
   pcl::IndicesPtr left(new pcl::Indices);
   for (int i = 0; i < n; ++i) {
     if (state[std::size_t(i)] != kRemoved) left->push_back(i);
   }
   if (int(left->size()) < config.min_cluster_points) return res;
+  std::vector<std::vector<int>> clusters;  // sample indices, largest first
   pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
   pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
   ec.setClusterTolerance(config.cluster_tolerance);
-  ec.setMinClusterSize(config.min_cluster_points);
   ec.setMaxClusterSize(std::numeric_limits<int>::max());
   ec.setSearchMethod(tree);
-  ec.setInputCloud(cloud);
-  ec.setIndices(left);
-  std::vector<pcl::PointIndices> clusters;
-  ec.extract(clusters);
+  std::vector<pcl::PointIndices> found;
+  const double leaf = config.cluster_leaf_fraction * config.cluster_tolerance;
+  if (leaf > 0) {
+    std::unordered_map<std::uint64_t, int> voxel_of_key;
+    std::vector<std::vector<int>> members;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr centroids(new pcl::PointCloud<pcl::PointXYZ>);
+    // 21 bits per axis: ±1e6 leaves, far more than max_depth / leaf.
+    auto cell = [leaf](float c) {
+      return std::uint64_t(std::int64_t(std::floor(c / leaf)) + (1 << 20)) & 0x1FFFFF;
+    };
+    for (const auto i : *left) {
+      const auto& q = (*cloud)[std::size_t(i)];
+      const std::uint64_t key = cell(q.x) | (cell(q.y) << 21) | (cell(q.z) << 42);
+      const auto [it, inserted] = voxel_of_key.emplace(key, int(members.size()));
+      if (inserted) members.emplace_back();
+      members[std::size_t(it->second)].push_back(int(i));
+    }
+    for (const auto& m : members) {
+      Eigen::Vector3f c = Eigen::Vector3f::Zero();
+      for (const int i : m) c += (*cloud)[std::size_t(i)].getVector3fMap();
+      c /= float(m.size());
+      centroids->push_back(pcl::PointXYZ(c.x(), c.y(), c.z()));
+    }
+    ec.setMinClusterSize(1);
+    ec.setInputCloud(centroids);
+    ec.extract(found);
+    for (const auto& f : found) {
+      std::vector<int> pts;
+      for (const auto v : f.indices) {
+        const auto& m = members[std::size_t(v)];
+        pts.insert(pts.end(), m.begin(), m.end());
+      }
+      if (int(pts.size()) >= config.min_cluster_points) clusters.push_back(std::move(pts));
+    }
+  } else {
+    ec.setMinClusterSize(config.min_cluster_points);
+    ec.setInputCloud(cloud);
+    ec.setIndices(left);
+    ec.extract(found);
+    for (const auto& f : found) clusters.emplace_back(f.indices.begin(), f.indices.end());
+  }
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [](const auto& a, const auto& b) { return a.size() > b.size(); });
   res.clusters = int(clusters.size());
   if (clusters.empty()) return res;
 
@@ -173,21 +217,21 @@ BoxSegmentationResult segment_box(const cv::Mat& depth, const cv::Rect& box, con
   double best_score = -1;
   for (std::size_t c = 0; c < clusters.size(); ++c) {
     double su = 0, sv = 0;
-    for (const auto i : clusters[c].indices) {
+    for (const auto i : clusters[c]) {
       su += pixel_of[std::size_t(i)].x;
       sv += pixel_of[std::size_t(i)].y;
     }
-    const double m = double(clusters[c].indices.size());
+    const double m = double(clusters[c].size());
     const double d = std::hypot(su / m - bcx, sv / m - bcy);
     const double score = m * std::exp(-d / half_diag);
-    if (score > best_score) {  // ties keep the earlier (larger: PCL sorts by size) cluster
+    if (score > best_score) {  // ties keep the earlier (larger) cluster
       best_score = score;
       best = c;
     }
   }
   std::vector<std::uint8_t> chosen(std::size_t(n), 0);
-  for (const auto i : clusters[best].indices) chosen[std::size_t(i)] = 1;
-  res.chosen_points = int(clusters[best].indices.size());
+  for (const auto i : clusters[best]) chosen[std::size_t(i)] = 1;
+  res.chosen_points = int(clusters[best].size());
 
   // 5. Full-resolution mask: each valid pixel takes the label of its nearest cell-corner sample
   // (in 3D, within cluster_tolerance).

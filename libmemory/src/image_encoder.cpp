@@ -105,6 +105,18 @@ void l2_normalise(std::vector<float>& v) {
   for (float& x : v) x *= inv;
 }
 
+//! Unsigned gradient orientation atan2(gy, gx) mod π, in [0, π], branch-free (so the caller's
+//! loop vectorises; cv::fastAtan2 is an out-of-line call). 7th-order arctangent polynomial on
+//! [0, 1], error about 1e-5 rad.
+inline float unsigned_orientation(float gx, float gy) {
+  const float ax = std::fabs(gx), ay = std::fabs(gy);
+  const float a = std::min(ax, ay) / (std::max(ax, ay) + 1e-20f);
+  const float s = a * a;
+  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  r = ay > ax ? 1.57079637f - r : r;       // [0, π/2] for the first quadrant
+  return gx * gy < 0 ? 3.14159274f - r : r;  // second quadrant, same orientation as the fourth
+}
+
 // ------------------------------------------------------------------------------------------------
 // builtin_color: joint HSV histogram (8 hue × 3 sat × 3 val, plus 4 grey bins for pixels without
 // a reliable hue) of the whole image and of each 2×2 quadrant, Hellinger (sqrt), centred per
@@ -244,8 +256,8 @@ class TextureEncoder final : public ImageEncoder {
   static constexpr double kBlurSigma = 0.8;
   //! Noise floor of the gradient magnitude (central differences, grey levels over 2 px): each
   //! cell's flat bin holds this much mass per pixel, so a cell whose mean magnitude is well
-  //! below it reads as flat. Noise of σ = 5 grey levels gives a mean magnitude of about 2–3
-  //! after the resize and blur; a 100-level checkerboard about 30.
+  //! below it reads as flat. Noise of σ = 5 grey levels gives a mean magnitude of about 1.4
+  //! after the resize and blur; a 100-level, 5-px checkerboard about 55.
   static constexpr double kFlatMagnitude = 6.0;
   //! Weight of the coherence vector relative to the (unit-mass) cell histogram. 1.0 puts
   //! stripes vs checkerboard at 0.28 (0.40 with 0.5) and keeps perturbed copies at ≥ 0.96.
@@ -278,48 +290,57 @@ class TextureEncoder final : public ImageEncoder {
   Feature encode(const cv::Mat& bgr) const override {
     check_bgr_image(bgr, name_);
     const cv::Mat small = resize_to(bgr, cv::Size(kSide, kSide));
-    cv::Mat grey, gx, gy, mag, ang;
+    cv::Mat grey;
     cv::cvtColor(small, grey, cv::COLOR_BGR2GRAY);
     cv::GaussianBlur(grey, grey, cv::Size(5, 5), kBlurSigma, kBlurSigma, cv::BORDER_REPLICATE);
-    cv::Sobel(grey, gx, CV_32F, 1, 0, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
-    cv::Sobel(grey, gy, CV_32F, 0, 1, 1, 1.0, 0.0, cv::BORDER_REPLICATE);
-    cv::cartToPolar(gx, gy, mag, ang, true);
 
-    struct Cell {
-      std::array<float, kOrientationBins> hist{};
-      float jxx = 0, jyy = 0, jxy = 0;
-    };
-    std::array<Cell, kGrid * kGrid> cells{};
-    constexpr float kBinsPerDegree = kOrientationBins / 180.0f;
+    // Per cell: 8 orientation masses, then Jxx, Jyy, Jxy. The bilinear spatial weights are
+    // separable: a row is first spread over the 4 column cells, then the row sums over the
+    // (at most 2) row cells, which halves the work per pixel.
+    constexpr int kAcc = kOrientationBins + 3;
+    std::array<std::array<float, kAcc>, kGrid * kGrid> cells{};
+    constexpr float kBinsPerRadian = float(kOrientationBins / M_PI);
     for (int y = 0; y < kSide; ++y) {
-      const float* pgx = gx.ptr<float>(y);
-      const float* pgy = gy.ptr<float>(y);
-      const float* pm = mag.ptr<float>(y);
-      const float* pa = ang.ptr<float>(y);
-      const AxisWeights& ay = axis_[y];
+      const unsigned char* up = grey.ptr<unsigned char>(std::max(y - 1, 0));
+      const unsigned char* row = grey.ptr<unsigned char>(y);
+      const unsigned char* down = grey.ptr<unsigned char>(std::min(y + 1, kSide - 1));
+      // Pass 1, branch-free so that it vectorises: gradients, magnitude, orientation bin.
+      std::array<float, kSide> gx, gy, mag, pos;
       for (int x = 0; x < kSide; ++x) {
-        const float m = pm[x];
-        if (m <= 0) continue;
-        float pos = pa[x] * kBinsPerDegree;  // 0..16 over 0..360 degrees
-        if (pos >= kOrientationBins) pos -= kOrientationBins;
-        if (pos >= kOrientationBins) pos -= kOrientationBins;  // 360 exactly
-        const int b0 = int(pos);
-        const float fb = pos - b0;
-        const int b1 = (b0 + 1) % kOrientationBins;
+        // Central differences, replicated border.
+        gx[x] = float(row[std::min(x + 1, kSide - 1)]) - float(row[std::max(x - 1, 0)]);
+        gy[x] = float(down[x]) - float(up[x]);
+        mag[x] = std::sqrt(gx[x] * gx[x] + gy[x] * gy[x]);
+        pos[x] = unsigned_orientation(gx[x], gy[x]) * kBinsPerRadian;  // 0..8
+      }
+      // Pass 2: soft orientation bins × bilinear column cells.
+      std::array<std::array<float, kAcc>, kGrid> row_cells{};
+      for (int x = 0; x < kSide; ++x) {
+        const float m = mag[x];
+        if (m == 0) continue;
+        const int b0 = std::min(int(pos[x]), kOrientationBins - 1);
+        const float fb = pos[x] - b0;
+        const int b1 = (b0 + 1) % kOrientationBins;  // 180 degrees wraps to 0
         const float m0 = m * (1 - fb), m1 = m * fb;
-        const float xx = pgx[x] * pgx[x], yy = pgy[x] * pgy[x], xy = pgx[x] * pgy[x];
+        const float xx = gx[x] * gx[x], yy = gy[x] * gy[x], xy = gx[x] * gy[x];
         const AxisWeights& ax = axis_[x];
-        for (int j = 0; j < 2; ++j) {
-          for (int i = 0; i < 2; ++i) {
-            const float w = ay.w[j] * ax.w[i];
-            if (w == 0) continue;
-            Cell& c = cells[ay.cell[j] * kGrid + ax.cell[i]];
-            c.hist[b0] += w * m0;
-            c.hist[b1] += w * m1;
-            c.jxx += w * xx;
-            c.jyy += w * yy;
-            c.jxy += w * xy;
-          }
+        for (int i = 0; i < 2; ++i) {
+          const float w = ax.w[i];
+          if (w == 0) continue;
+          std::array<float, kAcc>& c = row_cells[ax.cell[i]];
+          c[b0] += w * m0;
+          c[b1] += w * m1;
+          c[kOrientationBins] += w * xx;
+          c[kOrientationBins + 1] += w * yy;
+          c[kOrientationBins + 2] += w * xy;
+        }
+      }
+      const AxisWeights& ay = axis_[y];
+      for (int j = 0; j < 2; ++j) {
+        if (ay.w[j] == 0) continue;
+        for (int cx = 0; cx < kGrid; ++cx) {
+          std::array<float, kAcc>& c = cells[ay.cell[j] * kGrid + cx];
+          for (int k = 0; k < kAcc; ++k) c[k] += ay.w[j] * row_cells[cx][k];
         }
       }
     }
@@ -332,14 +353,17 @@ class TextureEncoder final : public ImageEncoder {
     const double tensor_floor = kFlatMagnitude * kFlatMagnitude * cell_weight;
     for (int c = 0; c < kGrid * kGrid; ++c) {
       float* out = f.values.data() + c * kCellSize;
+      const std::array<float, kAcc>& cell = cells[c];
       double total = flat_mass;
-      for (float h : cells[c].hist) total += h;
-      for (int b = 0; b < kOrientationBins; ++b) out[b] = float(cells[c].hist[b] / total);
+      for (int b = 0; b < kOrientationBins; ++b) total += cell[b];
+      for (int b = 0; b < kOrientationBins; ++b) out[b] = float(cell[b] / total);
       out[kOrientationBins] = float(flat_mass / total);
       centre(out, kHistSize);
-      const double energy = cells[c].jxx + cells[c].jyy + tensor_floor;
-      out[kHistSize] = float(kCoherenceWeight * (cells[c].jxx - cells[c].jyy) / energy);
-      out[kHistSize + 1] = float(kCoherenceWeight * 2 * cells[c].jxy / energy);
+      const double jxx = cell[kOrientationBins], jyy = cell[kOrientationBins + 1],
+                   jxy = cell[kOrientationBins + 2];
+      const double energy = jxx + jyy + tensor_floor;
+      out[kHistSize] = float(kCoherenceWeight * (jxx - jyy) / energy);
+      out[kHistSize + 1] = float(kCoherenceWeight * 2 * jxy / energy);
     }
     const cv::Scalar mean = cv::mean(small);  // B, G, R in 0..255
     const double b = mean[0] / 255, g = mean[1] / 255, r = mean[2] / 255;

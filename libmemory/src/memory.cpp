@@ -108,6 +108,10 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   if (update.frame && update.role != Role::kReid) {
     throw UpdateRejected(who + ": only reid may record frames");
   }
+  if (update.frame && frame_ids_.count(update.frame->frame_id)) {
+    throw UpdateRejected(who + ": frame " + std::to_string(update.frame->frame_id) +
+                         " is already recorded");
+  }
 
   std::map<ObjectId, ObjectEntry> work;  // touched entries, final values
   std::set<ObjectId> removed;
@@ -127,6 +131,10 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     const auto e = entries_.find(id);
     if (e == entries_.end()) return nullptr;
     return &(work[id] = e->second);
+  };
+  // Existence without taking a working copy (a copy would bump the revision).
+  auto exists = [&](ObjectId id) {
+    return id >= 0 && !removed.count(id) && (work.count(id) || entries_.count(id));
   };
 
   for (std::size_t i = 0; i < update.ops.size(); ++i) {
@@ -178,7 +186,7 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
       case OpKind::kMergeInto: {
         const ObjectId into = resolve(op.into_id);
         if (into == id) throw UpdateRejected(where + ": cannot merge an object into itself");
-        if (live(into) == nullptr) {
+        if (!exists(into)) {
           throw UpdateRejected(where + ": merge target " + std::to_string(op.into_id) +
                                " does not exist");
         }
@@ -194,7 +202,7 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
         for (const RelatedObject& r : op.relations) {
           const ObjectId other = resolve(r.other_id);
           if (other == id) throw UpdateRejected(where + ": an object cannot relate to itself");
-          if (live(other) == nullptr) {
+          if (!exists(other)) {
             throw UpdateRejected(where + ": related object " + std::to_string(r.other_id) +
                                  " does not exist");
           }
@@ -202,7 +210,6 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
         }
         std::sort(rel.begin(), rel.end());
         rel.erase(std::unique(rel.begin(), rel.end()), rel.end());
-        target = live(id);  // live() may have grown `work`; re-fetch
         target->related = std::move(rel);
         break;
       }
@@ -225,18 +232,19 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   if (!removed.empty()) {
     std::set<ObjectId> holders;
     for (ObjectId r : removed) {
-      const ObjectEntry* e = find(r);
-      if (e) for (const RelatedObject& ro : e->related) holders.insert(ro.other_id);
+      const auto by = referenced_by_.find(r);
+      if (by != referenced_by_.end()) holders.insert(by->second.begin(), by->second.end());
     }
     for (auto& [id, e] : work) holders.insert(id);
+    auto gone = [&](const RelatedObject& ro) { return removed.count(ro.other_id) != 0; };
     for (ObjectId h : holders) {
+      if (!exists(h)) continue;
+      const auto w = work.find(h);
+      const ObjectEntry& current = w != work.end() ? w->second : entries_.at(h);
+      if (!std::any_of(current.related.begin(), current.related.end(), gone)) continue;
       ObjectEntry* e = live(h);
-      if (!e) continue;
-      auto gone = [&](const RelatedObject& ro) { return removed.count(ro.other_id) != 0; };
-      if (std::any_of(e->related.begin(), e->related.end(), gone)) {
-        e->related.erase(std::remove_if(e->related.begin(), e->related.end(), gone),
-                         e->related.end());
-      }
+      e->related.erase(std::remove_if(e->related.begin(), e->related.end(), gone),
+                       e->related.end());
     }
   }
 
@@ -293,23 +301,35 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
   r.version = p.duplicate ? version_ : p.new_version;
   if (p.duplicate) return r;
   for (ObjectId id : p.removals) {
-    entries_.erase(id);
-    dynamic_.erase(id);
-    index_.erase(id);
+    erase_entry(id);
     r.removed.push_back(id);
   }
   for (const ObjectEntry& e : p.upserts) {
-    const auto old = entries_.find(e.id);
-    if (old == entries_.end() || !(old->second.box == e.box)) index_.update(e.id, e.box);
-    if (e.dynamic) {
-      dynamic_.insert(e.id);
-    } else {
-      dynamic_.erase(e.id);
-    }
-    entries_[e.id] = e;
+    set_entry(e);
     r.changed.push_back(e.id);
   }
-  if (p.frame) frames_.push_back(*p.frame);
+  if (!p.removals.empty()) {
+    std::map<ObjectId, ObjectId> survivor(p.merged_into.begin(), p.merged_into.end());
+    std::set<ObjectId> gone(p.removals.begin(), p.removals.end());
+    for (FrameRecord& f : frames_) {
+      bool touched = false;
+      for (ObjectId& v : f.visible_ids) {
+        if (!gone.count(v)) continue;
+        const auto s = survivor.find(v);
+        v = s == survivor.end() ? -1 : s->second;
+        touched = true;
+      }
+      if (!touched) continue;
+      auto& ids = f.visible_ids;
+      ids.erase(std::remove(ids.begin(), ids.end(), ObjectId(-1)), ids.end());
+      std::sort(ids.begin(), ids.end());
+      ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    }
+  }
+  if (p.frame) {
+    frames_.push_back(*p.frame);
+    frame_ids_.insert(p.frame->frame_id);
+  }
   applied_.insert(p.update_id);
   version_ = p.new_version;
   next_id_ = p.next_id;
@@ -317,18 +337,58 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
   return r;
 }
 
+void Memory::erase_entry(ObjectId id) {
+  const auto it = entries_.find(id);
+  if (it == entries_.end()) return;
+  for (const RelatedObject& ro : it->second.related) {
+    auto by = referenced_by_.find(ro.other_id);
+    if (by == referenced_by_.end()) continue;
+    by->second.erase(id);
+    if (by->second.empty()) referenced_by_.erase(by);
+  }
+  entries_.erase(it);
+  dynamic_.erase(id);
+  index_.erase(id);
+}
+
+void Memory::set_entry(ObjectEntry e) {
+  const auto old = entries_.find(e.id);
+  const bool moved = old == entries_.end() || !(old->second.box == e.box);
+  if (old != entries_.end() && old->second.related != e.related) {
+    for (const RelatedObject& ro : old->second.related) {
+      auto by = referenced_by_.find(ro.other_id);
+      if (by != referenced_by_.end()) {
+        by->second.erase(e.id);
+        if (by->second.empty()) referenced_by_.erase(by);
+      }
+    }
+    for (const RelatedObject& ro : e.related) referenced_by_[ro.other_id].insert(e.id);
+  } else if (old == entries_.end()) {
+    for (const RelatedObject& ro : e.related) referenced_by_[ro.other_id].insert(e.id);
+  }
+  if (moved) index_.update(e.id, e.box);
+  if (e.dynamic) {
+    dynamic_.insert(e.id);
+  } else {
+    dynamic_.erase(e.id);
+  }
+  const ObjectId id = e.id;
+  entries_[id] = std::move(e);
+}
+
 void Memory::load(MemorySnapshot s) {
   entries_.clear();
   dynamic_.clear();
   index_.clear();
+  referenced_by_.clear();
+  next_id_ = 0;
   for (ObjectEntry& e : s.entries) {
-    index_.insert(e.id, e.box);
-    if (e.dynamic) dynamic_.insert(e.id);
     next_id_ = std::max(next_id_, e.id + 1);
-    const ObjectId id = e.id;
-    entries_[id] = std::move(e);
+    set_entry(std::move(e));
   }
   frames_ = std::move(s.frames);
+  frame_ids_.clear();
+  for (const FrameRecord& f : frames_) frame_ids_.insert(f.frame_id);
   applied_ = std::set<std::string>(s.applied_update_ids.begin(), s.applied_update_ids.end());
   version_ = s.version;
   next_id_ = std::max(next_id_, s.next_id);

@@ -1,6 +1,7 @@
 #include "pom/memory/object_store.hpp"
 
 #include <sqlite3.h>
+#include <strings.h>
 
 #include <algorithm>
 #include <cctype>
@@ -13,7 +14,6 @@
 #include <map>
 #include <string>
 #include <string_view>
-#include <strings.h>
 #include <utility>
 #include <vector>
 
@@ -76,9 +76,15 @@ CREATE TABLE frames(
 CREATE TABLE applied_updates(update_id TEXT PRIMARY KEY, version INTEGER NOT NULL);
 )sql";
 
-constexpr const char* kPomTables[] = {
-    "meta",           "Objects",          "Objects_Frames", "object_details", "object_category_votes",
-    "object_features", "object_relations", "frames",         "applied_updates"};
+constexpr const char* kPomTables[] = {"meta",
+                                      "Objects",
+                                      "Objects_Frames",
+                                      "object_details",
+                                      "object_category_votes",
+                                      "object_features",
+                                      "object_relations",
+                                      "frames",
+                                      "applied_updates"};
 
 struct StmtDeleter {
   void operator()(sqlite3_stmt* s) const { sqlite3_finalize(s); }
@@ -152,36 +158,67 @@ struct QueryGuard {
 
 const char* action_name(int action) {
   switch (action) {
-    case SQLITE_CREATE_INDEX: case SQLITE_CREATE_TEMP_INDEX: return "CREATE INDEX";
-    case SQLITE_CREATE_TABLE: case SQLITE_CREATE_TEMP_TABLE: return "CREATE TABLE";
-    case SQLITE_CREATE_TRIGGER: case SQLITE_CREATE_TEMP_TRIGGER: return "CREATE TRIGGER";
-    case SQLITE_CREATE_VIEW: case SQLITE_CREATE_TEMP_VIEW: return "CREATE VIEW";
-    case SQLITE_CREATE_VTABLE: return "CREATE VIRTUAL TABLE";
-    case SQLITE_DELETE: return "DELETE";
-    case SQLITE_DROP_INDEX: case SQLITE_DROP_TEMP_INDEX: return "DROP INDEX";
-    case SQLITE_DROP_TABLE: case SQLITE_DROP_TEMP_TABLE: return "DROP TABLE";
-    case SQLITE_DROP_TRIGGER: case SQLITE_DROP_TEMP_TRIGGER: return "DROP TRIGGER";
-    case SQLITE_DROP_VIEW: case SQLITE_DROP_TEMP_VIEW: return "DROP VIEW";
-    case SQLITE_DROP_VTABLE: return "DROP VIRTUAL TABLE";
-    case SQLITE_INSERT: return "INSERT";
-    case SQLITE_UPDATE: return "UPDATE";
-    case SQLITE_PRAGMA: return "PRAGMA";
-    case SQLITE_TRANSACTION: return "a transaction statement";
-    case SQLITE_SAVEPOINT: return "SAVEPOINT";
-    case SQLITE_ATTACH: return "ATTACH";
-    case SQLITE_DETACH: return "DETACH";
-    case SQLITE_ALTER_TABLE: return "ALTER TABLE";
-    case SQLITE_REINDEX: return "REINDEX";
-    case SQLITE_ANALYZE: return "ANALYZE";
-    case SQLITE_FUNCTION: return "this function";
-    default: return "this statement";
+    case SQLITE_CREATE_INDEX:
+    case SQLITE_CREATE_TEMP_INDEX:
+      return "CREATE INDEX";
+    case SQLITE_CREATE_TABLE:
+    case SQLITE_CREATE_TEMP_TABLE:
+      return "CREATE TABLE";
+    case SQLITE_CREATE_TRIGGER:
+    case SQLITE_CREATE_TEMP_TRIGGER:
+      return "CREATE TRIGGER";
+    case SQLITE_CREATE_VIEW:
+    case SQLITE_CREATE_TEMP_VIEW:
+      return "CREATE VIEW";
+    case SQLITE_CREATE_VTABLE:
+      return "CREATE VIRTUAL TABLE";
+    case SQLITE_DELETE:
+      return "DELETE";
+    case SQLITE_DROP_INDEX:
+    case SQLITE_DROP_TEMP_INDEX:
+      return "DROP INDEX";
+    case SQLITE_DROP_TABLE:
+    case SQLITE_DROP_TEMP_TABLE:
+      return "DROP TABLE";
+    case SQLITE_DROP_TRIGGER:
+    case SQLITE_DROP_TEMP_TRIGGER:
+      return "DROP TRIGGER";
+    case SQLITE_DROP_VIEW:
+    case SQLITE_DROP_TEMP_VIEW:
+      return "DROP VIEW";
+    case SQLITE_DROP_VTABLE:
+      return "DROP VIRTUAL TABLE";
+    case SQLITE_INSERT:
+      return "INSERT";
+    case SQLITE_UPDATE:
+      return "UPDATE";
+    case SQLITE_PRAGMA:
+      return "PRAGMA";
+    case SQLITE_TRANSACTION:
+      return "a transaction statement";
+    case SQLITE_SAVEPOINT:
+      return "SAVEPOINT";
+    case SQLITE_ATTACH:
+      return "ATTACH";
+    case SQLITE_DETACH:
+      return "DETACH";
+    case SQLITE_ALTER_TABLE:
+      return "ALTER TABLE";
+    case SQLITE_REINDEX:
+      return "REINDEX";
+    case SQLITE_ANALYZE:
+      return "ANALYZE";
+    case SQLITE_FUNCTION:
+      return "this function";
+    default:
+      return "this statement";
   }
 }
 
 // Pragmas that only describe the schema, whatever their argument.
 bool introspection_pragma(const char* name) {
-  static const char* const kAllowed[] = {"table_info",  "table_xinfo", "table_list",
-                                         "index_list",  "index_info",  "index_xinfo",
+  static const char* const kAllowed[] = {"table_info",      "table_xinfo", "table_list",
+                                         "index_list",      "index_info",  "index_xinfo",
                                          "foreign_key_list"};
   if (name == nullptr) return false;
   for (const char* a : kAllowed) {
@@ -270,8 +307,8 @@ bool only_trivia(const char* p, const char* end) {
 struct ObjectStore::Statements {
   sqlite3* db;
   const std::string& path;
-  std::string context;                 // e.g. "commit of update 'u7'", for messages
-  std::vector<unsigned char> blob;     // reused encoding buffer
+  std::string context;              // e.g. "commit of update 'u7'", for messages
+  std::vector<unsigned char> blob;  // reused encoding buffer
 
   Stmt begin, commit, rollback;
   Stmt upsert_object, upsert_details;
@@ -297,15 +334,15 @@ struct ObjectStore::Statements {
         "first_seen_stamp_ns, last_seen_stamp_ns, min_x, min_y, min_z, max_x, max_y, max_z) "
         "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)");
     delete_votes = prep("DELETE FROM object_category_votes WHERE object_id = ?1");
-    insert_vote = prep(
-        "INSERT INTO object_category_votes(object_id, category, votes) VALUES(?1, ?2, ?3)");
+    insert_vote =
+        prep("INSERT INTO object_category_votes(object_id, category, votes) VALUES(?1, ?2, ?3)");
     delete_features = prep("DELETE FROM object_features WHERE object_id = ?1");
     insert_feature = prep(
         "INSERT INTO object_features(object_id, slot, model, dim, data) "
         "VALUES(?1, ?2, ?3, ?4, ?5)");
     delete_relations = prep("DELETE FROM object_relations WHERE object_id = ?1");
-    insert_relation = prep(
-        "INSERT INTO object_relations(object_id, relation, other_id) VALUES(?1, ?2, ?3)");
+    insert_relation =
+        prep("INSERT INTO object_relations(object_id, relation, other_id) VALUES(?1, ?2, ?3)");
     repoint_frames = prep(
         "INSERT OR IGNORE INTO Objects_Frames(object_id, frame_id) "
         "SELECT ?2, frame_id FROM Objects_Frames WHERE object_id = ?1");
@@ -341,8 +378,8 @@ struct ObjectStore::Statements {
   }
   // The text must outlive the step (SQLITE_STATIC): every caller steps right after binding.
   void bind(sqlite3_stmt* s, int i, std::string_view v, const char* what, ObjectId id) const {
-    check_bind(sqlite3_bind_text(s, i, v.data(), static_cast<int>(v.size()), SQLITE_STATIC),
-               what, id);
+    check_bind(sqlite3_bind_text(s, i, v.data(), static_cast<int>(v.size()), SQLITE_STATIC), what,
+               id);
   }
   void bind_floats(sqlite3_stmt* s, int i, const std::vector<float>& v, const char* what,
                    ObjectId id) {
@@ -476,8 +513,8 @@ struct ObjectStore::Statements {
   void write_meta(std::uint64_t version, ObjectId next_id) {
     const std::string v = std::to_string(version);
     const std::string n = std::to_string(next_id);
-    for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"memory_version", &v},
-                                     {"next_id", &n}}) {
+    for (const auto& [key, value] :
+         {std::pair<const char*, const std::string*>{"memory_version", &v}, {"next_id", &n}}) {
       bind(set_meta.get(), 1, std::string_view(key), "meta", kNoId);
       bind(set_meta.get(), 2, std::string_view(*value), "meta", kNoId);
       run(set_meta.get(), "writing meta");
@@ -519,8 +556,8 @@ struct ObjectStore::Statements {
 // ---- ObjectStore --------------------------------------------------------------------------
 
 ObjectStore::ObjectStore(const std::string& path) : path_(path) {
-  const int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE,
-                                 nullptr);
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
   if (rc != SQLITE_OK) {
     const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     sqlite3_close_v2(db_);
@@ -584,12 +621,11 @@ void ObjectStore::open_schema() {
     }
     if (version != std::to_string(kSchemaVersion)) {
       throw StoreError(prefix(path_) + "schema_version " + version +
-                       " is not the one this build reads (" + std::to_string(kSchemaVersion) +
-                       ")");
+                       " is not the one this build reads (" + std::to_string(kSchemaVersion) + ")");
     }
     for (const char* table : kPomTables) {
-      Stmt s = prepare(db_, path_,
-                       "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?1");
+      Stmt s =
+          prepare(db_, path_, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?1");
       sqlite3_bind_text(s.get(), 1, table, -1, SQLITE_STATIC);
       if (sqlite3_step(s.get()) != SQLITE_ROW) {
         throw StoreError(prefix(path_) + "not a complete POM object store: table '" + table +
@@ -731,14 +767,14 @@ MemorySnapshot ObjectStore::load() const {
       }
     }
     {
-      Stmt st = prepare(db_, path_,
-                        "SELECT object_id, slot, model, dim, data FROM object_features");
+      Stmt st =
+          prepare(db_, path_, "SELECT object_id, slot, model, dim, data FROM object_features");
       sqlite3_stmt* s = st.get();
       while (step(s)) {
         const ObjectId id = sqlite3_column_int64(s, 0);
         ObjectEntry& e = entry_of(id, "object_features");
         const std::string slot = column_string(s, 1);
-        Feature* f = slot == "obj" ? &e.obj_feat
+        Feature* f = slot == "obj"    ? &e.obj_feat
                      : slot == "dino" ? &e.dino_feat
                      : slot == "ctx"  ? &e.ctx_feat
                                       : nullptr;
@@ -754,8 +790,7 @@ MemorySnapshot ObjectStore::load() const {
       }
     }
     {
-      Stmt st = prepare(db_, path_,
-                        "SELECT object_id, relation, other_id FROM object_relations");
+      Stmt st = prepare(db_, path_, "SELECT object_id, relation, other_id FROM object_relations");
       while (step(st.get())) {
         ObjectEntry& e = entry_of(sqlite3_column_int64(st.get(), 0), "object_relations");
         e.related.push_back(
@@ -779,10 +814,9 @@ MemorySnapshot ObjectStore::load() const {
         f.pose.R = q.normalized().toRotationMatrix();
         if (sqlite3_column_type(s, 9) != SQLITE_NULL || sqlite3_column_type(s, 11) != SQLITE_NULL) {
           f.ctx_feat.model = column_string(s, 9);
-          f.ctx_feat.values =
-              decode_floats(sqlite3_column_blob(s, 11), sqlite3_column_bytes(s, 11),
-                            sqlite3_column_int64(s, 10),
-                            where + ": frame " + std::to_string(f.frame_id) + " ctx");
+          f.ctx_feat.values = decode_floats(
+              sqlite3_column_blob(s, 11), sqlite3_column_bytes(s, 11), sqlite3_column_int64(s, 10),
+              where + ": frame " + std::to_string(f.frame_id) + " ctx");
         }
         out.frames.push_back(std::move(f));
       }
@@ -814,8 +848,8 @@ MemorySnapshot ObjectStore::load() const {
       }
     }
     {
-      Stmt st = prepare(db_, path_,
-                        "SELECT update_id FROM applied_updates ORDER BY version, rowid");
+      Stmt st =
+          prepare(db_, path_, "SELECT update_id FROM applied_updates ORDER BY version, rowid");
       while (step(st.get())) out.applied_update_ids.push_back(column_string(st.get(), 0));
     }
   } catch (const InputError& e) {  // a state or relation name this build does not know
@@ -846,16 +880,16 @@ std::vector<std::vector<std::string>> ObjectStore::query(const std::string& sql)
     Hooks hooks(db_, &guard);
     sqlite3_stmt* raw = nullptr;
     const char* tail = nullptr;
-    const int rc =
-        sqlite3_prepare_v2(db_, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
+    const int rc = sqlite3_prepare_v2(db_, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
     stmt.reset(raw);
     if (!guard.denied.empty()) {
       throw InputError("query refused: " + guard.denied +
                        " is not allowed, the database is read-only for queries");
     }
     if (guard.schema_write) {
-      throw InputError("query refused: changing the schema is not allowed, the database is "
-                       "read-only for queries");
+      throw InputError(
+          "query refused: changing the schema is not allowed, the database is "
+          "read-only for queries");
     }
     if (rc != SQLITE_OK) throw InputError(std::string("query refused: ") + sqlite3_errmsg(db_));
     if (!stmt) throw InputError("query refused: the SQL holds no statement");
@@ -864,8 +898,9 @@ std::vector<std::vector<std::string>> ObjectStore::query(const std::string& sql)
                        std::string(sql.c_str(), tail) + "'");
     }
     if (!sqlite3_stmt_readonly(stmt.get())) {
-      throw InputError("query refused: the statement would change the database; queries are "
-                       "read-only");
+      throw InputError(
+          "query refused: the statement would change the database; queries are "
+          "read-only");
     }
 
     std::vector<std::vector<std::string>> rows;

@@ -140,7 +140,8 @@ void expect_frame(const FrameRecord& got, const FrameRecord& want) {
 
 void expect_snapshot(const MemorySnapshot& got, const MemorySnapshot& want) {
   ASSERT_EQ(got.entries.size(), want.entries.size());
-  for (std::size_t i = 0; i < want.entries.size(); ++i) expect_entry(got.entries[i], want.entries[i]);
+  for (std::size_t i = 0; i < want.entries.size(); ++i)
+    expect_entry(got.entries[i], want.entries[i]);
   ASSERT_EQ(got.frames.size(), want.frames.size());
   for (std::size_t i = 0; i < want.frames.size(); ++i) expect_frame(got.frames[i], want.frames[i]);
   EXPECT_EQ(got.version, want.version);
@@ -167,8 +168,9 @@ std::vector<std::string> dump(const std::string& path) {
   sqlite3_prepare_v2(db, "SELECT name, sql FROM sqlite_master ORDER BY name", -1, &s, nullptr);
   while (sqlite3_step(s) == SQLITE_ROW) {
     const char* sql = reinterpret_cast<const char*>(sqlite3_column_text(s, 1));
-    out.push_back(std::string("schema ") + reinterpret_cast<const char*>(sqlite3_column_text(s, 0)) +
-                  ": " + (sql ? sql : ""));
+    out.push_back(std::string("schema ") +
+                  reinterpret_cast<const char*>(sqlite3_column_text(s, 0)) + ": " +
+                  (sql ? sql : ""));
     if (sql && std::strncmp(sql, "CREATE TABLE", 12) == 0) {
       tables.push_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
     }
@@ -193,8 +195,8 @@ std::vector<std::string> dump(const std::string& path) {
             break;
           }
           case SQLITE_TEXT:
-            row += " t'" + std::string(reinterpret_cast<const char*>(sqlite3_column_text(s, i))) +
-                   "'";
+            row +=
+                " t'" + std::string(reinterpret_cast<const char*>(sqlite3_column_text(s, i))) + "'";
             break;
           case SQLITE_BLOB: {
             const auto* b = static_cast<const unsigned char*>(sqlite3_column_blob(s, i));
@@ -224,7 +226,8 @@ std::string journal_mode(const std::string& path) {
   sqlite3_stmt* s = nullptr;
   sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &s, nullptr);
   std::string mode;
-  if (sqlite3_step(s) == SQLITE_ROW) mode = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
+  if (sqlite3_step(s) == SQLITE_ROW)
+    mode = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
   sqlite3_finalize(s);
   sqlite3_close(db);
   return mode;
@@ -333,7 +336,7 @@ TEST(ObjectStore, PaperTablesHaveExactlyThePapersColumns) {
   commit_three_objects(store);
   const ObjectEntry e = make_entry(1, "mug");
   EXPECT_EQ(std::stod(scalar(store, "SELECT volume FROM Objects WHERE object_id = 1")),
-                   e.box.volume());
+            e.box.volume());
   EXPECT_EQ(scalar(store, "SELECT category FROM Objects WHERE object_id = 1"), "mug");
 }
 
@@ -374,9 +377,9 @@ TEST(ObjectStore, MergeRepointsFramesAndRemovalDeletesEverything) {
 
   for (const char* table : {"Objects", "Objects_Frames", "object_details", "object_category_votes",
                             "object_features", "object_relations"}) {
-    EXPECT_EQ(scalar(store, std::string("SELECT count(*) FROM ") + table +
-                                " WHERE object_id IN (1, 2)"),
-              "0")
+    EXPECT_EQ(
+        scalar(store, std::string("SELECT count(*) FROM ") + table + " WHERE object_id IN (1, 2)"),
+        "0")
         << table;
   }
   ObjectStore reopened(path);
@@ -561,8 +564,8 @@ TEST(ObjectStore, ReadOnlyQueriesWork) {
   more.upserts = {make_entry(3, "mug")};
   store.commit(more);
 
-  const auto rows = store.query(
-      "SELECT category, COUNT(*) FROM Objects GROUP BY category ORDER BY category;  ");
+  const auto rows =
+      store.query("SELECT category, COUNT(*) FROM Objects GROUP BY category ORDER BY category;  ");
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[0], (std::vector<std::string>{"category", "COUNT(*)"}));
   EXPECT_EQ(rows[1], (std::vector<std::string>{"chair", "1"}));
@@ -642,8 +645,8 @@ TEST(ObjectStore, ForeignDatabaseIsRefusedAndLeftAlone) {
   {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(newer.c_str(), &db), SQLITE_OK);
-    ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = '99' WHERE key = 'schema_version'",
-                           nullptr, nullptr, nullptr),
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE meta SET value = '99' WHERE key = 'schema_version'", nullptr,
+                           nullptr, nullptr),
               SQLITE_OK);
     sqlite3_close(db);
   }
@@ -678,21 +681,21 @@ TEST(ObjectStore, CommitCostOfATypicalFrame) {
     p.frame->ctx_feat = make_feature("onnx:clip-vit-b32", 256, float(f));
     const auto t0 = std::chrono::steady_clock::now();
     store.commit(p);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                     .count());
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(ms.begin(), ms.end());
   double sum = 0;
   for (double m : ms) sum += m;
-  std::printf("[ commit ] %d upserts x 3 x 256 floats + frame: mean %.3f ms, median %.3f ms, "
-              "p95 %.3f ms, max %.3f ms (%d commits)\n",
-              kObjects, sum / kFrames, ms[kFrames / 2], ms[kFrames * 95 / 100], ms.back(),
-              kFrames);
+  std::printf(
+      "[ commit ] %d upserts x 3 x 256 floats + frame: mean %.3f ms, median %.3f ms, "
+      "p95 %.3f ms, max %.3f ms (%d commits)\n",
+      kObjects, sum / kFrames, ms[kFrames / 2], ms[kFrames * 95 / 100], ms.back(), kFrames);
   const auto t0 = std::chrono::steady_clock::now();
   const MemorySnapshot s = store.load();
-  std::printf("[ load   ] %zu objects, %zu frames: %.3f ms\n", s.entries.size(), s.frames.size(),
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                  .count());
+  std::printf(
+      "[ load   ] %zu objects, %zu frames: %.3f ms\n", s.entries.size(), s.frames.size(),
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   EXPECT_EQ(s.entries.size(), std::size_t(kObjects));
   EXPECT_EQ(s.frames.size(), std::size_t(kFrames));
 }

@@ -15,7 +15,9 @@
 //     stand in front of a support, while the rest of a convex object lies behind one of its own
 //     faces. Support planes are removed (at most `max_planes` of them: floor + wall); an
 //     object face is only set aside from further plane fits and stays for clustering.
-//  3. Euclidean clustering (pcl::EuclideanClusterExtraction, KdTree) of what is left.
+//  3. Euclidean clustering (pcl::EuclideanClusterExtraction, KdTree) of what is left: of the
+//     centroids of voxels of cluster_leaf_fraction × cluster_tolerance, each sample taking
+//     its voxel's cluster (clusters of fewer than min_cluster_points samples are dropped).
 //  4. The cluster the box is about maximises count × exp(−d / r), where d is the distance of
 //     the cluster's pixel centroid from the box centre and r is the box's half-diagonal: big
 //     and central wins, a big background blob at the box's edge loses to a central object.
@@ -42,6 +44,9 @@ struct BoxSegmentationConfig {
   //! surface of the object (pixel_stride × z / fx / sin(viewing angle)), or its faces split.
   double cluster_tolerance = 0.04;
   int min_cluster_points = 30;      //!< sampled points (after the stride)
+  //! Samples are binned into voxels of this × cluster_tolerance before clustering (speed:
+  //! ~10x fewer points); 0 clusters every sample.
+  double cluster_leaf_fraction = 0.5;
   int max_planes = 2;               //!< support planes removed at most (floor + wall)
   int max_plane_attempts = 4;       //!< plane fits at most (support or object face)
   //! A plane is a support when this share of the clearly-off-plane points is on its camera side.

@@ -72,6 +72,8 @@ class Memory {
   //! feature model for a slot). Never changes the memory.
   PreparedUpdate prepare(const MemoryUpdate& update) const;
   //! Applies a batch returned by prepare() on this memory, unchanged since. Does not throw.
+  //! Earlier frame records follow merges (a merged id becomes its survivor) and removals, as
+  //! the store's Objects_Frames rows do.
   ApplyResult commit(const PreparedUpdate& prepared);
   //! prepare + commit.
   ApplyResult apply(const MemoryUpdate& update) { return commit(prepare(update)); }
@@ -84,7 +86,12 @@ class Memory {
   std::map<ObjectId, ObjectEntry> entries_;
   std::set<ObjectId> dynamic_;
   std::vector<FrameRecord> frames_;
+  std::set<FrameId> frame_ids_;
   std::set<std::string> applied_;
+  //! other id -> objects whose related list names it (to drop references on removal)
+  std::map<ObjectId, std::set<ObjectId>> referenced_by_;
+  void set_entry(ObjectEntry e);
+  void erase_entry(ObjectId id);
   SpatialIndex index_;
   std::uint64_t version_ = 0;
   ObjectId next_id_ = 0;

@@ -14,6 +14,7 @@ struct sqlite3;
 
 namespace pom {
 
+//! One connection, used by one thread (the memory owner's); not thread-safe.
 class ObjectStore {
  public:
   //! Opens (creating if needed) the database at `path`; ":memory:" for a private in-memory one.
@@ -27,7 +28,8 @@ class ObjectStore {
   //! Writes one prepared batch atomically (BEGIN IMMEDIATE ... COMMIT); on any failure rolls
   //! back and throws StoreError, leaving the file as it was. Duplicate batches are a no-op.
   void commit(const PreparedUpdate& prepared);
-  //! Reads the whole memory back.
+  //! Reads the whole memory back: entries by id (relations sorted), frames by frame_id with
+  //! visible_ids sorted and unique (from Objects_Frames, so merges have re-pointed them).
   MemorySnapshot load() const;
   //! Replaces the whole content by `snapshot` in one transaction.
   void save(const MemorySnapshot& snapshot);
@@ -43,9 +45,9 @@ class ObjectStore {
   //! How long a write waits for another connection's lock before failing (default 2000 ms).
   void set_busy_timeout_ms(int ms);
 
-  static constexpr int kSchemaVersion = 1;              //!< meta.schema_version of this code
-  static constexpr std::size_t kMaxQueryRows = 10000;   //!< cap of query() (without the header)
-  static constexpr double kMaxQuerySeconds = 10.0;      //!< query() is interrupted after this
+  static constexpr int kSchemaVersion = 1;             //!< meta.schema_version of this code
+  static constexpr std::size_t kMaxQueryRows = 10000;  //!< cap of query() (without the header)
+  static constexpr double kMaxQuerySeconds = 10.0;     //!< query() is interrupted after this
 
  private:
   struct Statements;  // prepared once per store: commit() runs every frame

@@ -1,0 +1,188 @@
+#include "pom/memory/memory.hpp"
+
+#include <gtest/gtest.h>
+
+#include "pom/memory/errors.hpp"
+
+namespace pom {
+namespace {
+
+ObjectEntry entry(const std::string& cat, double x) {
+  ObjectEntry e;
+  e.category = cat;
+  e.category_votes[cat] = 1;
+  e.box = {Eigen::Vector3d(x, 0, 0), Eigen::Vector3d(x + 0.1, 0.1, 0.1)};
+  e.obj_feat = {"m_obj", {1, 0, 0}};
+  e.observation_count = e.box_observation_count = 1;
+  return e;
+}
+
+MemoryOp create(ObjectId placeholder, const ObjectEntry& e) {
+  MemoryOp op;
+  op.kind = OpKind::kCreate;
+  op.object_id = placeholder;
+  op.entry = e;
+  return op;
+}
+
+MemoryUpdate batch(const std::string& id, Role role, std::vector<MemoryOp> ops) {
+  MemoryUpdate u;
+  u.update_id = id;
+  u.role = role;
+  u.ops = std::move(ops);
+  return u;
+}
+
+TEST(Memory, CreatesAssignIdsVersionsAndRevisions) {
+  Memory m;
+  const auto r = m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("cup", 1))}));
+  EXPECT_EQ(r.version, 1u);
+  ASSERT_EQ(r.assigned.size(), 2u);
+  EXPECT_EQ(r.assigned[0], std::make_pair(ObjectId(-1), ObjectId(0)));
+  EXPECT_EQ(r.assigned[1], std::make_pair(ObjectId(-2), ObjectId(1)));
+  EXPECT_EQ(m.size(), 2u);
+  EXPECT_EQ(m.find(0)->revision, 1u);
+  EXPECT_EQ(m.next_id(), 2);
+  EXPECT_EQ(m.index().query_box(entry("x", 1).box), std::vector<ObjectId>{1});
+}
+
+TEST(Memory, DuplicateUpdateIdIsAppliedOnce) {
+  Memory m;
+  const MemoryUpdate u = batch("same", Role::kReid, {create(-1, entry("mug", 0))});
+  m.apply(u);
+  const auto again = m.apply(u);
+  EXPECT_TRUE(again.duplicate);
+  EXPECT_EQ(m.size(), 1u);
+  EXPECT_EQ(m.version(), 1u);
+}
+
+TEST(Memory, RoleMustOwnTheField) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0))}));
+  MemoryOp state;
+  state.kind = OpKind::kSetState;
+  state.object_id = 0;
+  state.state = ObjectState::kInHand;
+  try {
+    m.apply(batch("u2", Role::kRelations, {state}));
+    FAIL();
+  } catch (const UpdateRejected& e) {
+    EXPECT_NE(std::string(e.what()).find("belongs to role state"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(m.find(0)->state, ObjectState::kNormal);
+  EXPECT_EQ(m.version(), 1u);
+  m.apply(batch("u3", Role::kState, {state}));
+  EXPECT_EQ(m.find(0)->state, ObjectState::kInHand);
+}
+
+TEST(Memory, StaleReidOpsAreRefusedAndOtherRolesRebased) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0))}));
+  MemoryOp upd;
+  upd.kind = OpKind::kUpdate;
+  upd.object_id = 0;
+  upd.base_revision = 1;
+  upd.entry = entry("mug", 0.05);
+  m.apply(batch("u2", Role::kReid, {upd}));  // revision 1 -> 2
+  upd.entry = entry("mug", 0.5);
+  EXPECT_THROW(m.apply(batch("u3", Role::kReid, {upd})), UpdateRejected);  // still says 1
+  EXPECT_NEAR(m.find(0)->box.min.x(), 0.05, 1e-12);
+  MemoryOp state;
+  state.kind = OpKind::kSetState;
+  state.object_id = 0;
+  state.base_revision = 0;  // old, but STATE is only written by the state role: rebased
+  state.state = ObjectState::kOpen;
+  m.apply(batch("u4", Role::kState, {state}));
+  EXPECT_EQ(m.find(0)->state, ObjectState::kOpen);
+  EXPECT_EQ(m.find(0)->revision, 3u);
+}
+
+TEST(Memory, BatchIsAllOrNothing) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0))}));
+  MemoryOp bad;
+  bad.kind = OpKind::kUpdate;
+  bad.object_id = 42;  // unknown
+  bad.entry = entry("mug", 3);
+  EXPECT_THROW(m.apply(batch("u2", Role::kReid, {create(-1, entry("cup", 2)), bad})), UpdateRejected);
+  EXPECT_EQ(m.size(), 1u);
+  EXPECT_EQ(m.next_id(), 1);
+  EXPECT_EQ(m.version(), 1u);
+  EXPECT_FALSE(m.was_applied("u2"));
+  // Non-finite values are bad input, also refused as a whole.
+  ObjectEntry nan_box = entry("cup", 2);
+  nan_box.box.max.x() = NAN;
+  EXPECT_THROW(m.apply(batch("u3", Role::kReid, {create(-1, nan_box)})), InputError);
+  ObjectEntry nan_feat = entry("cup", 2);
+  nan_feat.obj_feat.values[1] = INFINITY;
+  EXPECT_THROW(m.apply(batch("u4", Role::kReid, {create(-1, nan_feat)})), InputError);
+  EXPECT_EQ(m.size(), 1u);
+}
+
+TEST(Memory, FeatureOfAnotherModelCannotReplaceTheStoredOne) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0))}));
+  MemoryOp upd;
+  upd.kind = OpKind::kUpdate;
+  upd.object_id = 0;
+  upd.base_revision = 1;
+  upd.entry = entry("mug", 0);
+  upd.entry.obj_feat.model = "other_model";
+  EXPECT_THROW(m.apply(batch("u2", Role::kReid, {upd})), FeatureModelMismatch);
+}
+
+TEST(Memory, MergeIntoRemovesAndRepointsFramesAndRelations) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("mug", 0.02)),
+                                    create(-3, entry("table", 0))}));
+  MemoryOp rel;
+  rel.kind = OpKind::kSetRelations;
+  rel.object_id = 2;
+  rel.relations = {{Relation::kUphold, 0}, {Relation::kUphold, 1}};
+  m.apply(batch("r1", Role::kRelations, {rel}));
+  MemoryOp merge;
+  merge.kind = OpKind::kMergeInto;
+  merge.object_id = 1;
+  merge.base_revision = 1;
+  merge.into_id = 0;
+  MemoryUpdate u = batch("u2", Role::kReid, {merge});
+  FrameRecord f;
+  f.frame_id = 5;
+  f.visible_ids = {1, 2};
+  u.frame = f;
+  const PreparedUpdate p = m.prepare(u);
+  ASSERT_EQ(p.merged_into.size(), 1u);
+  EXPECT_EQ(p.merged_into[0], std::make_pair(ObjectId(1), ObjectId(0)));
+  EXPECT_EQ(p.frame->visible_ids, (std::vector<ObjectId>{0, 2}));
+  m.commit(p);
+  EXPECT_EQ(m.find(1), nullptr);
+  EXPECT_EQ(m.find(2)->related, (std::vector<RelatedObject>{{Relation::kUphold, 0}}));
+  EXPECT_TRUE(m.index().query_box(entry("mug", 0.02).box).size() == 2u);  // 0 and the table
+}
+
+TEST(Memory, RelationsToMissingObjectsAreRefused) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0))}));
+  MemoryOp rel;
+  rel.kind = OpKind::kSetRelations;
+  rel.object_id = 0;
+  rel.relations = {{Relation::kOn, 9}};
+  EXPECT_THROW(m.apply(batch("r1", Role::kRelations, {rel})), UpdateRejected);
+  rel.relations = {{Relation::kOn, 0}};
+  EXPECT_THROW(m.apply(batch("r2", Role::kRelations, {rel})), UpdateRejected);  // itself
+}
+
+TEST(Memory, SnapshotLoadRoundTrip) {
+  Memory m;
+  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("cup", 1))}));
+  Memory copy;
+  copy.load(m.snapshot());
+  EXPECT_EQ(copy.size(), 2u);
+  EXPECT_EQ(copy.version(), 1u);
+  EXPECT_EQ(copy.next_id(), 2);
+  EXPECT_TRUE(copy.was_applied("u1"));
+  EXPECT_EQ(copy.find(1)->category, "cup");
+}
+
+}  // namespace
+}  // namespace pom
