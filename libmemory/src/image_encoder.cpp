@@ -25,6 +25,8 @@
 namespace pom {
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 void check_bgr_image(const cv::Mat& bgr, const std::string& model) {
   if (bgr.empty()) {
     throw InputError("image encoder '" + model + "': the image is empty");
@@ -37,9 +39,10 @@ void check_bgr_image(const cv::Mat& bgr, const std::string& model) {
 }
 
 //! Resize for the builtin descriptors. OpenCV 4.6's INTER_AREA is exact but slow for
-//! non-integer ratios (about 50 µs for 80x80 -> 64x64 and 0.9 ms for 640x480 -> 64x64 here),
-//! bilinear costs about 5 µs and only aliases badly beyond a ratio of 2. So: bilinear for small
-//! ratios; for large ones bilinear to twice the size, then OpenCV's fast exact 2x area step.
+//! non-integer ratios (measured here: about 50 µs for 80x80 -> 64x64 and 0.9 ms for 640x480 ->
+//! 64x64), bilinear costs a few µs and only aliases badly beyond a ratio of 2. So: bilinear for
+//! small ratios; for large ones bilinear to twice the size, then OpenCV's fast exact 2x area
+//! step (each output pixel then averages 16 source samples).
 cv::Mat resize_to(const cv::Mat& img, cv::Size size) {
   if (img.size() == size) return img;
   cv::Mat out;
@@ -105,39 +108,40 @@ void l2_normalise(std::vector<float>& v) {
   for (float& x : v) x *= inv;
 }
 
-//! Unsigned gradient orientation atan2(gy, gx) mod π, in [0, π], branch-free (so the caller's
-//! loop vectorises; cv::fastAtan2 is an out-of-line call). 7th-order arctangent polynomial on
-//! [0, 1], error about 1e-5 rad.
+//! Unsigned gradient orientation atan2(gy, gx) mod π, in [0, π]. Inline and branch-free, where
+//! cv::fastAtan2 is an out-of-line call that cost a tenth of the texture encoder. 7th-order
+//! arctangent polynomial on [0, 1]; at most 2e-4 rad off for integer gradients.
 inline float unsigned_orientation(float gx, float gy) {
   const float ax = std::fabs(gx), ay = std::fabs(gy);
   const float a = std::min(ax, ay) / (std::max(ax, ay) + 1e-20f);
   const float s = a * a;
   float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
-  r = ay > ax ? 1.57079637f - r : r;       // [0, π/2] for the first quadrant
-  return gx * gy < 0 ? 3.14159274f - r : r;  // second quadrant, same orientation as the fourth
+  r = ay > ax ? float(kPi / 2) - r : r;     // [0, π/2] for the first quadrant
+  return gx * gy < 0 ? float(kPi) - r : r;  // second quadrant, same orientation as the fourth
 }
 
 // ------------------------------------------------------------------------------------------------
-// builtin_color: joint HSV histogram (8 hue × 3 sat × 3 val, plus 4 grey bins for pixels without
-// a reliable hue) of the whole image and of each 2×2 quadrant, Hellinger (sqrt), centred per
-// block, whole image weighted 1 and each quadrant 1/2 (so layout and global colour weigh the
-// same), L2-normalised. 5 blocks × 76 = 380 values.
+// builtin_color: on a copy at most 32 px on its longer side, a soft joint HSV histogram (12 hue ×
+// 3 sat × 3 val, plus 4 grey levels for pixels without a reliable hue) of each 2×2 quadrant and
+// of the whole image (their sum); each block Hellinger-mapped (sqrt of the mass fractions),
+// centred, weighted (whole image 1, each quadrant 1/2, so that layout and global colour weigh
+// the same); the lot L2-normalised. 5 blocks × 112 = 560 values.
 
 class ColorLayoutEncoder final : public ImageEncoder {
  public:
   static constexpr int kHueBins = 12, kSatBins = 3, kValBins = 3, kGreyBins = 4;
   static constexpr int kChromaticBins = kHueBins * kSatBins * kValBins;
-  static constexpr int kBlockSize = kChromaticBins + kGreyBins;  // 76
+  static constexpr int kBlockSize = kChromaticBins + kGreyBins;  // 112
   static constexpr int kBlocks = 5;                              // whole image + 2×2 grid
   //! Work on a copy whose longer side is at most this: a colour histogram needs few pixels,
-  //! and area-averaging down to it also removes most sensor noise.
+  //! and averaging down to it also removes most sensor noise.
   static constexpr int kMaxSide = 32;
   //! Gaussian soft-binning widths, in bins. Hue is narrower: it does not move with brightness,
   //! and red vs yellow (57 degrees apart) must stay apart.
   static constexpr double kHueSigma = 0.5, kSoftBinSigma = 0.6;
   //! Chroma (max − min of B, G, R, 0..1) below kGreyChroma has no reliable hue and goes to the
   //! grey bins; above kColourChroma it is fully chromatic; linear blend in between. Noise of
-  //! σ = 5 grey levels gives a chroma of about 0.03 on a grey surface.
+  //! σ = 5 grey levels gives a grey surface a chroma of about 0.03 before the shrink.
   static constexpr double kGreyChroma = 0.06, kColourChroma = 0.18;
   static constexpr float kWholeWeight = 1.0f, kQuadrantWeight = 0.5f;
 
@@ -232,21 +236,22 @@ class ColorLayoutEncoder final : public ImageEncoder {
 };
 
 // ------------------------------------------------------------------------------------------------
-// builtin_texture: on a 64×64 grey copy, slightly blurred, central-difference gradients; per cell of a 4×4 grid (bilinear
-// spatial weights) an unsigned orientation histogram (8 bins of 22.5°, linear interpolation,
-// weighted by gradient magnitude) plus a "flat" bin holding a fixed noise-floor mass, the nine
-// mass-normalised (contrast invariant) and centred; then the cell's orientation coherence as a
-// double-angle vector (Jxx − Jyy, 2·Jxy)/(Jxx + Jyy + floor²), which is what separates a
-// checkerboard (both orientations in a cell, coherence 0) from stripes (one, coherence 1). Last
-// the mean colour in an opponent space (L − ½, (R − G)/2, (R + G)/4 − B/2). L2-normalised.
+// builtin_texture: on a 64×64 grey copy (aspect not kept), slightly blurred, central-difference
+// gradients. Per cell of a 4×4 grid (bilinear spatial weights): an unsigned orientation
+// histogram (8 bins of 22.5°, linear interpolation, weighted by gradient magnitude) plus a
+// "flat" bin holding a fixed noise-floor mass, the nine mass-normalised (so contrast-invariant)
+// and centred; then the cell's orientation coherence as a double-angle vector
+// (Jxx − Jyy, 2·Jxy) / (Jxx + Jyy + floor²), which is what separates a checkerboard (both
+// orientations in a cell, coherence 0) from stripes (one, coherence 1). Last, the mean colour in
+// an opponent space (L − ½, (R − G)/2, (R + G)/4 − B/2), weighted. The lot L2-normalised.
 // 16 cells × 11 + 3 = 179 values.
 
 class TextureEncoder final : public ImageEncoder {
  public:
-  static constexpr int kSide = 64;                 //!< working size, pixels
-  static constexpr int kGrid = 4;                  //!< cells per side
-  static constexpr int kCellSide = kSide / kGrid;  //!< 16 px
-  static constexpr int kOrientationBins = 8;       //!< over 0..180 degrees
+  static constexpr int kSide = 64;                        //!< working size, pixels
+  static constexpr int kGrid = 4;                         //!< cells per side
+  static constexpr int kCellSide = kSide / kGrid;         //!< 16 px
+  static constexpr int kOrientationBins = 8;              //!< over 0..180 degrees
   static constexpr int kHistSize = kOrientationBins + 1;  //!< + the flat bin
   static constexpr int kCellSize = kHistSize + 2;         //!< + the coherence vector
   static constexpr int kColourSize = 3;
@@ -262,8 +267,9 @@ class TextureEncoder final : public ImageEncoder {
   //! Weight of the coherence vector relative to the (unit-mass) cell histogram. 1.0 puts
   //! stripes vs checkerboard at 0.28 (0.40 with 0.5) and keeps perturbed copies at ≥ 0.96.
   static constexpr double kCoherenceWeight = 1.0;
-  //! Weight of the mean-colour block: at most about a tenth of the descriptor's energy, since
-  //! the DINO slot is mostly about structure.
+  //! Weight of the mean-colour block: a few percent of the descriptor's energy for a saturated
+  //! colour (about 4% for a red object), at most about 15%, since the DINO slot is mostly about
+  //! structure.
   static constexpr double kColourWeight = 2.0;
 
   TextureEncoder() : name_("builtin_texture_v1") {
@@ -299,12 +305,12 @@ class TextureEncoder final : public ImageEncoder {
     // (at most 2) row cells, which halves the work per pixel.
     constexpr int kAcc = kOrientationBins + 3;
     std::array<std::array<float, kAcc>, kGrid * kGrid> cells{};
-    constexpr float kBinsPerRadian = float(kOrientationBins / M_PI);
+    constexpr float kBinsPerRadian = float(kOrientationBins / kPi);
     for (int y = 0; y < kSide; ++y) {
       const unsigned char* up = grey.ptr<unsigned char>(std::max(y - 1, 0));
       const unsigned char* row = grey.ptr<unsigned char>(y);
       const unsigned char* down = grey.ptr<unsigned char>(std::min(y + 1, kSide - 1));
-      // Pass 1, branch-free so that it vectorises: gradients, magnitude, orientation bin.
+      // Pass 1, branch-free: gradients, magnitude, orientation in bins.
       std::array<float, kSide> gx, gy, mag, pos;
       for (int x = 0; x < kSide; ++x) {
         // Central differences, replicated border.
@@ -313,7 +319,7 @@ class TextureEncoder final : public ImageEncoder {
         mag[x] = std::sqrt(gx[x] * gx[x] + gy[x] * gy[x]);
         pos[x] = unsigned_orientation(gx[x], gy[x]) * kBinsPerRadian;  // 0..8
       }
-      // Pass 2: soft orientation bins × bilinear column cells.
+      // Pass 2: soft orientation bins × bilinear column cells, and the structure tensor.
       std::array<std::array<float, kAcc>, kGrid> row_cells{};
       for (int x = 0; x < kSide; ++x) {
         const float m = mag[x];
@@ -406,8 +412,7 @@ class OnnxEncoder final : public ImageEncoder {
     try {
       net_ = cv::dnn::readNetFromONNX(config_.model_path);
     } catch (const cv::Exception& e) {
-      throw InputError("onnx encoder: cannot load model '" + config_.model_path +
-                       "': " + e.what());
+      throw InputError("onnx encoder: cannot load model '" + config_.model_path + "': " + e.what());
     }
     if (net_.empty()) {
       throw InputError("onnx encoder: model '" + config_.model_path + "' has no layers");
@@ -497,8 +502,8 @@ class OnnxEncoder final : public ImageEncoder {
       out = config_.output.empty() ? net_.forward() : net_.forward(config_.output);
     } catch (const cv::Exception& e) {
       throw InputError("onnx encoder '" + name_ + "': forward pass failed" +
-                       (config_.output.empty() ? "" : " (output '" + config_.output + "')") +
-                       ": " + e.what());
+                       (config_.output.empty() ? "" : " (output '" + config_.output + "')") + ": " +
+                       e.what());
     }
     if (out.depth() != CV_32F) out.convertTo(out, CV_32F);
     if (!out.isContinuous()) out = out.clone();

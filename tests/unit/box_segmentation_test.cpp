@@ -168,6 +168,15 @@ TEST(BoxSegmentation, SyntheticBoxOnFloorBeforeWall) {
   ASSERT_FALSE(again.empty());
   EXPECT_EQ(cv::countNonZero(again != r.mask), 0);
 
+  // Clustering voxel centroids (the default) gives the same object as clustering every sample.
+  {
+    pom::BoxSegmentationConfig exact = cfg;
+    exact.cluster_leaf_fraction = 0.0;
+    const cv::Mat m = pom::segment_box_from_depth(s.depth, box, s.K, exact);
+    ASSERT_FALSE(m.empty());
+    EXPECT_EQ(cv::countNonZero(m != r.mask), 0);
+  }
+
   // Stride 1 and stride 3 find the same object (within a few pixels along the edges). The
   // cluster tolerance must exceed the sample spacing on the most oblique face: the top face is
   // seen at ~33°, where a pixel is ~1.3 cm deep, so stride 3 spaces samples ~4 cm apart and

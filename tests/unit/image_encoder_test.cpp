@@ -6,7 +6,6 @@
 #include "pom/memory/image_encoder.hpp"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <chrono>
@@ -36,10 +35,14 @@ enum class Pattern { kFlat, kStripes, kChecker, kBlobs };
 
 const char* pattern_name(Pattern p) {
   switch (p) {
-    case Pattern::kFlat: return "flat";
-    case Pattern::kStripes: return "stripes";
-    case Pattern::kChecker: return "checker";
-    case Pattern::kBlobs: return "blobs";
+    case Pattern::kFlat:
+      return "flat";
+    case Pattern::kStripes:
+      return "stripes";
+    case Pattern::kChecker:
+      return "checker";
+    case Pattern::kBlobs:
+      return "blobs";
   }
   return "?";
 }
@@ -127,9 +130,9 @@ struct Colours {
 
 // Clearly different colours; the detail (stripes) is a darker shade of the body.
 const std::vector<Colours> kColours = {
-    {"red", {40, 40, 210}, {25, 25, 130}},      {"green", {50, 170, 40}, {30, 100, 25}},
-    {"blue", {200, 80, 30}, {120, 50, 20}},     {"yellow", {40, 210, 220}, {25, 130, 140}},
-    {"purple", {160, 50, 130}, {100, 30, 80}},  {"white", {235, 235, 235}, {180, 180, 180}},
+    {"red", {40, 40, 210}, {25, 25, 130}},     {"green", {50, 170, 40}, {30, 100, 25}},
+    {"blue", {200, 80, 30}, {120, 50, 20}},    {"yellow", {40, 210, 220}, {25, 130, 140}},
+    {"purple", {160, 50, 130}, {100, 30, 80}}, {"white", {235, 235, 235}, {180, 180, 180}},
 };
 
 std::unique_ptr<ImageEncoder> builtin(const std::string& type) {
@@ -142,7 +145,8 @@ std::unique_ptr<ImageEncoder> builtin(const std::string& type) {
 // Registry, names, errors
 
 TEST(ImageEncoderRegistry, ListsTheThreeBackends) {
-  EXPECT_EQ(encoder_types(), (std::vector<std::string>{"builtin_color", "builtin_texture", "onnx"}));
+  EXPECT_EQ(encoder_types(),
+            (std::vector<std::string>{"builtin_color", "builtin_texture", "onnx"}));
 }
 
 TEST(ImageEncoderRegistry, UnknownTypeNamesTheKnownOnes) {
@@ -240,8 +244,8 @@ TEST(ImageEncoderBuiltin, ColourIsStableUnderSmallChanges) {
 TEST(ImageEncoderBuiltin, ColourSeparatesDifferentColours) {
   auto enc = builtin("builtin_color");
   std::vector<Feature> f;
-  for (const Colours& c : kColours) f.push_back(enc->encode(make_scene(c.body, c.detail,
-                                                                       Pattern::kStripes)(kCrop)));
+  for (const Colours& c : kColours)
+    f.push_back(enc->encode(make_scene(c.body, c.detail, Pattern::kStripes)(kCrop)));
   double highest = -1;
   for (std::size_t i = 0; i < f.size(); ++i) {
     for (std::size_t j = i + 1; j < f.size(); ++j) {
@@ -381,9 +385,9 @@ Proto float_tensor(const std::string& name, const std::vector<std::int64_t>& dim
                    const std::vector<float>& data) {
   Proto t;
   for (std::int64_t d : dims) t.varint(1, std::uint64_t(d));  // dims
-  t.varint(2, kFloat);                                          // data_type
-  t.bytes(8, name);                                             // name
-  std::string raw(data.size() * sizeof(float), '\0');           // raw_data, little endian
+  t.varint(2, kFloat);                                        // data_type
+  t.bytes(8, name);                                           // name
+  std::string raw(data.size() * sizeof(float), '\0');         // raw_data, little endian
   std::memcpy(raw.data(), data.data(), raw.size());
   t.bytes(9, raw);
   return t;
@@ -410,8 +414,8 @@ Proto node(const std::string& op, const std::vector<std::string>& in, const std:
 
 constexpr int kSide = 16;  // model input kSide × kSide
 // Gemm weights W [4×3] (transB = 1, like torch.nn.Linear) and bias B [4].
-const std::vector<float> kW = {0.5f, -1.0f, 2.0f, 1.5f, 0.25f, -0.75f,
-                               -2.0f, 0.5f, 1.0f, 0.1f, 0.2f, 0.3f};
+const std::vector<float> kW = {0.5f,  -1.0f, 2.0f, 1.5f, 0.25f, -0.75f,
+                               -2.0f, 0.5f,  1.0f, 0.1f, 0.2f,  0.3f};
 const std::vector<float> kB = {0.1f, -0.2f, 0.3f, 1.0f};
 
 //! input [1,3,16,16] -> GlobalAveragePool -> Flatten -> Gemm(W, B, transB=1) -> output [1,4].
@@ -426,9 +430,10 @@ std::string tiny_model_bytes() {
       .message(11, value_info("input", {1, 3, kSide, kSide}))
       .message(12, value_info("output", {1, 4}));
   Proto model;
-  model.varint(1, 7)                 // ir_version
-      .bytes(2, "pom_test")          // producer_name
-      .message(7, graph)             // graph
+  model
+      .varint(1, 7)                                     // ir_version
+      .bytes(2, "pom_test")                             // producer_name
+      .message(7, graph)                                // graph
       .message(8, Proto().bytes(1, "").varint(2, 13));  // opset_import {domain "", version 13}
   return model.str();
 }
@@ -553,8 +558,14 @@ TEST_F(OnnxEncoderTest, MissingAndGarbageFilesNameThePath) {
 TEST_F(OnnxEncoderTest, BadConfigIsRejectedNamingTheKey) {
   const std::vector<std::pair<std::string, std::function<void(EncoderConfig&)>>> cases = {
       {"model_path", [](EncoderConfig& c) { c.model_path.clear(); }},
-      {"stddev", [](EncoderConfig& c) { c.stddev = {0.2, 0.0, 0.2}; }},
-      {"mean", [](EncoderConfig& c) { c.mean = {0.5, 0.5}; }},
+      {"stddev",
+       [](EncoderConfig& c) {
+         c.stddev = {0.2, 0.0, 0.2};
+       }},
+      {"mean",
+       [](EncoderConfig& c) {
+         c.mean = {0.5, 0.5};
+       }},
       {"input_width", [](EncoderConfig& c) { c.input_width = 0; }},
       {"crop_fraction", [](EncoderConfig& c) { c.crop_fraction = 1.5; }},
   };

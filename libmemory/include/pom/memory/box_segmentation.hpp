@@ -27,6 +27,7 @@
 //     pixels with valid depth are set (lifting then sees valid pixels of that cluster only).
 // Known loss: object points within plane_distance of a removed support plane (the bottom
 // band of an object standing on the floor) are removed with it.
+
 #include <opencv2/core.hpp>
 
 #include "pom/memory/camera.hpp"

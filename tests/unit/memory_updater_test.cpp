@@ -1,0 +1,178 @@
+#include "pom/memory/memory_updater.hpp"
+
+#include <gtest/gtest.h>
+
+#include "demo_scene.hpp"
+#include "pom/memory/errors.hpp"
+#include "pom/memory/spatial.hpp"
+
+namespace pom {
+namespace {
+
+// One rendering of the demo scene shared by the tests (about a second at 320x240).
+const sim::DemoSequence& demo() {
+  static const sim::DemoSequence seq = sim::make_demo_sequence(320, 240, 60);
+  return seq;
+}
+
+struct DemoRun {
+  Memory memory;
+  std::vector<FrameReport> reports;
+  ObjectId mug_before = -1;  // the mug's id just before it is carried away
+};
+
+DemoRun run(const UpdaterConfig& config) {
+  DemoRun r;
+  MemoryUpdater updater(config);
+  const auto& seq = demo();
+  for (const FrameInput& f : seq.frames) {
+    if (f.frame_id == seq.move_frame) {
+      for (const auto& [id, e] : r.memory.entries()) {
+        if (e.category == "mug") r.mug_before = id;
+      }
+    }
+    r.reports.push_back(updater.process(f, r.memory));
+  }
+  return r;
+}
+
+std::vector<const ObjectEntry*> of_category(const Memory& m, const std::string& c) {
+  std::vector<const ObjectEntry*> out;
+  for (const auto& [id, e] : m.entries()) {
+    if (e.category == c) out.push_back(&e);
+  }
+  return out;
+}
+
+TEST(MemoryUpdater, ObjectMovedBetweenTablesKeepsItsId) {
+  const DemoRun r = run({});
+  const auto& seq = demo();
+  ASSERT_GE(r.mug_before, 0) << "the mug was never seen before the move";
+  const auto mugs = of_category(r.memory, "mug");
+  ASSERT_EQ(mugs.size(), 1u) << "the moved mug was duplicated";
+  EXPECT_EQ(mugs[0]->id, r.mug_before);
+  EXPECT_FALSE(mugs[0]->dynamic);
+  const Aabb truth = seq.objects[seq.moved_instance - 1].box_after;
+  EXPECT_LT((mugs[0]->box.center() - truth.center()).norm(), 0.05);
+  int marked = 0, reidentified = 0;
+  for (const auto& rep : r.reports) {
+    marked += rep.newly_dynamic;
+    reidentified += rep.dynamic_matches;
+  }
+  EXPECT_GE(marked, 1);
+  EXPECT_GE(reidentified, 1);
+  // One memory object per scene object: 2 tables, 2 books, mug, bowl, vase.
+  EXPECT_EQ(r.memory.size(), 7u);
+  EXPECT_EQ(of_category(r.memory, "table").size(), 2u);
+  EXPECT_EQ(of_category(r.memory, "book").size(), 2u);
+  for (const auto& o : seq.objects) {
+    // Each scene object is matched by a memory object of its category with 3D IoU >= 0.25.
+    double best = 0;
+    for (const ObjectEntry* e : of_category(r.memory, o.category)) best = std::max(best, iou(e->box, o.box_after));
+    EXPECT_GE(best, 0.25) << o.category << " " << o.instance;
+  }
+}
+
+TEST(MemoryUpdater, RelationsFollowTheMove) {
+  const DemoRun r = run({});
+  const ObjectEntry& mug = *of_category(r.memory, "mug")[0];
+  ASSERT_EQ(mug.related.size(), 1u);
+  EXPECT_EQ(mug.related[0].relation, Relation::kOn);
+  const ObjectEntry& table = *r.memory.find(mug.related[0].other_id);
+  EXPECT_EQ(table.category, "table");
+  EXPECT_GT(table.box.min.x(), 3.0);  // table B
+  // The old table no longer upholds it; the new one does.
+  for (const ObjectEntry* t : of_category(r.memory, "table")) {
+    const bool upholds = std::count(t->related.begin(), t->related.end(),
+                                    RelatedObject{Relation::kUphold, mug.id}) == 1;
+    EXPECT_EQ(upholds, t->id == table.id);
+  }
+}
+
+TEST(MemoryUpdater, WithoutDynamicModeTheMovedObjectIsDuplicated) {
+  // The ablation the paper's dynamic split exists for.
+  UpdaterConfig c;
+  c.dynamic_mode = false;
+  const DemoRun r = run(c);
+  EXPECT_EQ(of_category(r.memory, "mug").size(), 2u);
+}
+
+TEST(MemoryUpdater, FrameRecordsListTheVisibleObjects) {
+  const DemoRun r = run({});
+  ASSERT_EQ(r.memory.frames().size(), demo().frames.size());
+  for (std::size_t i = 0; i < r.memory.frames().size(); ++i) {
+    const FrameRecord& f = r.memory.frames()[i];
+    EXPECT_EQ(f.frame_id, demo().frames[i].frame_id);
+    for (ObjectId id : f.visible_ids) EXPECT_NE(r.memory.find(id), nullptr);
+    EXPECT_FALSE(f.ctx_feat.empty());
+  }
+}
+
+TEST(MemoryUpdater, BadFramesAreRejectedAndLeaveTheMemoryUnchanged) {
+  Memory m;
+  MemoryUpdater updater({});
+  updater.process(demo().frames[0], m);
+  const auto before = m.snapshot();
+  auto expect_rejected = [&](FrameInput f, const std::string& needle) {
+    f.frame_id = 1000;
+    try {
+      updater.process(f, m);
+      ADD_FAILURE() << "accepted a frame with " << needle;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(m.version(), before.version);
+    EXPECT_EQ(m.size(), before.entries.size());
+  };
+  FrameInput f = demo().frames[1];
+  f.pose.t.x() = NAN;
+  expect_rejected(f, "translation");
+  f = demo().frames[1];
+  f.pose.R(0, 0) = INFINITY;
+  expect_rejected(f, "rotation");
+  f = demo().frames[1];
+  f.detections[0].mask = cv::Mat::ones(10, 10, CV_8UC1);
+  expect_rejected(f, "mask is 10x10");
+  f = demo().frames[1];
+  f.depth = cv::Mat();
+  expect_rejected(f, "depth image is empty");
+  f = demo().frames[1];
+  f.detections[0].box = cv::Rect(-50, -50, 10, 10);
+  expect_rejected(f, "outside the image");
+  // Zero / NaN depth everywhere is not an error: nothing can be lifted, nothing changes.
+  f = demo().frames[1];
+  f.frame_id = 1001;
+  f.depth.setTo(0.0f);
+  const FrameReport rep = updater.process(f, m);
+  EXPECT_EQ(rep.lifted, 0);
+  EXPECT_EQ(m.size(), before.entries.size());
+  f.frame_id = 1002;
+  f.depth.setTo(std::numeric_limits<float>::quiet_NaN());
+  EXPECT_EQ(updater.process(f, m).lifted, 0);
+  // Empty masks are dropped with a reason.
+  f = demo().frames[1];
+  f.frame_id = 1003;
+  for (auto& d : f.detections) d.mask = cv::Mat::zeros(d.mask.size(), CV_8UC1);
+  const FrameReport empty = updater.process(f, m);
+  EXPECT_EQ(empty.lifted, 0);
+  const int border = empty.rejected.count("touches the image border")
+                         ? empty.rejected.at("touches the image border")
+                         : 0;
+  ASSERT_LT(border, int(f.detections.size()));
+  EXPECT_EQ(empty.rejected.at("empty mask"), int(f.detections.size()) - border);
+}
+
+TEST(MemoryUpdater, SameFramesGiveTheSameMemory) {
+  const DemoRun a = run({}), b = run({});
+  ASSERT_EQ(a.memory.size(), b.memory.size());
+  for (const auto& [id, e] : a.memory.entries()) {
+    const ObjectEntry* o = b.memory.find(id);
+    ASSERT_NE(o, nullptr);
+    EXPECT_EQ(o->box, e.box);
+    EXPECT_EQ(o->category, e.category);
+    EXPECT_EQ(o->obj_feat, e.obj_feat);
+  }
+}
+
+}  // namespace
+}  // namespace pom
