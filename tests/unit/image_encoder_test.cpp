@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <tuple>
@@ -223,23 +224,34 @@ TEST(ImageEncoderBuiltin, TinyAndThinImagesGiveFiniteFeatures) {
 // ---------------------------------------------------------------------------------------------
 // builtin_color: same object ≥ 0.9, clearly different colours ≤ 0.5
 
-TEST(ImageEncoderBuiltin, ColourIsStableUnderSmallChanges) {
-  auto enc = builtin("builtin_color");
-  double worst = 1;
+//! Every colour × pattern object against each perturbation of its crop: asserts `floor`,
+//! prints the worst cosine per perturbation, and (not asserted) all four changes at once.
+void expect_stable(const std::string& type, double floor) {
+  auto enc = builtin(type);
+  std::map<std::string, double> worst;
+  double worst_combined = 1;
   for (const Colours& c : kColours) {
-    for (Pattern p : {Pattern::kFlat, Pattern::kStripes, Pattern::kBlobs}) {
+    for (Pattern p : {Pattern::kFlat, Pattern::kStripes, Pattern::kChecker, Pattern::kBlobs}) {
       const cv::Mat scene = make_scene(c.body, c.detail, p);
       const Feature base = enc->encode(scene(kCrop));
       for (const Perturbed& q : perturbations(scene)) {
         const double cs = cosine(base, enc->encode(q.image));
-        worst = std::min(worst, cs);
-        EXPECT_GE(cs, 0.9) << c.name << " " << pattern_name(p) << " " << q.what;
+        worst.try_emplace(q.what, 1.0);
+        worst[q.what] = std::min(worst[q.what], cs);
+        EXPECT_GE(cs, floor) << type << ": " << c.name << " " << pattern_name(p) << " " << q.what;
       }
+      const cv::Mat all = noisy(darker(scaled(shifted(scene))));
+      worst_combined = std::min(worst_combined, cosine(base, enc->encode(all)));
     }
   }
-  std::printf("builtin_color: worst same-object cosine %.3f\n", worst);
-  RecordProperty("worst_same_object_cosine", std::to_string(worst));
+  for (const auto& [what, cs] : worst) {
+    std::printf("%s: worst same-object cosine, %-15s %.3f\n", type.c_str(), what.c_str(), cs);
+  }
+  std::printf("%s: worst same-object cosine, all four at once %.3f (not asserted)\n", type.c_str(),
+              worst_combined);
 }
+
+TEST(ImageEncoderBuiltin, ColourIsStableUnderSmallChanges) { expect_stable("builtin_color", 0.9); }
 
 TEST(ImageEncoderBuiltin, ColourSeparatesDifferentColours) {
   auto enc = builtin("builtin_color");
@@ -272,21 +284,7 @@ TEST(ImageEncoderBuiltin, ColourIgnoresTextureOfOneColourScheme) {
 // builtin_texture: same object ≥ 0.85, stripes / checkerboard / flat ≤ 0.5
 
 TEST(ImageEncoderBuiltin, TextureIsStableUnderSmallChanges) {
-  auto enc = builtin("builtin_texture");
-  double worst = 1;
-  for (const Colours& c : kColours) {
-    for (Pattern p : {Pattern::kFlat, Pattern::kStripes, Pattern::kChecker, Pattern::kBlobs}) {
-      const cv::Mat scene = make_scene(c.body, c.detail, p);
-      const Feature base = enc->encode(scene(kCrop));
-      for (const Perturbed& q : perturbations(scene)) {
-        const double cs = cosine(base, enc->encode(q.image));
-        worst = std::min(worst, cs);
-        EXPECT_GE(cs, 0.85) << c.name << " " << pattern_name(p) << " " << q.what;
-      }
-    }
-  }
-  std::printf("builtin_texture: worst same-object cosine %.3f\n", worst);
-  RecordProperty("worst_same_object_cosine", std::to_string(worst));
+  expect_stable("builtin_texture", 0.85);
 }
 
 TEST(ImageEncoderBuiltin, TextureSeparatesStripesCheckerboardAndFlat) {
