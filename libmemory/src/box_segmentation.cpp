@@ -2,6 +2,7 @@
 #include "pom/memory/box_segmentation.hpp"
 
 #include <pcl/ModelCoefficients.h>
+#include <pcl/console/print.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/method_types.h>
@@ -56,6 +57,13 @@ void BoxSegmentationConfig::validate() const {
 
 BoxSegmentationResult segment_box(const cv::Mat& depth, const cv::Rect& box, const Intrinsics& K,
                                   const BoxSegmentationConfig& config) {
+  // RANSAC reports degenerate samples ("too similar or collinear") on stderr and simply draws
+  // again; on clean or quantised depth that is every frame. Failures reach us as results.
+  static const bool quiet = [] {
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+    return true;
+  }();
+  (void)quiet;
   config.validate();
   if (depth.empty() || depth.type() != CV_32FC1) {
     throw InputError("box segmentation: depth must be a non-empty CV_32FC1 image in metres");
