@@ -319,27 +319,41 @@ class TextureEncoder final : public ImageEncoder {
         mag[x] = std::sqrt(gx[x] * gx[x] + gy[x] * gy[x]);
         pos[x] = unsigned_orientation(gx[x], gy[x]) * kBinsPerRadian;  // 0..8
       }
-      // Pass 2: soft orientation bins × bilinear column cells, and the structure tensor.
+      // Pass 2: soft orientation bins × bilinear column cells, and the structure tensor. The
+      // row is walked in spans of constant (left cell, right cell) so that the tensor sums stay
+      // in registers; only the orientation masses are scattered.
       std::array<std::array<float, kAcc>, kGrid> row_cells{};
-      for (int x = 0; x < kSide; ++x) {
-        const float m = mag[x];
-        if (m == 0) continue;
-        const int b0 = std::min(int(pos[x]), kOrientationBins - 1);
-        const float fb = pos[x] - b0;
-        const int b1 = (b0 + 1) % kOrientationBins;  // 180 degrees wraps to 0
-        const float m0 = m * (1 - fb), m1 = m * fb;
-        const float xx = gx[x] * gx[x], yy = gy[x] * gy[x], xy = gx[x] * gy[x];
-        const AxisWeights& ax = axis_[x];
-        for (int i = 0; i < 2; ++i) {
-          const float w = ax.w[i];
-          if (w == 0) continue;
-          std::array<float, kAcc>& c = row_cells[ax.cell[i]];
-          c[b0] += w * m0;
-          c[b1] += w * m1;
-          c[kOrientationBins] += w * xx;
-          c[kOrientationBins + 1] += w * yy;
-          c[kOrientationBins + 2] += w * xy;
+      for (int span = 0; span <= kGrid; ++span) {
+        const int x_begin = std::max(0, span * kCellSide - kCellSide / 2);
+        const int x_end = std::min(kSide, span * kCellSide + kCellSide / 2);
+        std::array<float, kAcc>& left = row_cells[axis_[x_begin].cell[0]];
+        std::array<float, kAcc>& right = row_cells[axis_[x_begin].cell[1]];
+        float lxx = 0, lyy = 0, lxy = 0, rxx = 0, ryy = 0, rxy = 0;
+        for (int x = x_begin; x < x_end; ++x) {
+          const float m = mag[x];
+          const int b0 = std::min(int(pos[x]), kOrientationBins - 1);
+          const float fb = pos[x] - b0;
+          const int b1 = (b0 + 1) % kOrientationBins;  // 180 degrees wraps to 0
+          const float m0 = m * (1 - fb), m1 = m * fb;
+          const float wl = axis_[x].w[0], wr = axis_[x].w[1];
+          left[b0] += wl * m0;
+          left[b1] += wl * m1;
+          right[b0] += wr * m0;
+          right[b1] += wr * m1;
+          const float xx = gx[x] * gx[x], yy = gy[x] * gy[x], xy = gx[x] * gy[x];
+          lxx += wl * xx;
+          lyy += wl * yy;
+          lxy += wl * xy;
+          rxx += wr * xx;
+          ryy += wr * yy;
+          rxy += wr * xy;
         }
+        left[kOrientationBins] += lxx;
+        left[kOrientationBins + 1] += lyy;
+        left[kOrientationBins + 2] += lxy;
+        right[kOrientationBins] += rxx;
+        right[kOrientationBins + 1] += ryy;
+        right[kOrientationBins + 2] += rxy;
       }
       const AxisWeights& ay = axis_[y];
       for (int j = 0; j < 2; ++j) {
@@ -495,9 +509,11 @@ class OnnxEncoder final : public ImageEncoder {
   }
 
   std::vector<float> run(const cv::Mat& blob) const {
+    // cv::dnn::Net::forward is neither const nor reentrant, and its output may alias the net's
+    // buffers: copy it out before unlocking.
+    std::lock_guard<std::mutex> lock(mutex_);
     cv::Mat out;
     try {
-      std::lock_guard<std::mutex> lock(mutex_);  // cv::dnn::Net::forward is not const/reentrant
       net_.setInput(blob);
       out = config_.output.empty() ? net_.forward() : net_.forward(config_.output);
     } catch (const cv::Exception& e) {

@@ -1,1 +1,169 @@
-int main() { return 1; }  // replaced below in this session
+// bench_update: one frame's memory update (Algorithm 4: lift 20 masks at 640x480, split,
+// re-ID, merge, dedup, relations) against a memory of N objects. N is the benchmark argument.
+//   bench_update [--benchmark_format=json] [--benchmark_filter=...]
+// Counters: p50_ms / p99_ms per frame, kB_per_1k_objects (heap the N objects take, per
+// thousand, entries + index), peak_rss_MB (of the whole process so far), in_view (objects in
+// the view frustum, i.e. tested by the split), detections (masks in the frame).
+#include <benchmark/benchmark.h>
+#include <malloc.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "box_scene.hpp"
+#include "demo_scene.hpp"
+#include "pom/memory/memory_updater.hpp"
+
+namespace {
+
+using namespace pom;
+
+long peak_rss_kb() {
+  std::ifstream in("/proc/self/status");
+  std::string key;
+  long value = 0;
+  while (in >> key) {
+    if (key == "VmHWM:") {
+      in >> value;
+      return value;
+    }
+    in.ignore(4096, '\n');
+  }
+  return 0;
+}
+
+// A 640x480 frame looking at 20 small objects on a floor, with oracle masks.
+FrameInput make_frame() {
+  const Intrinsics K = Intrinsics::from_hfov(640, 480, 70 * M_PI / 180);
+  std::vector<sim::SceneBox> scene = sim::room(-3, -3, 3, 3);
+  std::map<int, std::string> categories;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> size(0.08, 0.25);
+  const char* names[] = {"mug", "book", "bowl", "vase", "box"};
+  for (int i = 0; i < 20; ++i) {
+    const double x = 0.5 + 0.5 * (i % 5), y = -0.95 + 0.55 * (i / 5), s = size(rng);
+    sim::SceneBox b;
+    b.instance = i + 1;
+    b.category = names[i % 5];
+    b.box = {Eigen::Vector3d(x, y, 0.0), Eigen::Vector3d(x + s, y + s, s)};
+    b.colour = cv::Vec3b(40 + 10 * i, 200 - 8 * i, 60 + 9 * i);
+    scene.push_back(b);
+    categories[b.instance] = b.category;
+  }
+  const Pose pose = sim::look_at(Eigen::Vector3d(-0.9, -0.1, 1.9), Eigen::Vector3d(1.5, -0.1, 0));
+  const sim::Render r = sim::render(scene, K, pose);
+  FrameInput f;
+  f.intrinsics = K;
+  f.pose = pose;
+  f.rgb = r.rgb;
+  f.depth = r.depth;
+  f.detections = sim::oracle_detections(r, categories, 50);
+  return f;
+}
+
+const FrameInput& frame() {
+  static const FrameInput f = make_frame();
+  return f;
+}
+
+// Bytes the allocator has handed out (not returned), independent of page reuse.
+double heap_in_use() { return double(mallinfo2().uordblks) + double(mallinfo2().hblkhd); }
+
+Feature random_feature(const std::string& model, int dim, std::mt19937& rng) {
+  std::normal_distribution<float> g;
+  Feature f{model, std::vector<float>(std::size_t(dim))};
+  for (float& v : f.values) v = g(rng);
+  return f;
+}
+
+// N − 20 more objects at a density of 2 per square metre around the view; with features when
+// the updater makes them (so that the memory per object is that of a real run).
+void populate(Memory& memory, long n, const UpdaterConfig& config) {
+  int dims[3] = {0, 0, 0};
+  std::string models[3];
+  if (config.compute_features) {
+    const EncoderConfig* e[3] = {&config.obj_encoder, &config.dino_encoder, &config.ctx_encoder};
+    for (int k = 0; k < 3; ++k) {
+      const auto enc = make_encoder(*e[k]);
+      dims[k] = enc->dimension();
+      models[k] = enc->model_name();
+    }
+  }
+  std::mt19937 rng(2);
+  const double side = std::sqrt(std::max<double>(double(n), 1.0) / 2.0);
+  std::uniform_real_distribution<double> pos(-side / 2, side / 2), size(0.05, 0.4);
+  MemoryUpdate u;
+  u.update_id = "populate";
+  u.role = Role::kReid;
+  for (long i = 0; i < n; ++i) {
+    MemoryOp op;
+    op.kind = OpKind::kCreate;
+    op.object_id = -(i + 1);
+    ObjectEntry& e = op.entry;
+    const double x = pos(rng), y = pos(rng), s = size(rng);
+    e.category = i % 2 ? "chair" : "plant";
+    e.category_votes[e.category] = 1;
+    e.box = {Eigen::Vector3d(x, y, 0), Eigen::Vector3d(x + s, y + s, 2 * s)};
+    e.observation_count = e.box_observation_count = 1;
+    if (dims[0]) {
+      e.obj_feat = random_feature(models[0], dims[0], rng);
+      e.dino_feat = random_feature(models[1], dims[1], rng);
+      e.ctx_feat = random_feature(models[2], dims[2], rng);
+    }
+    u.ops.push_back(std::move(op));
+  }
+  memory.apply(u);
+}
+
+void run(benchmark::State& state, bool features) {
+  const long n = state.range(0);
+  Memory memory;
+  UpdaterConfig config;
+  config.compute_features = features;
+  config.segment_boxes = false;  // masks are given
+  MemoryUpdater updater(config);
+  FrameInput f = frame();
+  f.frame_id = 0;
+  updater.process(f, memory);  // the 20 objects of the view
+  const double heap0 = heap_in_use();
+  populate(memory, n - long(memory.size()), config);
+  const double heap1 = heap_in_use();
+  for (int warm = 1; warm <= 5; ++warm) {
+    f.frame_id = warm;
+    updater.process(f, memory);
+  }
+  std::vector<double> ms;
+  FrameId id = 100;
+  for (auto _ : state) {
+    f.frame_id = id++;
+    f.stamp = f.frame_id;
+    const auto t0 = std::chrono::steady_clock::now();
+    const FrameReport r = updater.process(f, memory);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    benchmark::DoNotOptimize(r.version);
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["p50_ms"] = ms[ms.size() / 2];
+  state.counters["p99_ms"] = ms[std::min(ms.size() - 1, ms.size() * 99 / 100)];
+  state.counters["objects"] = double(memory.size());
+  state.counters["kB_per_1k_objects"] = (heap1 - heap0) / 1024.0 / (double(n - 20) / 1000.0);
+  state.counters["peak_rss_MB"] = double(peak_rss_kb()) / 1024.0;
+  state.counters["in_view"] = double(memory.index()
+                                         .query_frustum(f.intrinsics, f.pose, config.split.min_depth,
+                                                        config.split.max_depth)
+                                         .size());
+  state.counters["detections"] = double(f.detections.size());
+}
+
+void BM_FrameUpdate(benchmark::State& state) { run(state, false); }
+void BM_FrameUpdateWithFeatures(benchmark::State& state) { run(state, true); }
+
+BENCHMARK(BM_FrameUpdate)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FrameUpdateWithFeatures)->Arg(1000)->Arg(100000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -17,6 +18,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <tuple>
@@ -204,6 +206,7 @@ TEST(ImageEncoderBuiltin, RejectsEmptyAndNonBgr8Images) {
     EXPECT_THROW(enc->encode(cv::Mat(8, 8, CV_8UC1, cv::Scalar(7))), InputError) << type;
     try {
       enc->encode(cv::Mat(8, 8, CV_32FC3));
+      ADD_FAILURE() << type << ": no exception for CV_32FC3";
     } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find("CV_32FC3"), std::string::npos) << e.what();
     }
@@ -320,6 +323,54 @@ TEST(ImageEncoderBuiltin, TextureSeparatesStripesCheckerboardAndFlat) {
   }
 }
 
+// Real images: the cabinet of the TUM fr3/cabinet keyframes (one YOLOv2 box per frame), as the
+// camera circles it. Its crop in the next keyframe must look more like it than the scene beside
+// it in the same frame does. Skipped when the shared data folder is absent.
+TEST(ImageEncoderBuiltin, RealCabinetCropsResembleEachOtherMoreThanTheirSurroundings) {
+  const std::string dir = std::string(POM_SHARED_DATA_DIR) + "/tum_fr3_cabinet_kf58_bbox";
+  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << dir << " is absent";
+  std::vector<cv::Mat> crops, beside;
+  for (int i = 0;; ++i) {
+    char stem[16];
+    std::snprintf(stem, sizeof stem, "%04d", i);
+    const std::string image = dir + "/raw_imgs/" + stem + "_rgb_raw.jpg";
+    if (!std::filesystem::exists(image)) break;
+    const cv::Mat frame = cv::imread(image, cv::IMREAD_COLOR);
+    std::ifstream box_file(dir + "/bbox_2d_yolov2/" + stem + "_yolo2_0.15.txt");
+    double x, y, w, h;
+    if (frame.empty() || !(box_file >> x >> y >> w >> h)) break;
+    const cv::Rect frame_rect(0, 0, frame.cols, frame.rows);
+    const cv::Rect box = cv::Rect(int(x), int(y), int(w), int(h)) & frame_rect;
+    // The wider of the strips left and right of the box, cut to the box's size.
+    const int left = box.x, right = frame.cols - box.x - box.width;
+    const int bw = std::min(box.width, std::max(left, right));
+    const cv::Rect side = left >= right ? cv::Rect(left - bw, box.y, bw, box.height)
+                                        : cv::Rect(box.x + box.width, box.y, bw, box.height);
+    crops.push_back(frame(box).clone());
+    beside.push_back(frame(side & frame_rect).clone());
+  }
+  ASSERT_GE(crops.size(), 50u) << "could not read the keyframes in " << dir;
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  for (const std::string type : {"builtin_color", "builtin_texture"}) {
+    auto enc = builtin(type);
+    std::vector<Feature> f, g;
+    for (std::size_t i = 0; i < crops.size(); ++i) {
+      f.push_back(enc->encode(crops[i]));
+      g.push_back(enc->encode(beside[i]));
+    }
+    std::vector<double> next, surroundings;
+    for (std::size_t i = 0; i + 1 < f.size(); ++i) next.push_back(cosine(f[i], f[i + 1]));
+    for (std::size_t i = 0; i < f.size(); ++i) surroundings.push_back(cosine(f[i], g[i]));
+    const double m_next = median(next), m_side = median(surroundings);
+    std::printf("%s: cabinet vs next keyframe median %.3f, vs its surroundings median %.3f\n",
+                type.c_str(), m_next, m_side);
+    EXPECT_GT(m_next, m_side + 0.1) << type;
+  }
+}
+
 TEST(ImageEncoderBuiltin, EncodeTimes) {
   // Reported, not asserted: the machine is shared.
   const cv::Mat scene = make_scene(kColours[3].body, kColours[3].detail, Pattern::kBlobs);
@@ -346,7 +397,8 @@ TEST(ImageEncoderBuiltin, EncodeTimes) {
 // ---------------------------------------------------------------------------------------------
 // onnx: a tiny model built here byte by byte (protobuf wire format), no python or downloads.
 
-//! Minimal protobuf writer: varints, length-delimited fields, fixed32 floats.
+//! Minimal protobuf writer: varint and length-delimited fields, all this model needs (floats go
+//! in TensorProto.raw_data, little endian like the host).
 class Proto {
  public:
   Proto& varint(int field, std::uint64_t v) {
