@@ -43,6 +43,7 @@ static_reid:                # Algorithm 2 as coded
 dynamic_reid:               # Algorithm 3
   visual_gate: 0.45         # Visual >= 0.45 (code: non-strict)
   volsim_gate: 0.7          # VolSim >= 0.7
+  require_known_category: true  # ours: the object was detected with this category before
 
 visual:                     # C.1: Visual = 0.15 sigmoid(20 (cos_clip - 0.925)) + 0.85 cos_dino
   clip_weight: 0.15

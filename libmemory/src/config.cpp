@@ -134,6 +134,7 @@ UpdaterConfig updater_config_from_yaml(const std::string& text, const std::strin
     Section s = top.child("dynamic_reid");
     s.get("visual_gate", c.dynamic_reid.visual_gate);
     s.get("volsim_gate", c.dynamic_reid.volsim_gate);
+    s.get("require_known_category", c.dynamic_reid.require_known_category);
     s.finish();
   }
   {

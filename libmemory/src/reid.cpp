@@ -19,6 +19,9 @@ std::optional<double> static_edge_weight(const Aabb& obs_box, const std::string&
 
 std::optional<double> dynamic_edge_weight(const Observation& obs, const ObjectEntry& mem,
                                           const DynamicReidConfig& config) {
+  if (config.require_known_category && !mem.category_votes.count(obs.category)) {
+    return std::nullopt;
+  }
   const double vs = vol_sim(obs.box, mem.box);
   if (!(vs >= config.volsim_gate)) return std::nullopt;
   const double visual =

@@ -156,6 +156,12 @@ TEST(Reid, DynamicGateNeedsBothVisualAndVolume) {
   m.dino_feat = {"d", {1, 0}};
   m.box.max.x() = m.box.min.x() + 2;  // VolSim 0.5 < 0.7
   EXPECT_FALSE(dynamic_edge_weight(o, m).has_value());
+  m.box.max.x() = m.box.min.x() + 1;
+  o.category = "book";  // never seen as a book
+  EXPECT_FALSE(dynamic_edge_weight(o, m).has_value());
+  DynamicReidConfig paper;
+  paper.require_known_category = false;  // Algorithm 3 as written ignores categories
+  EXPECT_TRUE(dynamic_edge_weight(o, m, paper).has_value());
 }
 
 }  // namespace

@@ -19,6 +19,11 @@ struct StaticReidConfig {
 struct DynamicReidConfig {
   double visual_gate = 0.45;  //!< Alg. 3: Visual >= 0.45 (code: non-strict)
   double volsim_gate = 0.7;   //!< Alg. 3: VolSim >= 0.7
+  //! Ours (not in Alg. 3): the observation's category must be one the object was detected as
+  //! at least once (its category votes), so a moved mug cannot become a book of the same size.
+  //! The built-in features make this matter: the texture descriptor, which carries 0.85 of the
+  //! visual score, hardly sees colour.
+  bool require_known_category = true;
   VisualConfig visual;        //!< C.1 weights
 };
 
@@ -28,7 +33,8 @@ std::optional<double> static_edge_weight(const Aabb& obs_box, const std::string&
                                          const Aabb& mem_box, const std::string& mem_category,
                                          const StaticReidConfig& config = {});
 
-//! Algorithm 3 edge: Visual + VolSim when Visual >= 0.45 and VolSim >= 0.7, else nullopt.
+//! Algorithm 3 edge: Visual + VolSim when Visual >= 0.45 and VolSim >= 0.7 (and the category
+//! is known to the object, when required), else nullopt.
 std::optional<double> dynamic_edge_weight(const Observation& obs, const ObjectEntry& mem,
                                           const DynamicReidConfig& config = {});
 
