@@ -288,6 +288,30 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     std::sort(visible.begin(), visible.end());
     visible.erase(std::unique(visible.begin(), visible.end()), visible.end());
     f.visible_ids = std::move(visible);
+    std::vector<FrameObservation> seen;
+    for (FrameObservation o : f.observations) {
+      ObjectId id = resolve(o.object_id);
+      if (id < 0) {
+        throw UpdateRejected(who + ": frame observation names unknown placeholder " +
+                             std::to_string(o.object_id));
+      }
+      if (removed.count(id)) {
+        const auto s = survivor_of.find(id);
+        if (s == survivor_of.end() || s->second < 0) continue;
+        id = s->second;
+      }
+      seen.push_back({o.detection, id});
+    }
+    std::sort(seen.begin(), seen.end(), [](const auto& a, const auto& b) {
+      return a.detection < b.detection;
+    });
+    for (std::size_t k = 1; k < seen.size(); ++k) {
+      if (seen[k].detection == seen[k - 1].detection) {
+        throw UpdateRejected(who + ": detection " + std::to_string(seen[k].detection) +
+                             " is observed twice");
+      }
+    }
+    f.observations = std::move(seen);
     out.frame = std::move(f);
   }
   out.new_version = version_ + 1;
@@ -319,7 +343,16 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
         v = s == survivor.end() ? -1 : s->second;
         touched = true;
       }
+      for (FrameObservation& o : f.observations) {
+        if (!gone.count(o.object_id)) continue;
+        const auto s = survivor.find(o.object_id);
+        o.object_id = s == survivor.end() ? -1 : s->second;
+        touched = true;
+      }
       if (!touched) continue;
+      f.observations.erase(std::remove_if(f.observations.begin(), f.observations.end(),
+                                          [](const FrameObservation& o) { return o.object_id < 0; }),
+                           f.observations.end());
       auto& ids = f.visible_ids;
       ids.erase(std::remove(ids.begin(), ids.end(), ObjectId(-1)), ids.end());
       std::sort(ids.begin(), ids.end());

@@ -299,6 +299,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memor
     ObjectId seen = id;
     while (merged_into.count(seen)) seen = merged_into[seen];
     rec.visible_ids.push_back(placeholder(seen));
+    rec.observations.push_back({obs[o].detection, placeholder(seen)});
   }
   std::sort(rec.visible_ids.begin(), rec.visible_ids.end());
   rec.visible_ids.erase(std::unique(rec.visible_ids.begin(), rec.visible_ids.end()),

@@ -74,6 +74,12 @@ CREATE TABLE frames(
   ctx BLOB,
   CHECK(ctx IS NULL OR (typeof(ctx) = 'blob' AND length(ctx) = 4 * ctx_dim)));
 CREATE TABLE applied_updates(update_id TEXT PRIMARY KEY, version INTEGER NOT NULL);
+CREATE TABLE frame_observations(
+  frame_id INTEGER NOT NULL,
+  detection INTEGER NOT NULL,
+  object_id INTEGER NOT NULL,
+  PRIMARY KEY(frame_id, detection));
+CREATE INDEX frame_observations_by_object ON frame_observations(object_id);
 )sql";
 
 constexpr const char* kPomTables[] = {"meta",
@@ -84,7 +90,8 @@ constexpr const char* kPomTables[] = {"meta",
                                       "object_features",
                                       "object_relations",
                                       "frames",
-                                      "applied_updates"};
+                                      "applied_updates",
+                                      "frame_observations"};
 
 struct StmtDeleter {
   void operator()(sqlite3_stmt* s) const { sqlite3_finalize(s); }
@@ -317,6 +324,7 @@ struct ObjectStore::Statements {
   Stmt delete_relations, insert_relation;
   Stmt repoint_frames, delete_object_frames, delete_object;
   Stmt insert_frame, insert_object_frame;
+  Stmt insert_observation, repoint_observations, delete_object_observations;
   Stmt insert_applied, set_meta;
 
   Statements(sqlite3* d, const std::string& p) : db(d), path(p) {
@@ -353,6 +361,11 @@ struct ObjectStore::Statements {
         "ctx) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
     insert_object_frame =
         prep("INSERT OR IGNORE INTO Objects_Frames(object_id, frame_id) VALUES(?1, ?2)");
+    insert_observation = prep(
+        "INSERT INTO frame_observations(frame_id, detection, object_id) VALUES(?1, ?2, ?3)");
+    repoint_observations =
+        prep("UPDATE frame_observations SET object_id = ?2 WHERE object_id = ?1");
+    delete_object_observations = prep("DELETE FROM frame_observations WHERE object_id = ?1");
     insert_applied = prep("INSERT INTO applied_updates(update_id, version) VALUES(?1, ?2)");
     set_meta = prep(
         "INSERT INTO meta(key, value) VALUES(?1, ?2) "
@@ -465,6 +478,8 @@ struct ObjectStore::Statements {
     run(delete_object.get(), "deleting from Objects", id);
     bind(delete_object_frames.get(), 1, std::int64_t{id}, "Objects_Frames", id);
     run(delete_object_frames.get(), "deleting from Objects_Frames", id);
+    bind(delete_object_observations.get(), 1, std::int64_t{id}, "frame_observations", id);
+    run(delete_object_observations.get(), "deleting from frame_observations", id);
   }
 
   void repoint(ObjectId removed, ObjectId survivor) {
@@ -472,6 +487,10 @@ struct ObjectStore::Statements {
     bind(s, 1, std::int64_t{removed}, "Objects_Frames", removed);
     bind(s, 2, std::int64_t{survivor}, "Objects_Frames", removed);
     run(s, "re-pointing Objects_Frames to the survivor", removed);
+    s = repoint_observations.get();
+    bind(s, 1, std::int64_t{removed}, "frame_observations", removed);
+    bind(s, 2, std::int64_t{survivor}, "frame_observations", removed);
+    run(s, "re-pointing frame_observations to the survivor", removed);
     bind(delete_object_frames.get(), 1, std::int64_t{removed}, "Objects_Frames", removed);
     run(delete_object_frames.get(), "deleting from Objects_Frames", removed);
   }
@@ -507,6 +526,13 @@ struct ObjectStore::Statements {
       bind(s, 1, std::int64_t{v}, "Objects_Frames", v);
       bind(s, 2, std::int64_t{f.frame_id}, "Objects_Frames", v);
       run(s, "writing Objects_Frames", v);
+    }
+    for (const FrameObservation& o : f.observations) {
+      s = insert_observation.get();
+      bind(s, 1, std::int64_t{f.frame_id}, "frame_observations", o.object_id);
+      bind(s, 2, std::int64_t{o.detection}, "frame_observations", o.object_id);
+      bind(s, 3, std::int64_t{o.object_id}, "frame_observations", o.object_id);
+      run(s, "writing frame_observations", o.object_id);
     }
   }
 
@@ -681,7 +707,8 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   s.context = "save of a snapshot";
   Statements::Transaction tx(s);
   exec(
-      "DELETE FROM Objects_Frames; DELETE FROM frames; DELETE FROM applied_updates; "
+      "DELETE FROM Objects_Frames; DELETE FROM frame_observations; DELETE FROM frames; "
+      "DELETE FROM applied_updates; "
       "DELETE FROM object_relations; DELETE FROM object_features; "
       "DELETE FROM object_category_votes; DELETE FROM object_details; DELETE FROM Objects;");
   for (const ObjectEntry& e : snapshot.entries) s.write_entry(e);
@@ -831,6 +858,20 @@ MemorySnapshot ObjectStore::load() const {
         while (i < out.frames.size() && out.frames[i].frame_id < fid) ++i;
         if (i < out.frames.size() && out.frames[i].frame_id == fid) {
           out.frames[i].visible_ids.push_back(sqlite3_column_int64(st.get(), 1));
+        }
+      }
+    }
+    {
+      Stmt st = prepare(db_, path_,
+                        "SELECT frame_id, detection, object_id FROM frame_observations "
+                        "ORDER BY frame_id, detection");
+      std::size_t i = 0;
+      while (step(st.get())) {
+        const FrameId fid = sqlite3_column_int64(st.get(), 0);
+        while (i < out.frames.size() && out.frames[i].frame_id < fid) ++i;
+        if (i < out.frames.size() && out.frames[i].frame_id == fid) {
+          out.frames[i].observations.push_back(
+              {int(sqlite3_column_int64(st.get(), 1)), sqlite3_column_int64(st.get(), 2)});
         }
       }
     }

@@ -6,6 +6,10 @@
 // the view frustum, i.e. tested by the split), detections (masks in the frame).
 #include <benchmark/benchmark.h>
 #include <malloc.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <memory>
 
 #include <algorithm>
 #include <chrono>
@@ -16,6 +20,7 @@
 #include "box_scene.hpp"
 #include "demo_scene.hpp"
 #include "pom/memory/memory_updater.hpp"
+#include "pom/memory/object_store.hpp"
 
 namespace {
 
@@ -118,19 +123,24 @@ void populate(Memory& memory, long n, const UpdaterConfig& config) {
   memory.apply(u);
 }
 
-void run(benchmark::State& state, bool features) {
+void run(benchmark::State& state, bool features, bool with_store = false) {
   const long n = state.range(0);
   Memory memory;
   UpdaterConfig config;
   config.compute_features = features;
   config.segment_boxes = false;  // masks are given
   MemoryUpdater updater(config);
+  const std::string db = "/tmp/pom_bench_update_" + std::to_string(::getpid()) + ".db";
+  for (const char* suffix : {"", "-wal", "-shm"}) std::remove((db + suffix).c_str());
+  std::unique_ptr<ObjectStore> store;
+  if (with_store) store = std::make_unique<ObjectStore>(db);
   FrameInput f = frame();
   f.frame_id = 0;
   updater.process(f, memory);  // the 20 objects of the view
   const double heap0 = heap_in_use();
   populate(memory, n - long(memory.size()), config);
   const double heap1 = heap_in_use();
+  if (store) store->save(memory.snapshot());
   for (int warm = 1; warm <= 5; ++warm) {
     f.frame_id = warm;
     updater.process(f, memory);
@@ -141,7 +151,7 @@ void run(benchmark::State& state, bool features) {
     f.frame_id = id++;
     f.stamp = f.frame_id;
     const auto t0 = std::chrono::steady_clock::now();
-    const FrameReport r = updater.process(f, memory);
+    const FrameReport r = updater.process(f, memory, store.get());
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     benchmark::DoNotOptimize(r.version);
   }
@@ -156,13 +166,18 @@ void run(benchmark::State& state, bool features) {
                                                         config.split.max_depth)
                                          .size());
   state.counters["detections"] = double(f.detections.size());
+  store.reset();
+  for (const char* suffix : {"", "-wal", "-shm"}) std::remove((db + suffix).c_str());
 }
 
 void BM_FrameUpdate(benchmark::State& state) { run(state, false); }
 void BM_FrameUpdateWithFeatures(benchmark::State& state) { run(state, true); }
+// As pom_offline runs it: every batch is also written to SQLite (file in /tmp, WAL).
+void BM_FrameUpdateWithStore(benchmark::State& state) { run(state, true, true); }
 
 BENCHMARK(BM_FrameUpdate)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FrameUpdateWithFeatures)->Arg(1000)->Arg(100000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FrameUpdateWithStore)->Arg(1000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 

@@ -149,15 +149,43 @@ TEST(Memory, MergeIntoRemovesAndRepointsFramesAndRelations) {
   FrameRecord f;
   f.frame_id = 5;
   f.visible_ids = {1, 2};
+  f.observations = {{0, 1}, {3, 2}};
   u.frame = f;
   const PreparedUpdate p = m.prepare(u);
   ASSERT_EQ(p.merged_into.size(), 1u);
   EXPECT_EQ(p.merged_into[0], std::make_pair(ObjectId(1), ObjectId(0)));
   EXPECT_EQ(p.frame->visible_ids, (std::vector<ObjectId>{0, 2}));
+  EXPECT_EQ(p.frame->observations, (std::vector<FrameObservation>{{0, 0}, {3, 2}}));
   m.commit(p);
   EXPECT_EQ(m.find(1), nullptr);
   EXPECT_EQ(m.find(2)->related, (std::vector<RelatedObject>{{Relation::kUphold, 0}}));
   EXPECT_TRUE(m.index().query_box(entry("mug", 0.02).box).size() == 2u);  // 0 and the table
+}
+
+TEST(Memory, EarlierFramesFollowAMerge) {
+  Memory m;
+  MemoryUpdate u = batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("mug", 0.02))});
+  FrameRecord f;
+  f.frame_id = 1;
+  f.visible_ids = {-1, -2};
+  f.observations = {{0, -1}, {1, -2}};
+  u.frame = f;
+  m.apply(u);
+  EXPECT_EQ(m.frames()[0].visible_ids, (std::vector<ObjectId>{0, 1}));
+  MemoryOp merge;
+  merge.kind = OpKind::kMergeInto;
+  merge.object_id = 1;
+  merge.base_revision = 1;
+  merge.into_id = 0;
+  m.apply(batch("u2", Role::kReid, {merge}));
+  EXPECT_EQ(m.frames()[0].visible_ids, std::vector<ObjectId>{0});
+  EXPECT_EQ(m.frames()[0].observations, (std::vector<FrameObservation>{{0, 0}, {1, 0}}));
+  // A second record of frame 1 is refused.
+  MemoryUpdate again = batch("u3", Role::kReid, {});
+  again.frame = f;
+  again.frame->visible_ids.clear();
+  again.frame->observations.clear();
+  EXPECT_THROW(m.apply(again), UpdateRejected);
 }
 
 TEST(Memory, RelationsToMissingObjectsAreRefused) {

@@ -105,6 +105,14 @@ TEST(MemoryUpdater, FrameRecordsListTheVisibleObjects) {
     EXPECT_EQ(f.frame_id, demo().frames[i].frame_id);
     for (ObjectId id : f.visible_ids) EXPECT_NE(r.memory.find(id), nullptr);
     EXPECT_FALSE(f.ctx_feat.empty());
+    // Every lifted detection says which object it became, and that object was visible.
+    EXPECT_EQ(int(f.observations.size()), r.reports[i].lifted);
+    for (const FrameObservation& o : f.observations) {
+      EXPECT_TRUE(std::count(f.visible_ids.begin(), f.visible_ids.end(), o.object_id) == 1);
+      ASSERT_LT(o.detection, int(demo().frames[i].detections.size()));
+      const std::string& seen_as = demo().frames[i].detections[o.detection].category;
+      EXPECT_EQ(r.memory.find(o.object_id)->category_votes.count(seen_as), 1u) << seen_as;
+    }
   }
 }
 

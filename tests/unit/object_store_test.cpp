@@ -87,6 +87,9 @@ FrameRecord make_frame(FrameId id, std::vector<ObjectId> visible) {
   f.stamp = 1'700'000'000'000'000'000LL + id * 33'333'333LL;
   f.pose = Pose::from_tum(0.1 * double(id), -1.0 / 7.0, 1.5, 0.1, -0.2, 0.3, 0.9);
   f.ctx_feat = make_feature("onnx:clip-vit-b32", 8, 0.5f * float(id));
+  for (std::size_t k = 0; k < visible.size(); ++k) {
+    f.observations.push_back({int(2 * k), visible[k]});  // detection 2k became visible[k]
+  }
   f.visible_ids = std::move(visible);
   return f;
 }
@@ -136,6 +139,7 @@ void expect_frame(const FrameRecord& got, const FrameRecord& want) {
   EXPECT_LT((got.pose.R - want.pose.R).cwiseAbs().maxCoeff(), 1e-12) << what;
   expect_feature(got.ctx_feat, want.ctx_feat, what + " ctx_feat");
   EXPECT_EQ(got.visible_ids, want.visible_ids) << what;
+  EXPECT_EQ(got.observations, want.observations) << what;
 }
 
 void expect_snapshot(const MemorySnapshot& got, const MemorySnapshot& want) {
@@ -372,6 +376,9 @@ TEST(ObjectStore, MergeRepointsFramesAndRemovalDeletesEverything) {
   EXPECT_EQ(got.frames[0].visible_ids, (std::vector<ObjectId>{0, 3}));  // 1 -> 0, 2 dropped
   EXPECT_EQ(got.frames[1].visible_ids, (std::vector<ObjectId>{0}));     // 1 -> 0
   EXPECT_EQ(got.frames[2].visible_ids, (std::vector<ObjectId>{0, 3}));
+  // Detections follow the same rule: 1 -> 0, those of 2 are gone.
+  EXPECT_EQ(got.frames[0].observations, (std::vector<FrameObservation>{{0, 0}, {2, 0}, {6, 3}}));
+  EXPECT_EQ(got.frames[1].observations, (std::vector<FrameObservation>{{0, 0}}));
   EXPECT_EQ(got.version, 3u);
   EXPECT_EQ(got.applied_update_ids, (std::vector<std::string>{"reid-1", "reid-2", "reid-3"}));
 
@@ -658,13 +665,13 @@ TEST(ObjectStore, ForeignDatabaseIsRefusedAndLeftAlone) {
   }
 }
 
-// Not a speed assertion: prints what one frame's commit costs (~20 objects, 3 x 256 floats).
-TEST(ObjectStore, CommitCostOfATypicalFrame) {
+// Two hundred frames of twenty objects with three 256-float features each (a typical run; the
+// cost of a commit is measured by bench_update's BM_FrameUpdateWithStore).
+TEST(ObjectStore, TwoHundredFramesOfTwentyObjectsLoadBack) {
   TempDir dir;
   ObjectStore store(dir.file("memory.db"));
   constexpr int kObjects = 20;
   constexpr int kFrames = 200;
-  std::vector<double> ms;
   for (int f = 0; f < kFrames; ++f) {
     PreparedUpdate p = make_batch("reid-" + std::to_string(f), std::uint64_t(f) + 1, kObjects);
     std::vector<ObjectId> visible;
@@ -679,25 +686,16 @@ TEST(ObjectStore, CommitCostOfATypicalFrame) {
     }
     p.frame = make_frame(f, visible);
     p.frame->ctx_feat = make_feature("onnx:clip-vit-b32", 256, float(f));
-    const auto t0 = std::chrono::steady_clock::now();
     store.commit(p);
-    ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::sort(ms.begin(), ms.end());
-  double sum = 0;
-  for (double m : ms) sum += m;
-  std::printf(
-      "[ commit ] %d upserts x 3 x 256 floats + frame: mean %.3f ms, median %.3f ms, "
-      "p95 %.3f ms, max %.3f ms (%d commits)\n",
-      kObjects, sum / kFrames, ms[kFrames / 2], ms[kFrames * 95 / 100], ms.back(), kFrames);
-  const auto t0 = std::chrono::steady_clock::now();
   const MemorySnapshot s = store.load();
-  std::printf(
-      "[ load   ] %zu objects, %zu frames: %.3f ms\n", s.entries.size(), s.frames.size(),
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-  EXPECT_EQ(s.entries.size(), std::size_t(kObjects));
-  EXPECT_EQ(s.frames.size(), std::size_t(kFrames));
+  ASSERT_EQ(s.entries.size(), std::size_t(kObjects));
+  ASSERT_EQ(s.frames.size(), std::size_t(kFrames));
+  EXPECT_EQ(s.version, std::uint64_t(kFrames));
+  EXPECT_EQ(s.entries[3].obj_feat, make_feature("onnx:clip-vit-b32", 256, float(kFrames - 1 + 3)));
+  EXPECT_EQ(s.frames[150].visible_ids.size(), std::size_t(kObjects));
+  EXPECT_EQ(store.query("SELECT COUNT(*) FROM Objects_Frames")[1][0],
+            std::to_string(kObjects * kFrames));
 }
 
 }  // namespace

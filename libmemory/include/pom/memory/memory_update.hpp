@@ -46,6 +46,15 @@ struct MemoryOp {
   ObjectState state = ObjectState::kNormal;  //!< kSetState
 };
 
+//! Which memory object a detection of the frame became (for evaluation and the tools).
+struct FrameObservation {
+  int detection = -1;  //!< index into the frame's detections
+  ObjectId object_id = -1;
+  bool operator==(const FrameObservation& o) const {
+    return detection == o.detection && object_id == o.object_id;
+  }
+};
+
 //! The temporal memory of one processed frame (Appendix F's M_T, and Objects_Frames).
 struct FrameRecord {
   FrameId frame_id = -1;
@@ -53,6 +62,7 @@ struct FrameRecord {
   Pose pose;
   Feature ctx_feat;                  //!< feature of the whole frame
   std::vector<ObjectId> visible_ids;  //!< may hold placeholders of this batch's creates
+  std::vector<FrameObservation> observations;  //!< lifted detections, by detection index
 };
 
 struct MemoryUpdate {
