@@ -1,0 +1,1 @@
+# pom_eval (being written)
