@@ -117,6 +117,7 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   std::set<ObjectId> removed;
   std::map<ObjectId, ObjectId> placeholder;  // placeholder -> new id
   std::map<ObjectId, ObjectId> survivor_of;  // removed -> survivor
+  std::set<ObjectId> reid_touched;           // objects whose reid-owned fields this batch sets
   ObjectId next = next_id_;
 
   auto resolve = [&](ObjectId id) {
@@ -157,6 +158,7 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
       e.id = id;
       e.revision = 0;
       work[id] = std::move(e);
+      reid_touched.insert(id);
       continue;
     }
     const ObjectId id = resolve(op.object_id);
@@ -167,11 +169,12 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     const auto existing = entries_.find(id);
     const bool reid_op = owner_of(op.kind) == Role::kReid;
     if (reid_op && existing != entries_.end() && op.object_id >= 0 &&
-        op.base_revision != existing->second.revision) {
-      throw UpdateRejected(where + ": stale, computed against revision " +
+        op.base_revision != existing->second.reid_revision) {
+      throw UpdateRejected(where + ": stale, computed against reid revision " +
                            std::to_string(op.base_revision) + " but the object is at " +
-                           std::to_string(existing->second.revision));
+                           std::to_string(existing->second.reid_revision));
     }
+    if (reid_op) reid_touched.insert(id);
     switch (op.kind) {
       case OpKind::kUpdate:
         check_reid_fields(op.entry, where);
@@ -252,6 +255,7 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     if (removed.count(id)) continue;
     const auto existing = entries_.find(id);
     e.revision = (existing == entries_.end() ? 0 : existing->second.revision) + 1;
+    if (reid_touched.count(id)) e.reid_revision = e.revision;
     out.upserts.push_back(std::move(e));
   }
   for (ObjectId r : removed) {

@@ -39,11 +39,16 @@ MemoryUpdater::MemoryUpdater(UpdaterConfig config) : config_(std::move(config)) 
 
 MemoryUpdater::~MemoryUpdater() = default;
 
+Feature MemoryUpdater::frame_feature(const cv::Mat& rgb) const {
+  if (!config_.compute_features || rgb.empty()) return {};
+  return ctx_encoder_->encode(rgb);
+}
+
 std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport& report) {
+  validate_frame(f);
   std::vector<Observation> out;
-  Feature ctx;
   const bool features = config_.compute_features && !f.rgb.empty();
-  if (features) ctx = ctx_encoder_->encode(f.rgb);
+  const Feature ctx = frame_feature(f.rgb);
   const cv::Rect image(0, 0, f.intrinsics.width, f.intrinsics.height);
   for (int i = 0; i < int(f.detections.size()); ++i) {
     const Detection& d = f.detections[i];
@@ -83,14 +88,22 @@ std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport
 
 MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memory& memory,
                                                 FrameReport* report_out) {
-  validate_frame(f);
   FrameReport local;
   FrameReport& report = report_out ? *report_out : local;
   report = FrameReport{};
   report.frame_id = f.frame_id;
   report.detections = int(f.detections.size());
-
   std::vector<Observation> obs = observe(f, report);
+  return compute_reid_update(f, std::move(obs), memory, &report);
+}
+
+MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
+                                                std::vector<Observation> obs,
+                                                const Memory& memory, FrameReport* report_out) {
+  validate_frame(f);
+  FrameReport local;
+  FrameReport& report = report_out ? *report_out : local;
+  report.frame_id = f.frame_id;
   const bool have_features = config_.compute_features && !f.rgb.empty();
 
   // Working copies of every entry this frame changes; created objects get provisional ids
@@ -260,7 +273,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memor
         MemoryOp op;
         op.kind = OpKind::kMergeInto;
         op.object_id = id;
-        op.base_revision = memory.find(id)->revision;
+        op.base_revision = memory.find(id)->reid_revision;
         op.into_id = merged_into[id];
         u.ops.push_back(std::move(op));
       }
@@ -274,7 +287,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memor
       op.entry.id = -1;
     } else {
       const ObjectEntry& before = *memory.find(id);
-      op.base_revision = before.revision;
+      op.base_revision = before.reid_revision;
       ObjectEntry probe = before;
       probe.dynamic = e.dynamic;
       if (probe.observation_count == e.observation_count && probe.box == e.box &&
@@ -293,8 +306,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memor
   rec.frame_id = f.frame_id;
   rec.stamp = f.stamp;
   rec.pose = f.pose;
-  if (!obs.empty()) rec.ctx_feat = obs.front().ctx_feat;
-  else if (have_features) rec.ctx_feat = ctx_encoder_->encode(f.rgb);
+  rec.ctx_feat = !obs.empty() ? obs.front().ctx_feat : frame_feature(f.rgb);
   for (const auto& [o, id] : observed_as) {
     ObjectId seen = id;
     while (merged_into.count(seen)) seen = merged_into[seen];

@@ -39,6 +39,7 @@ CREATE TABLE object_details(
   state TEXT NOT NULL CHECK(state IN ('normal', 'open', 'close', 'in hand')),
   dynamic INTEGER NOT NULL CHECK(dynamic IN (0, 1)),
   revision INTEGER NOT NULL,
+  reid_revision INTEGER NOT NULL,
   observation_count INTEGER NOT NULL,
   box_observation_count INTEGER NOT NULL,
   first_seen_frame INTEGER NOT NULL,
@@ -339,8 +340,9 @@ struct ObjectStore::Statements {
     upsert_details = prep(
         "INSERT OR REPLACE INTO object_details(object_id, state, dynamic, revision, "
         "observation_count, box_observation_count, first_seen_frame, last_seen_frame, "
-        "first_seen_stamp_ns, last_seen_stamp_ns, min_x, min_y, min_z, max_x, max_y, max_z) "
-        "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)");
+        "first_seen_stamp_ns, last_seen_stamp_ns, min_x, min_y, min_z, max_x, max_y, max_z, "
+        "reid_revision) "
+        "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)");
     delete_votes = prep("DELETE FROM object_category_votes WHERE object_id = ?1");
     insert_vote =
         prep("INSERT INTO object_category_votes(object_id, category, votes) VALUES(?1, ?2, ?3)");
@@ -435,6 +437,7 @@ struct ObjectStore::Statements {
       bind(s, 11 + k, e.box.min[k], w, id);
       bind(s, 14 + k, e.box.max[k], w, id);
     }
+    bind(s, 17, static_cast<std::int64_t>(e.reid_revision), w, id);
     run(s, w, id);
 
     bind(delete_votes.get(), 1, std::int64_t{id}, "object_category_votes", id);
@@ -747,7 +750,7 @@ MemorySnapshot ObjectStore::load() const {
                         "d.observation_count, d.box_observation_count, d.first_seen_frame, "
                         "d.last_seen_frame, d.first_seen_stamp_ns, d.last_seen_stamp_ns, "
                         "d.min_x, d.min_y, d.min_z, d.max_x, d.max_y, d.max_z, "
-                        "d.object_id IS NULL FROM Objects o LEFT JOIN object_details d "
+                        "d.object_id IS NULL, d.reid_revision FROM Objects o LEFT JOIN object_details d "
                         "ON d.object_id = o.object_id ORDER BY o.object_id");
       sqlite3_stmt* s = st.get();
       while (step(s)) {
@@ -771,6 +774,7 @@ MemorySnapshot ObjectStore::load() const {
           e.box.min[k] = sqlite3_column_double(s, 11 + k);
           e.box.max[k] = sqlite3_column_double(s, 14 + k);
         }
+        e.reid_revision = static_cast<std::uint64_t>(sqlite3_column_int64(s, 18));
         index[e.id] = out.entries.size();
         out.entries.push_back(std::move(e));
       }

@@ -95,6 +95,13 @@ TEST(Memory, StaleReidOpsAreRefusedAndOtherRolesRebased) {
   m.apply(batch("u4", Role::kState, {state}));
   EXPECT_EQ(m.find(0)->state, ObjectState::kOpen);
   EXPECT_EQ(m.find(0)->revision, 3u);
+  // A STATE change does not make reid's view stale: reid ops check the reid revision.
+  EXPECT_EQ(m.find(0)->reid_revision, 2u);
+  upd.base_revision = 2;
+  m.apply(batch("u5", Role::kReid, {upd}));
+  EXPECT_NEAR(m.find(0)->box.min.x(), 0.5, 1e-12);
+  EXPECT_EQ(m.find(0)->state, ObjectState::kOpen);  // reid does not touch STATE
+  EXPECT_EQ(m.find(0)->reid_revision, 4u);
 }
 
 TEST(Memory, BatchIsAllOrNothing) {

@@ -23,6 +23,14 @@
 // }
 //
 // Relations use the engine's words (on, uphold, in, contain) and hold from the object to "id".
+//
+// Rules the reader checks (and the writer, before writing): "format" is "pom_ground_truth_v1";
+// "frames" and "objects" are required, "events" and the scalar header fields are optional;
+// unknown keys are ignored (so a producer may add fields). Object ids are > 0 and unique; frame
+// numbers are >= 0 and strictly increasing; every id in "visible", "detections" (except 0),
+// "relations" and "events" names an object of the file; segments have from <= to, are sorted
+// and do not overlap; boxes are finite with min <= max; states and relations are the engine's
+// words (object_state_from_string, relation_from_string); "up_axis" is what UpAxis::parse takes.
 
 #include <optional>
 #include <string>
@@ -57,6 +65,9 @@ struct GtObject {
   std::optional<Aabb> box_at(FrameId frame) const;
   std::optional<ObjectState> state_at(FrameId frame) const;
   std::vector<RelatedObject> relations_at(FrameId frame) const;
+  //! First / last frame covered by a box segment (the object exists); -1 when it has none.
+  FrameId first_frame() const;
+  FrameId last_frame() const;
 };
 
 struct GtEvent {
@@ -78,8 +89,16 @@ struct GroundTruth {
   const GtObject* find(int id) const;
 };
 
-//! Throws InputError naming the file and the JSON path of a bad value.
+//! Throws InputError naming the file and the JSON path of a bad value
+//! ("ground truth gt.json: objects[3].boxes[0].min: expected 3 finite numbers").
 GroundTruth read_ground_truth(const std::string& path);
+//! The same from text; `source` names it in messages.
+GroundTruth parse_ground_truth(const std::string& text, const std::string& source);
+//! The file's text: one line per frame, object and event. Throws InputError naming the JSON path
+//! when `gt` breaks a rule above (so a producer's bug is caught where it is made).
+std::string ground_truth_to_json(const GroundTruth& gt);
+//! Writes ground_truth_to_json(gt) to `path` (through a temporary file and a rename). Throws
+//! InputError when gt is invalid or the file cannot be written.
 void write_ground_truth(const GroundTruth& gt, const std::string& path);
 
 }  // namespace pom

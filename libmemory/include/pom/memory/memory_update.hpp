@@ -34,10 +34,12 @@ Role owner_of(OpKind k);
 struct MemoryOp {
   OpKind kind = OpKind::kUpdate;
   ObjectId object_id = -1;
-  //! Revision of object_id the op was computed against (ignored for kCreate). Rule for stale
-  //! ops: reid ops (kUpdate, kSetDynamic, kMergeInto, kRemove) must match exactly or the whole
-  //! batch is refused; kSetRelations and kSetState are rebased onto the current revision (they
-  //! touch fields no other role writes), but refused if the object, or a related object, is gone.
+  //! What the op was computed against (ignored for kCreate). Rule for stale ops: reid ops
+  //! (kUpdate, kSetDynamic, kMergeInto, kRemove) carry the object's reid_revision and must match
+  //! it exactly or the whole batch is refused (another reid change came in between); changes by
+  //! other roles do not make them stale. kSetRelations and kSetState are rebased onto the
+  //! current revision (they touch fields no other role writes), but refused if the object, or
+  //! a related object, is gone.
   std::uint64_t base_revision = 0;
   ObjectEntry entry;                      //!< kCreate / kUpdate: reid-owned fields
   ObjectId into_id = -1;                  //!< kMergeInto: the surviving object

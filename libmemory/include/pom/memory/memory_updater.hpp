@@ -78,6 +78,16 @@ class MemoryUpdater {
   //! InputError on a bad frame. Not thread-safe (scratch buffers are reused).
   MemoryUpdate compute_reid_update(const FrameInput& frame, const Memory& memory,
                                    FrameReport* report = nullptr);
+  //! The same from observations lifted elsewhere (the lifting node): `frame` still supplies
+  //! the pose, depth and colour the split needs; its detections are not used.
+  MemoryUpdate compute_reid_update(const FrameInput& frame, std::vector<Observation> observations,
+                                   const Memory& memory, FrameReport* report = nullptr);
+
+  //! Steps 1–3 of Algorithm 4: lifting and crop features of every detection of `frame`. Drops
+  //! are counted in `report.rejected` by reason.
+  std::vector<Observation> observe(const FrameInput& frame, FrameReport& report);
+  //! The frame feature (CTX) of a frame, or an empty feature when features are off.
+  Feature frame_feature(const cv::Mat& rgb) const;
 
   //! Related_Object_Update: a relations batch for the objects whose boxes changed (`changed`),
   //! their old and new partners. Empty ops when nothing changed.
@@ -89,7 +99,6 @@ class MemoryUpdater {
   FrameReport process(const FrameInput& frame, Memory& memory, ObjectStore* store = nullptr);
 
  private:
-  std::vector<Observation> observe(const FrameInput& frame, FrameReport& report);
 
   UpdaterConfig config_;
   std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;

@@ -58,6 +58,9 @@ struct ObjectEntry {
   StampNs first_seen_stamp = 0;
   StampNs last_seen_stamp = 0;
   std::uint64_t revision = 0;                //!< +1 each time the memory owner changes it
+  //! The revision at which the reid-owned fields last changed: what reid ops are checked
+  //! against, so that a relations or STATE change does not make reid's next op stale.
+  std::uint64_t reid_revision = 0;
 
   //! Recomputes `category` from the votes; the incumbent wins ties, then the smaller name.
   void update_category();
