@@ -27,8 +27,10 @@ find_package(yaml-cpp REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(CycloneDDS REQUIRED)
 
 add_subdirectory(libmemory)
+add_subdirectory(idl)
 add_subdirectory(nodes)
 
 if(POM_BUILD_TESTS)

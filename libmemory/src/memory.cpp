@@ -413,6 +413,17 @@ void Memory::set_entry(ObjectEntry e) {
   entries_[id] = std::move(e);
 }
 
+void Memory::replicate(const ObjectEntry& entry, std::uint64_t version) {
+  next_id_ = std::max(next_id_, entry.id + 1);
+  version_ = std::max(version_, version);
+  set_entry(entry);
+}
+
+void Memory::replicate_removal(ObjectId id, std::uint64_t version) {
+  version_ = std::max(version_, version);
+  erase_entry(id);
+}
+
 void Memory::load(MemorySnapshot s) {
   entries_.clear();
   dynamic_.clear();

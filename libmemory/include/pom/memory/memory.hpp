@@ -78,6 +78,11 @@ class Memory {
   //! prepare + commit.
   ApplyResult apply(const MemoryUpdate& update) { return commit(prepare(update)); }
 
+  //! Replica side (a node's view of the owner's memory, fed by the ObjectEntry topic): sets or
+  //! removes one entry as the owner published it at memory version `version`.
+  void replicate(const ObjectEntry& entry, std::uint64_t version);
+  void replicate_removal(ObjectId id, std::uint64_t version);
+
   //! Replaces the whole content (e.g. from a store on start).
   void load(MemorySnapshot snapshot);
   MemorySnapshot snapshot() const;

@@ -1,0 +1,78 @@
+#pragma once
+// Conversions between the IDL types (pom.h, generated) and libmemory's types, in one place.
+// Messages built here own their contents (dds_alloc) and are freed by Msg<T>. Conversions from
+// messages validate what they read and throw pom::InputError naming the field.
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "pom.h"
+#include "pom/memory/frame.hpp"
+#include "pom/memory/memory_update.hpp"
+#include "pom/memory/observation.hpp"
+
+namespace pom::node {
+
+//! A message whose contents are freed on destruction.
+template <typename T>
+class Msg {
+ public:
+  explicit Msg(const dds_topic_descriptor_t* desc) : desc_(desc) { std::memset(&m_, 0, sizeof m_); }
+  ~Msg() { dds_sample_free(&m_, desc_, DDS_FREE_CONTENTS); }
+  Msg(const Msg&) = delete;
+  Msg& operator=(const Msg&) = delete;
+  T& operator*() { return m_; }
+  T* operator->() { return &m_; }
+  const T& operator*() const { return m_; }
+
+ private:
+  const dds_topic_descriptor_t* desc_;
+  T m_;
+};
+
+//! Upper bounds a message may claim before it is refused as hostile (a sequence length of
+//! 2^31 must not allocate gigabytes).
+constexpr std::uint32_t kMaxImageSide = 8192;
+constexpr std::uint32_t kMaxDetections = 4096;
+
+// Frame: rgb as "bgr8" and depth as "32FC1" when written; both encodings of the sensor_msgs
+// family are read ("rgb8"/"bgr8", "16UC1" with depth_scale, "32FC1").
+void to_msg(const FrameInput& f, pom_msgs_Frame& m);
+FrameInput from_msg(const pom_msgs_Frame& m);
+
+void to_msg(FrameId frame, StampNs stamp, const std::vector<Detection>& d, pom_msgs_Detections& m);
+//! Detections for an image of width x height (masks are expanded to full size). With width =
+//! height = 0 the image size is not known yet: masks stay box-sized until expand_masks().
+std::vector<Detection> from_msg(const dds_sequence_pom_msgs_Detection& m, int width, int height);
+//! Expands box-sized masks (from from_msg with an unknown size) to width x height; throws
+//! InputError when a mask box leaves the image.
+void expand_masks(std::vector<Detection>& d, int width, int height);
+
+struct ObservationSet {
+  FrameId frame_id = -1;
+  StampNs stamp = 0;
+  Feature ctx_feat;
+  std::vector<Observation> items;
+  std::vector<std::string> rejected;
+};
+void to_msg(const ObservationSet& o, pom_msgs_Observations& m);
+ObservationSet from_msg(const pom_msgs_Observations& m);
+
+void to_msg(const MemoryUpdate& u, FrameId frame, StampNs stamp, pom_msgs_MemoryUpdate& m);
+MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m);
+
+void to_msg(const ObjectEntry& e, std::uint64_t memory_version, pom_msgs_ObjectEntry& m);
+ObjectEntry from_msg(const pom_msgs_ObjectEntry& m);
+
+void to_msg(const FrameRecord& r, pom_msgs_FrameRecord& m);
+FrameRecord from_msg(const pom_msgs_FrameRecord& m);
+
+Pose from_msg(const pom_msgs_Pose& p);
+void to_msg(const Pose& p, pom_msgs_Pose& m);
+
+//! dds_string_dup of a std::string.
+char* dup(const std::string& s);
+std::string str(const char* s);
+
+}  // namespace pom::node

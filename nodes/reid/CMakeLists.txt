@@ -1,0 +1,2 @@
+add_executable(pom_reid main.cpp)
+target_link_libraries(pom_reid PRIVATE pom_node_common)
