@@ -7,11 +7,10 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <tuple>
-
-#include <nlohmann/json.hpp>
 
 #include "pom/memory/errors.hpp"
 #include "pom/memory/matching.hpp"
@@ -55,10 +54,14 @@ K majority(const std::map<K, int>& counts, K none) {
 using CanonicalRelation = std::tuple<int, long long, long long>;
 CanonicalRelation canonical(long long a, Relation r, long long b) {
   switch (r) {
-    case Relation::kOn: return {0, a, b};
-    case Relation::kUphold: return {0, b, a};
-    case Relation::kIn: return {1, a, b};
-    case Relation::kContain: return {1, b, a};
+    case Relation::kOn:
+      return {0, a, b};
+    case Relation::kUphold:
+      return {0, b, a};
+    case Relation::kIn:
+      return {1, a, b};
+    case Relation::kContain:
+      return {1, b, a};
   }
   return {0, a, b};
 }
@@ -139,10 +142,10 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool ha
   // name detections of those frames.
   std::map<FrameId, const GtFrame*> gt_frame;
   for (const GtFrame& f : gt.frames) gt_frame[f.frame] = &f;
-  const std::string gt_range =
-      gt.frames.empty() ? "the ground truth has no frames"
-                        : "its frames are " + std::to_string(gt.frames.front().frame) + ".." +
-                              std::to_string(gt.frames.back().frame);
+  const std::string gt_range = gt.frames.empty()
+                                   ? "the ground truth has no frames"
+                                   : "its frames are " + std::to_string(gt.frames.front().frame) +
+                                         ".." + std::to_string(gt.frames.back().frame);
   std::vector<const FrameRecord*> frames;
   for (const FrameRecord& f : memory.frames) {
     const auto it = gt_frame.find(f.frame_id);
@@ -153,10 +156,10 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool ha
     }
     for (const FrameObservation& o : f.observations) {
       if (o.detection < 0 || std::size_t(o.detection) >= it->second->detections.size()) {
-        throw InputError("memory frame " + std::to_string(f.frame_id) + ": observation of detection " +
-                         std::to_string(o.detection) + " but the ground truth lists " +
-                         std::to_string(it->second->detections.size()) +
-                         " detections for that frame");
+        throw InputError(
+            "memory frame " + std::to_string(f.frame_id) + ": observation of detection " +
+            std::to_string(o.detection) + " but the ground truth lists " +
+            std::to_string(it->second->detections.size()) + " detections for that frame");
       }
     }
     frames.push_back(&f);
@@ -175,8 +178,10 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool ha
   for (const GtFrame& f : gt.frames) {
     for (int g : f.detections) {
       if (g != 0 && !known.count(g)) {
-        throw InputError("ground truth frame " + std::to_string(f.frame) + ": a detection names "
-                         "object " + std::to_string(g) + ", which is not in its objects");
+        throw InputError("ground truth frame " + std::to_string(f.frame) +
+                         ": a detection names "
+                         "object " +
+                         std::to_string(g) + ", which is not in its objects");
       }
       if (g != 0 && f.frame <= t) detected.insert(g);
     }
@@ -205,8 +210,8 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool ha
   for (const ObjectEntry& e : memory.entries) entry_of[e.id] = &e;
 
   // DETECTION.
-  const Matching m = match_boxes(det, det_box, memory.entries, config.match_iou,
-                                 config.match_same_category);
+  const Matching m =
+      match_boxes(det, det_box, memory.entries, config.match_iou, config.match_same_category);
   std::map<ObjectId, int> gt_of_entry;  // memory id -> matched GT id
   double centre_sum = 0.0, iou_sum = 0.0;
   for (std::size_t k = 0; k < m.pairs.size(); ++k) {
@@ -236,7 +241,7 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool ha
   }
 
   // IDENTITY.
-  std::map<int, std::vector<Seen>> seen;           // GT id -> its observations
+  std::map<int, std::vector<Seen>> seen;          // GT id -> its observations
   std::map<ObjectId, std::map<int, int>> gts_of;  // memory id -> GT id -> observations
   for (const FrameRecord* f : frames) {
     if (f->frame_id > t) break;
@@ -342,7 +347,8 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool ha
     std::set<CanonicalRelation> truth, claimed;
     for (const GtObject* o : det) {
       for (const RelatedObject& r : o->relations_at(result_of.at(o->id)->final_frame)) {
-        if (det_index.count(int(r.other_id))) truth.insert(canonical(o->id, r.relation, r.other_id));
+        if (det_index.count(int(r.other_id)))
+          truth.insert(canonical(o->id, r.relation, r.other_id));
       }
     }
     // An unmatched memory id maps to -1 - id: distinct from every GT id (> 0) and every other.
@@ -547,7 +553,7 @@ std::string evaluation_table(const Evaluation& e, bool per_object) {
   row("category_accuracy", fmt(e.category_accuracy),
       std::to_string(e.category_pairs) + " pairs matched on the box alone");
   out << "identity (" << e.observations << " observations, " << e.spurious_observations
-      << " of spurious detections)\n";
+      << " from spurious detections)\n";
   row("purity", fmt(e.purity), std::to_string(e.gt_observed) + " GT objects observed");
   row("fragmentation", fmt(e.fragmentation), "memory ids per GT object");
   row("id_switches", fmt(e.id_switches), "changes of id between consecutive observations");
@@ -578,21 +584,23 @@ std::string evaluation_table(const Evaluation& e, bool per_object) {
   if (!per_object) return out.str();
 
   out << "\nper GT object\n";
-  std::snprintf(line, sizeof line, "  %5s %-16s %-12s %4s %6s %5s %6s %5s %4s %6s %4s %6s %6s %7s\n",
-                "gt", "name", "category", "det", "match", "IoU", "c.err", "obs", "ids", "purity",
-                "sw", "moved", "re-ID", "where");
+  std::snprintf(line, sizeof line,
+                "  %5s %-16s %-12s %4s %6s %5s %6s %5s %4s %6s %4s %6s %6s %7s\n", "gt", "name",
+                "category", "det", "match", "IoU", "c.err", "obs", "ids", "purity", "sw", "moved",
+                "re-ID", "where");
   out << line;
   for (const GtObjectEvaluation& o : e.objects) {
-    const std::string reid =
-        !o.moved ? "" : o.majority_before < 0 ? "n/a" : o.majority_before == o.majority_after ? "yes" : "no";
-    std::snprintf(line, sizeof line,
-                  "  %5d %-16.16s %-12.12s %4s %6s %5s %6s %5d %4d %6s %4d %6s %6s %7s\n", o.gt_id,
-                  o.name.c_str(), o.category.c_str(), o.detected ? "yes" : "no",
-                  o.matched_id >= 0 ? std::to_string(o.matched_id).c_str() : "-",
-                  o.matched_id >= 0 ? fmt(o.match_iou, 2).c_str() : "-",
-                  fmt(o.centre_error_m, 3).c_str(), o.observations, o.memory_ids,
-                  fmt(o.purity, 2).c_str(), o.id_switches, o.moved ? "yes" : "",
-                  reid.c_str(), fmt(o.where_is_l2_m, 2).c_str());
+    const std::string reid = !o.moved                                ? ""
+                             : o.majority_before < 0                 ? "n/a"
+                             : o.majority_before == o.majority_after ? "yes"
+                                                                     : "no";
+    std::snprintf(
+        line, sizeof line, "  %5d %-16.16s %-12.12s %4s %6s %5s %6s %5d %4d %6s %4d %6s %6s %7s\n",
+        o.gt_id, o.name.c_str(), o.category.c_str(), o.detected ? "yes" : "no",
+        o.matched_id >= 0 ? std::to_string(o.matched_id).c_str() : "-",
+        o.matched_id >= 0 ? fmt(o.match_iou, 2).c_str() : "-", fmt(o.centre_error_m, 3).c_str(),
+        o.observations, o.memory_ids, fmt(o.purity, 2).c_str(), o.id_switches, o.moved ? "yes" : "",
+        reid.c_str(), fmt(o.where_is_l2_m, 2).c_str());
     out << line;
   }
   return out.str();

@@ -6,10 +6,9 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "pom/memory/errors.hpp"
 #include "pom/memory/up_axis.hpp"
@@ -73,8 +72,7 @@ class Reader {
   int object_id(const json& v, const std::string& path, bool allow_zero) const {
     const std::int64_t id = integer(v, path);
     if (id < (allow_zero ? 0 : 1) || id > std::numeric_limits<int>::max()) {
-      fail(path, "object id " + std::to_string(id) + " is not " +
-                     (allow_zero ? ">= 0" : "> 0"));
+      fail(path, "object id " + std::to_string(id) + " is not " + (allow_zero ? ">= 0" : "> 0"));
     }
     return int(id);
   }
@@ -124,10 +122,9 @@ class Reader {
                                     std::to_string(s.from) + ")");
       }
       if (!out.empty() && s.from <= out.back().to) {
-        fail(key_path(p, "from"), "segment starts at " + std::to_string(s.from) +
-                                      ", not after the previous one ends (" +
-                                      std::to_string(out.back().to) +
-                                      "): segments must be sorted and must not overlap");
+        fail(key_path(p, "from"),
+             "segment starts at " + std::to_string(s.from) + ", not after the previous one ends (" +
+                 std::to_string(out.back().to) + "): segments must be sorted and must not overlap");
       }
       s.value = value(v[i], p);
       out.push_back(std::move(s));
@@ -168,8 +165,7 @@ GtObject parse_object(const Reader& r, const json& j, const std::string& p) {
                                b.min = r.vec3(r.required(s, sp, "min"), key_path(sp, "min"));
                                b.max = r.vec3(r.required(s, sp, "max"), key_path(sp, "max"));
                                if (!b.valid()) {
-                                 r.fail(key_path(sp, "max"),
-                                        "box max is below min on some axis");
+                                 r.fail(key_path(sp, "max"), "box max is below min on some axis");
                                }
                                return b;
                              });
@@ -292,8 +288,7 @@ GroundTruth parse_document(const json& doc, const Reader& r) {
     GtFrame f;
     f.frame = r.frame(r.required(frames[i], p, "frame"), key_path(p, "frame"));
     if (!gt.frames.empty() && f.frame <= gt.frames.back().frame) {
-      r.fail(key_path(p, "frame"), "frame " + std::to_string(f.frame) +
-                                       " does not follow frame " +
+      r.fail(key_path(p, "frame"), "frame " + std::to_string(f.frame) + " does not follow frame " +
                                        std::to_string(gt.frames.back().frame) +
                                        " (frames must be strictly increasing)");
     }
@@ -374,7 +369,8 @@ std::string to_text(const GroundTruth& gt) {
                        {"max", vec3_json(s.value.max)}});
     }
     for (const auto& s : o.states) {
-      states.push_back({{"from", s.from}, {"to", s.to}, {"state", std::string(to_string(s.value))}});
+      states.push_back(
+          {{"from", s.from}, {"to", s.to}, {"state", std::string(to_string(s.value))}});
     }
     for (const auto& s : o.relations) {
       ojson rel = ojson::array();
@@ -470,7 +466,10 @@ void write_ground_truth(const GroundTruth& gt, const std::string& path) {
     if (!out) throw InputError("ground truth " + path + ": cannot write " + tmp);
     out << text;
     out.flush();
-    if (!out) throw InputError("ground truth " + path + ": write error on " + tmp);
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw InputError("ground truth " + path + ": write error on " + tmp);
+    }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());

@@ -142,13 +142,16 @@ char* dup(const std::string& s) { return dds_string_dup(s.c_str()); }
 std::string str(const char* s) { return s ? std::string(s) : std::string(); }
 
 void to_msg(const Pose& p, pom_msgs_Pose& m) {
-  const Eigen::Quaterniond q = p.quaternion();
   m.tx = p.t.x(); m.ty = p.t.y(); m.tz = p.t.z();
-  m.qx = q.x(); m.qy = q.y(); m.qz = q.z(); m.qw = q.w();
+  for (int i = 0; i < 9; ++i) m.r[i] = p.R(i / 3, i % 3);
 }
 
 Pose from_msg(const pom_msgs_Pose& m) {
-  return Pose::from_tum(m.tx, m.ty, m.tz, m.qx, m.qy, m.qz, m.qw);  // validates
+  Pose p;
+  p.t = Eigen::Vector3d(m.tx, m.ty, m.tz);
+  for (int i = 0; i < 9; ++i) p.R(i / 3, i % 3) = m.r[i];
+  p.validate();
+  return p;
 }
 
 void to_msg(const FrameInput& f, pom_msgs_Frame& m) {

@@ -1,5 +1,7 @@
 #include "demo_scene.hpp"
 
+#include "dataset_writer.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -125,53 +127,9 @@ DemoSequence make_demo_sequence(int width, int height, int min_mask_pixels) {
 
 void write_dataset(const std::string& dir, const Intrinsics& K,
                    const std::vector<FrameInput>& frames) {
-  namespace fs = std::filesystem;
-  for (const char* sub : {"rgb", "depth", "masks"}) fs::create_directories(fs::path(dir) / sub);
-  std::ofstream rgb_txt(fs::path(dir) / "rgb.txt"), depth_txt(fs::path(dir) / "depth.txt"),
-      poses(fs::path(dir) / "poses.txt"), dets(fs::path(dir) / "detections.jsonl"),
-      intr(fs::path(dir) / "intrinsics.yaml");
-  if (!rgb_txt || !depth_txt || !poses || !dets || !intr) {
-    throw std::runtime_error("cannot write dataset files in " + dir);
-  }
-  intr << std::setprecision(17) << "# POM dataset intrinsics (pinhole, pixel centres at integers)\n"
-       << "fx: " << K.fx << "\nfy: " << K.fy << "\ncx: " << K.cx << "\ncy: " << K.cy
-       << "\nwidth: " << K.width << "\nheight: " << K.height << "\ndepth_scale: 1000.0\n";
-  rgb_txt << "# timestamp filename\n";
-  depth_txt << "# timestamp filename\n";
-  poses << "# timestamp tx ty tz qx qy qz qw (camera to world)\n";
-  for (const FrameInput& f : frames) {
-    char name[32];
-    std::snprintf(name, sizeof name, "%06lld", static_cast<long long>(f.frame_id));
-    std::ostringstream ts;
-    ts << std::fixed << std::setprecision(9) << double(f.stamp) * 1e-9;
-    const std::string rgb_rel = std::string("rgb/") + name + ".png";
-    const std::string depth_rel = std::string("depth/") + name + ".png";
-    cv::Mat depth_mm;
-    f.depth.convertTo(depth_mm, CV_16UC1, 1000.0);
-    if (!cv::imwrite((fs::path(dir) / rgb_rel).string(), f.rgb) ||
-        !cv::imwrite((fs::path(dir) / depth_rel).string(), depth_mm)) {
-      throw std::runtime_error("cannot write images of frame " + std::string(name) + " in " + dir);
-    }
-    rgb_txt << ts.str() << " " << rgb_rel << "\n";
-    depth_txt << ts.str() << " " << depth_rel << "\n";
-    const Eigen::Quaterniond q = f.pose.quaternion();
-    poses << ts.str() << std::setprecision(17) << " " << f.pose.t.x() << " " << f.pose.t.y()
-          << " " << f.pose.t.z() << " " << q.x() << " " << q.y() << " " << q.z() << " " << q.w()
-          << "\n";
-    dets << "{\"frame\": " << f.frame_id << ", \"detections\": [";
-    for (std::size_t i = 0; i < f.detections.size(); ++i) {
-      const Detection& d = f.detections[i];
-      char mask_name[48];
-      std::snprintf(mask_name, sizeof mask_name, "masks/%s_%02zu.png", name, i);
-      if (!cv::imwrite((fs::path(dir) / mask_name).string(), d.mask)) {
-        throw std::runtime_error("cannot write " + std::string(mask_name) + " in " + dir);
-      }
-      dets << (i ? ", " : "") << "{\"category\": \"" << d.category << "\", \"score\": " << d.score
-           << ", \"box\": [" << d.box.x << ", " << d.box.y << ", " << d.box.width << ", "
-           << d.box.height << "], \"mask\": \"" << mask_name << "\"}";
-    }
-    dets << "]}\n";
-  }
+  DatasetWriter writer(dir, K);
+  for (const FrameInput& f : frames) writer.write(f);
+  writer.close();
 }
 
 }  // namespace pom::sim

@@ -61,7 +61,8 @@ pom::GroundTruth scene() {
   pom::GtObject counter{1, "counter_1", "counter", "receptacle", {}, {}, {}};
   counter.boxes = {{0, 7, box(0, 0, 0, 2, 0.6, 0.9)}};
   pom::GtObject mug{2, "mug_1", "mug", "pickable", {}, {}, {}};
-  mug.boxes = {{0, 3, box(0.5, 0.2, 0.9, 0.6, 0.3, 1.0)}, {4, 7, box(3.5, 0.2, 0.75, 3.6, 0.3, 0.85)}};
+  mug.boxes = {{0, 3, box(0.5, 0.2, 0.9, 0.6, 0.3, 1.0)},
+               {4, 7, box(3.5, 0.2, 0.75, 3.6, 0.3, 0.85)}};
   mug.relations = {{0, 3, {{pom::Relation::kOn, 1}}}, {4, 7, {{pom::Relation::kOn, 3}}}};
   pom::GtObject table{3, "table_1", "table", "receptacle", {}, {}, {}};
   table.boxes = {{0, 7, box(3, 0, 0, 4, 1, 0.75)}};
@@ -69,10 +70,10 @@ pom::GroundTruth scene() {
   return gt;
 }
 
-const char* const kKeys[] = {"precision",         "recall",        "purity",
-                             "fragmentation",     "id_switches",   "duplicates",
-                             "dynamic_reid_rate", "false_dynamic", "relation_precision",
-                             "relation_recall",   "state_accuracy", "centre_error_m",
+const char* const kKeys[] = {"precision",         "recall",          "purity",
+                             "fragmentation",     "id_switches",     "duplicates",
+                             "dynamic_reid_rate", "false_dynamic",   "relation_precision",
+                             "relation_recall",   "state_accuracy",  "centre_error_m",
                              "where_is_l2_m",     "where_is_success"};
 
 TEST(EvalCli, ScoresADatabaseAndAMemoryJson) {
@@ -90,8 +91,9 @@ TEST(EvalCli, ScoresADatabaseAndAMemoryJson) {
   std::ofstream(d / "memory.json") << pom::memory_to_json(memory);
 
   std::string log;
-  ASSERT_EQ(run(d, "--ground-truth " + (d / "ground_truth.json") + " --memory " +
-                       (d / "memory.db") + " --json " + (d / "report.json") + " --per-object",
+  ASSERT_EQ(run(d,
+                "--ground-truth " + (d / "ground_truth.json") + " --memory " + (d / "memory.db") +
+                    " --json " + (d / "report.json") + " --per-object",
                 &log),
             0)
       << log;
@@ -111,8 +113,10 @@ TEST(EvalCli, ScoresADatabaseAndAMemoryJson) {
   EXPECT_EQ(r["counts"]["gt_moved"], 1);
   EXPECT_EQ(r["objects"].size(), 3u);
 
-  ASSERT_EQ(run(d, "--ground-truth " + (d / "ground_truth.json") + " --memory " +
-                       (d / "memory.json") + " --json " + (d / "report_json.json"), &log),
+  ASSERT_EQ(run(d,
+                "--ground-truth " + (d / "ground_truth.json") + " --memory " + (d / "memory.json") +
+                    " --json " + (d / "report_json.json"),
+                &log),
             0)
       << log;
   EXPECT_NE(log.find("no per-frame observations"), std::string::npos) << log;
@@ -135,23 +139,24 @@ TEST(EvalCli, BadArgumentsAndBadFilesAreClearErrors) {
 
   pom::write_ground_truth(scene(), d / "ground_truth.json");
   std::ofstream(d / "memory.json") << "[]";
-  EXPECT_EQ(run(d, "--ground-truth " + (d / "absent.json") + " --memory " + (d / "memory.json"),
-                &log),
-            1);
+  EXPECT_EQ(
+      run(d, "--ground-truth " + (d / "absent.json") + " --memory " + (d / "memory.json"), &log),
+      1);
   EXPECT_NE(log.find(d / "absent.json"), std::string::npos) << log;
   std::ofstream(d / "bad.json") << R"({"format": "pom_ground_truth_v1", "frames": [],
       "objects": [{"id": 1, "category": "mug", "boxes": [{"from": 0, "to": 1, "min": [0, 0]}]}]})";
-  EXPECT_EQ(run(d, "--ground-truth " + (d / "bad.json") + " --memory " + (d / "memory.json"),
-                &log),
+  EXPECT_EQ(run(d, "--ground-truth " + (d / "bad.json") + " --memory " + (d / "memory.json"), &log),
             1);
   EXPECT_NE(log.find("objects[0].boxes[0].min"), std::string::npos) << log;
-  EXPECT_EQ(run(d, "--ground-truth " + (d / "ground_truth.json") + " --memory " +
-                       (d / "absent.db"), &log),
+  EXPECT_EQ(run(d, "--ground-truth " + (d / "ground_truth.json") + " --memory " + (d / "absent.db"),
+                &log),
             1);
   EXPECT_NE(log.find("absent.db: no such file"), std::string::npos) << log;
   // An empty memory is scored, not refused.
-  EXPECT_EQ(run(d, "--ground-truth " + (d / "ground_truth.json") + " --memory " +
-                       (d / "memory.json") + " --quiet --json " + (d / "r.json"), &log),
+  EXPECT_EQ(run(d,
+                "--ground-truth " + (d / "ground_truth.json") + " --memory " + (d / "memory.json") +
+                    " --quiet --json " + (d / "r.json"),
+                &log),
             0)
       << log;
   nlohmann::json r = nlohmann::json::parse(std::ifstream(d / "r.json"));

@@ -70,7 +70,7 @@ GroundTruth scene() {
   gt.objects = {table1, mug, table3, fridge, book, apple};
 
   const std::vector<std::vector<int>> detections = {
-      {1, 2, 4}, {1, 2, 4}, {1, 2, 4}, {1, 2, 4}, {1, 2, 4, 6},
+      {1, 2, 4},    {1, 2, 4},    {1, 2, 4},    {1, 2, 4}, {1, 2, 4, 6},
       {2, 4, 6, 1}, {3, 2, 4, 6}, {3, 2, 0, 4}, {3, 2, 4}, {2, 3, 4}};
   for (int f = 0; f < 10; ++f) {
     GtFrame fr;
@@ -133,7 +133,7 @@ TEST(Evaluation, OracleMemoryIsPerfect) {
   EXPECT_EQ(e.moved_evaluated, 1);
   EXPECT_DOUBLE_EQ(*e.dynamic_reid_rate, 1.0);
   EXPECT_EQ(*e.false_dynamic, 0);
-  EXPECT_EQ(e.gt_relations, 2);  // mug on table 3, apple in fridge (the book is not detected)
+  EXPECT_EQ(e.gt_relations, 2);      // mug on table 3, apple in fridge (the book is not detected)
   EXPECT_EQ(e.memory_relations, 2);  // both directions stored, counted once
   EXPECT_DOUBLE_EQ(*e.relation_precision, 1.0);
   EXPECT_DOUBLE_EQ(*e.relation_recall, 1.0);
@@ -384,7 +384,8 @@ TEST(Evaluation, MemoryOfAnotherSequenceIsAClearError) {
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("memory frame 42 is not in the ground truth"),
-                      std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("0..9"), std::string::npos) << e.what();
   }
   MemorySnapshot s2 = oracle_memory(gt);
@@ -394,7 +395,8 @@ TEST(Evaluation, MemoryOfAnotherSequenceIsAClearError) {
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("memory frame 3: observation of detection 7"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("lists 3 detections"), std::string::npos) << e.what();
   }
 }

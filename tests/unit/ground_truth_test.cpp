@@ -44,7 +44,8 @@ GroundTruth small() {
   counter.kind = "receptacle";
   counter.boxes = {{0, 5, box(0, 0, 0, 2, 0.6, 0.9)}};
   counter.states = {{0, 5, ObjectState::kNormal}};
-  counter.relations = {{0, 1, {{Relation::kUphold, 3}}}, {2, 3, {}}, {4, 5, {{Relation::kUphold, 3}}}};
+  counter.relations = {
+      {0, 1, {{Relation::kUphold, 3}}}, {2, 3, {}}, {4, 5, {{Relation::kUphold, 3}}}};
   GtObject mug;
   mug.id = 3;
   mug.name = "mug_1";
@@ -53,8 +54,8 @@ GroundTruth small() {
   mug.boxes = {{0, 1, box(0.1 + 0.2, 0.1, 0.9, 0.4, 0.2, 1.0)},
                {2, 3, box(-0.0, 1e-17, 1.1, 0.1, 0.1, 1.2)},
                {4, 5, box(1.5, 0.1, 0.9, 1.6, 0.2, 1.0)}};
-  mug.states = {{0, 1, ObjectState::kNormal}, {2, 3, ObjectState::kInHand},
-                {4, 5, ObjectState::kNormal}};
+  mug.states = {
+      {0, 1, ObjectState::kNormal}, {2, 3, ObjectState::kInHand}, {4, 5, ObjectState::kNormal}};
   mug.relations = {{0, 1, {{Relation::kOn, 7}}}, {4, 5, {{Relation::kOn, 7}}}};
   gt.objects = {counter, mug};
   gt.events = {{2, "pick", 3, 7, "camera_wearer", "#C C picks the mug from the counter"},
@@ -173,22 +174,26 @@ void expect_refused(const std::function<void(nlohmann::json&)>& edit, const std:
 
 TEST(GroundTruth, MalformedValuesAreRefusedWithTheirJsonPath) {
   using nlohmann::json;
-  expect_refused([](json& j) { j["objects"][1]["boxes"][0]["min"] = {0, 1}; },
-                 "objects[1].boxes[0].min", "3 finite numbers");
+  expect_refused(
+      [](json& j) {
+        j["objects"][1]["boxes"][0]["min"] = {0, 1};
+      },
+      "objects[1].boxes[0].min", "3 finite numbers");
   expect_refused([](json& j) { j["objects"][1]["boxes"][0]["min"][2] = "high"; },
                  "objects[1].boxes[0].min");
   expect_refused([](json& j) { j["objects"][0]["boxes"][0]["max"][0] = -1.0; },
                  "objects[0].boxes[0].max", "below min");
   expect_refused([](json& j) { j["objects"][1]["boxes"][1]["from"] = 1; },
                  "objects[1].boxes[1].from", "overlap");
-  expect_refused([](json& j) { j["objects"][1]["boxes"][2]["to"] = 3; },
-                 "objects[1].boxes[2].to", "before it starts");
-  expect_refused([](json& j) { j["objects"][1]["boxes"][0].erase("to"); },
-                 "objects[1].boxes[0].to", "missing");
+  expect_refused([](json& j) { j["objects"][1]["boxes"][2]["to"] = 3; }, "objects[1].boxes[2].to",
+                 "before it starts");
+  expect_refused([](json& j) { j["objects"][1]["boxes"][0].erase("to"); }, "objects[1].boxes[0].to",
+                 "missing");
   expect_refused([](json& j) { j["objects"][1]["states"][1]["state"] = "juggled"; },
                  "objects[1].states[1].state", "unknown object state");
-  expect_refused([](json& j) { j["objects"][1]["relations"][0]["relations"][0]["relation"] = "under"; },
-                 "objects[1].relations[0].relations[0].relation", "unknown relation");
+  expect_refused(
+      [](json& j) { j["objects"][1]["relations"][0]["relations"][0]["relation"] = "under"; },
+      "objects[1].relations[0].relations[0].relation", "unknown relation");
   expect_refused([](json& j) { j["objects"][1]["relations"][0]["relations"][0]["id"] = 99; },
                  "objects[1].relations[0].relations[0].id", "not in \"objects\"");
   expect_refused([](json& j) { j["objects"][1]["relations"][0]["relations"][0]["id"] = 3; },
@@ -200,12 +205,15 @@ TEST(GroundTruth, MalformedValuesAreRefusedWithTheirJsonPath) {
                  "missing");
   expect_refused([](json& j) { j["frames"][2]["frame"] = 1; }, "frames[2].frame",
                  "strictly increasing");
-  expect_refused([](json& j) { j["frames"][1]["detections"][0] = 42; },
-                 "frames[1].detections[0]", "object 42 is not in \"objects\"");
-  expect_refused([](json& j) { j["frames"][1]["detections"][0] = -3; },
-                 "frames[1].detections[0]", ">= 0");
-  expect_refused([](json& j) { j["frames"][0]["visible"] = {3, 3}; }, "frames[0].visible[1]",
-                 "twice");
+  expect_refused([](json& j) { j["frames"][1]["detections"][0] = 42; }, "frames[1].detections[0]",
+                 "object 42 is not in \"objects\"");
+  expect_refused([](json& j) { j["frames"][1]["detections"][0] = -3; }, "frames[1].detections[0]",
+                 ">= 0");
+  expect_refused(
+      [](json& j) {
+        j["frames"][0]["visible"] = {3, 3};
+      },
+      "frames[0].visible[1]", "twice");
   expect_refused([](json& j) { j["frames"][0]["visible"] = "all"; }, "frames[0].visible",
                  "expected an array");
   expect_refused([](json& j) { j["frames"][0].erase("detections"); }, "frames[0].detections",
@@ -219,8 +227,7 @@ TEST(GroundTruth, MalformedValuesAreRefusedWithTheirJsonPath) {
   expect_refused([](json& j) { j["events"][0]["object"] = 12; }, "events[0].object");
   expect_refused([](json& j) { j["events"][0]["frame"] = 1.5; }, "events[0].frame",
                  "expected an integer");
-  expect_refused([](json& j) { j["format"] = "pom_ground_truth_v0"; }, "format",
-                 "unknown format");
+  expect_refused([](json& j) { j["format"] = "pom_ground_truth_v0"; }, "format", "unknown format");
   expect_refused([](json& j) { j.erase("format"); }, "format", "missing");
   expect_refused([](json& j) { j["up_axis"] = "w"; }, "up_axis");
   expect_refused([](json& j) { j["seed"] = "seven"; }, "seed");
@@ -257,8 +264,7 @@ TEST(GroundTruth, UnreadableFilesAndBadJson) {
     read_ground_truth(path);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(path + ": not valid JSON"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find(path + ": not valid JSON"), std::string::npos) << e.what();
   }
   std::ofstream(path) << "[1, 2]";
   EXPECT_THROW(read_ground_truth(path), InputError);
@@ -273,8 +279,7 @@ TEST(GroundTruth, WriterRefusesWhatTheReaderWouldRefuse) {
     write_ground_truth(gt, path);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("objects[1].boxes[0].min"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("objects[1].boxes[0].min"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(std::filesystem::exists(path));
   gt = small();

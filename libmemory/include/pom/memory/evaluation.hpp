@@ -38,7 +38,9 @@
 //
 // DYNAMIC. With c_1..c_n the centres of g's box segments up to T, g moved when some c_k is more
 // than move_threshold_m (0.3 m) from c_n; its last move ends at the start frame t of the
-// earliest segment of the final run of segments all within move_threshold_m of c_n.
+// earliest segment of the final run of segments all within move_threshold_m of c_n (so a carry
+// drawn as many small segments is one move; whatever the kind: a hinged object whose box centre
+// shifts that far counts as moved too).
 //   dynamic_reid_rate = over moved g with observations both before t and at/after t, the share
 //                     whose majority memory id after equals the majority id before (null if none)
 //   false_dynamic     = memory objects flagged dynamic at the end whose majority GT object never
@@ -88,21 +90,21 @@ struct EvaluationConfig {
 struct GtObjectEvaluation {
   int gt_id = 0;
   std::string name, category;
-  bool detected = false;          //!< in G_det
-  FrameId final_frame = -1;       //!< T_g; -1 when the object has no box at frames <= T
+  bool detected = false;     //!< in G_det
+  FrameId final_frame = -1;  //!< T_g; -1 when the object has no box at frames <= T
   // detection
-  ObjectId matched_id = -1;       //!< memory entry matched to it, -1 when none
+  ObjectId matched_id = -1;  //!< memory entry matched to it, -1 when none
   double match_iou = 0.0;
   std::optional<double> centre_error_m;
   // identity
   int observations = 0;
-  int memory_ids = 0;             //!< distinct memory ids among its observations
+  int memory_ids = 0;  //!< distinct memory ids among its observations
   ObjectId majority_id = -1;
   std::optional<double> purity;
   int id_switches = 0;
   // dynamic
   bool moved = false;
-  FrameId move_frame = -1;        //!< t: first frame of the final place
+  FrameId move_frame = -1;  //!< t: first frame of the final place
   ObjectId majority_before = -1, majority_after = -1;
   // state
   bool state_changed = false;
@@ -114,7 +116,7 @@ struct GtObjectEvaluation {
 
 struct Evaluation {
   EvaluationConfig config;
-  FrameId eval_frame = -1;       //!< T actually used (-1 when the GT has no frames)
+  FrameId eval_frame = -1;        //!< T actually used (-1 when the GT has no frames)
   bool has_observations = false;  //!< the memory had per-frame observations (SQLite input)
   int gt_objects = 0, gt_detected = 0, memory_objects = 0, memory_frames = 0;
 

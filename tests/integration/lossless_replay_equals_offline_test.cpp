@@ -1,0 +1,48 @@
+// A lossless replay of the demo scene through all the nodes (separate processes over DDS on
+// loopback) gives the same memory, object for object, as pom_offline on the same data; a late
+// joiner on pom/object receives the whole memory.
+#include <dds/dds.h>
+
+#include "convert.hpp"
+#include "dds.hpp"
+#include "graph_fixture.hpp"
+#include "node.hpp"
+
+namespace pom::test {
+namespace {
+
+constexpr int kDomain = 21;
+
+TEST(LosslessReplay, EqualsOfflineObjectForObjectAndLateJoinerGetsTheMemory) {
+  const Reference& ref = reference();
+  TempDir dir("lossless");
+  Graph g(kDomain, dir / "owner.db", dir.path.string());
+  Process replay = g.replay();
+  ASSERT_EQ(replay.wait(std::chrono::seconds(120)), 0) << read_file(dir / "replay.log");
+  const std::string report = read_file(dir / "replay.log");
+  EXPECT_NE(report.find("0 rejected"), std::string::npos) << report;
+
+  // Late joiner: a new participant reads the transient-local object topic.
+  {
+    setenv("CYCLONEDDS_URI", "file://" POM_SOURCE_DIR "/config/dds.xml", 1);
+    node::Participant p(kDomain);
+    node::Topic t(p, &pom_msgs_ObjectEntry_desc, node::topics::kObject, node::QosProfile::kState);
+    node::Reader<pom_msgs_ObjectEntry> r(p, t);
+    std::map<ObjectId, std::string> got;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (got.size() < 7 && std::chrono::steady_clock::now() < end) {
+      r.take([&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
+        got[m.id] = node::str(m.fields.category);
+      });
+      dds_sleepfor(DDS_MSECS(20));
+    }
+    const MemorySnapshot offline = ObjectStore(ref.offline_db).load();
+    ASSERT_EQ(got.size(), offline.entries.size());
+    for (const ObjectEntry& e : offline.entries) EXPECT_EQ(got[e.id], e.category);
+  }
+  g.stop();
+  expect_same_memory(ObjectStore(g.db).load(), ObjectStore(ref.offline_db).load());
+}
+
+}  // namespace
+}  // namespace pom::test
