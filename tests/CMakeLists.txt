@@ -23,7 +23,7 @@ foreach(src ${POM_INTEGRATION_TESTS})
     POM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json pom_node_common)
   # Integration tests run the real executables.
-  add_dependencies(${name} pom_offline pom_demo_scene pom_memory_owner pom_detector pom_lifting
+  add_dependencies(${name} pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector pom_lifting
                    pom_reid pom_relations pom_replay)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()

@@ -22,6 +22,9 @@ namespace {
 struct Outstanding {
   std::string update_id;
   FrameId frame_id = -1;
+  StampNs stamp = 0;
+  MemoryUpdate update;  //!< kept to resend: an owner that restarted may never have seen it
+  std::chrono::steady_clock::time_point sent;
   std::optional<Ack> ack, relations_ack;
 };
 
@@ -69,11 +72,17 @@ int main(int argc, char** argv) {
     std::map<FrameId, Pending> pending;
     std::optional<Outstanding> out;
 
-    auto send = [&](const MemoryUpdate& u, FrameId frame, StampNs stamp) {
+    const auto resend_after = std::chrono::milliseconds(
+        args.config["resend_ms"] ? args.config["resend_ms"].as<int>() : 1500);
+    auto write = [&](const MemoryUpdate& u, FrameId frame, StampNs stamp) {
       Msg<pom_msgs_MemoryUpdate> m(&pom_msgs_MemoryUpdate_desc);
       to_msg(u, frame, stamp, *m);
       updates.write(*m);
-      out = Outstanding{u.update_id, frame, std::nullopt, std::nullopt};
+    };
+    auto send = [&](MemoryUpdate u, FrameId frame, StampNs stamp) {
+      write(u, frame, stamp);
+      out = Outstanding{u.update_id, frame, stamp, std::move(u), std::chrono::steady_clock::now(),
+                        std::nullopt, std::nullopt};
     };
 
     while (!stop_requested()) {
@@ -120,6 +129,12 @@ int main(int argc, char** argv) {
       view.poll();
       health.set_memory_version(view.memory().version());
 
+      if (out && !out->ack && std::chrono::steady_clock::now() - out->sent > resend_after) {
+        // No ack: the owner may have restarted. Updates are idempotent by id, so resend.
+        log("reid", "no ack for " + out->update_id + ", sending it again");
+        write(out->update, out->frame_id, out->stamp);
+        out->sent = std::chrono::steady_clock::now();
+      }
       if (out) {
         const bool own = out->ack && view.caught_up(out->ack->version, out->ack->changed, out->ack->removed);
         const bool rel = !wait_for_relations || (out->ack && out->ack->status == 2) ||
@@ -160,7 +175,7 @@ int main(int argc, char** argv) {
           u.base_version = view.memory().version();
         }
       }
-      send(u, id, s.stamp);
+      send(std::move(u), id, s.stamp);
       health.processed(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
   } catch (const std::exception& e) {

@@ -43,6 +43,16 @@ int main(int argc, char** argv) {
     // It reads its own writes too: the next batch is computed on a view holding the last one.
     std::string outstanding;
     std::optional<Ack> own;
+    MemoryUpdate last;  // resent when the owner does not answer (it may have restarted)
+    FrameId last_frame = -1;
+    StampNs last_stamp = 0;
+    auto sent_at = std::chrono::steady_clock::now();
+    auto write = [&](const MemoryUpdate& u, FrameId f, StampNs s) {
+      Msg<pom_msgs_MemoryUpdate> m(&pom_msgs_MemoryUpdate_desc);
+      to_msg(u, f, s, *m);
+      updates.write(*m);
+      sent_at = std::chrono::steady_clock::now();
+    };
     while (!stop_requested()) {
       ws.wait(std::chrono::milliseconds(100));
       health.tick();
@@ -57,6 +67,11 @@ int main(int argc, char** argv) {
         }
       });
       view.poll();
+      if (!outstanding.empty() && !own &&
+          std::chrono::steady_clock::now() - sent_at > std::chrono::milliseconds(1500)) {
+        log("relations", "no ack for " + outstanding + ", sending it again");
+        write(last, last_frame, last_stamp);
+      }
       while (!todo.empty() && view.caught_up(todo.front().version, todo.front().changed, todo.front().removed)) {
         if (!outstanding.empty()) {
           if (!own || !view.caught_up(own->version, own->changed, own->removed)) break;
@@ -69,10 +84,11 @@ int main(int argc, char** argv) {
         const MemoryUpdate u = engine.compute_relation_update(
             view.memory(), a.changed,
             "relations/" + std::to_string(a.frame_id) + "/" + std::to_string(a.stamp));
-        Msg<pom_msgs_MemoryUpdate> m(&pom_msgs_MemoryUpdate_desc);
-        to_msg(u, a.frame_id, a.stamp, *m);
-        updates.write(*m);
+        write(u, a.frame_id, a.stamp);
         outstanding = u.update_id;
+        last = u;
+        last_frame = a.frame_id;
+        last_stamp = a.stamp;
         health.processed(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       }
       health.set_memory_version(view.memory().version());

@@ -160,6 +160,7 @@ class Builder {
 
   //! Walks to the furniture's viewpoint and looks at it (panning across wide pieces).
   void visit(int id, double dwell_s) {
+    const FrameId start = frame();
     const View v = view_of(id);
     cam_.walk_to(v.position, v.look, id);
     const SimObject& o = obj(id);
@@ -173,7 +174,8 @@ class Builder {
     } else if (dwell_s > 0) {
       hold(dwell_s, id);
     }
-    plan("visit " + o.name);
+    plan("frames " + std::to_string(start) + "-" + std::to_string(frame() - 1) + ": walk to and look at " +
+         o.name + " (" + apt_.rooms[std::size_t(o.room)].name + ")");
   }
   void look_at_object(int id, double seconds) {
     const Vector3d c = object_box(obj(id), anchor_of(id), 0.0).center();

@@ -1,0 +1,73 @@
+#include "topic_registry.hpp"
+
+#include <algorithm>
+#include <sstream>
+
+#include "node.hpp"
+#include "pom/memory/errors.hpp"
+
+namespace pom::node {
+
+const std::vector<TopicInfo>& topic_registry() {
+  // Keep in step with the nodes' mains and the README's topic table.
+  static const std::vector<TopicInfo> table = {
+      {topics::kFrame, &pom_msgs_Frame_desc, QosProfile::kStream, "sensor source (replay, sim)",
+       "detector, lifting, reid", false},
+      {topics::kDetections, &pom_msgs_Detections_desc, QosProfile::kStream, "detector", "lifting",
+       false},
+      {topics::kObservations, &pom_msgs_Observations_desc, QosProfile::kStream, "lifting", "reid",
+       false},
+      {topics::kNarration, &pom_msgs_Narration_desc, QosProfile::kEvents, "sensor source, narrator",
+       "vlm_state", false},
+      {topics::kMemoryUpdate, &pom_msgs_MemoryUpdate_desc, QosProfile::kEvents,
+       "reid, relations, vlm_state", "memory_owner", false},
+      {topics::kUpdateAck, &pom_msgs_UpdateAck_desc, QosProfile::kEvents, "memory_owner",
+       "reid, relations, replay", false},
+      {topics::kObject, &pom_msgs_ObjectEntry_desc, QosProfile::kState, "memory_owner",
+       "reid, relations, vlm_state, tool_server, viewers", true},
+      {topics::kFrameRecord, &pom_msgs_FrameRecord_desc, QosProfile::kEvents, "memory_owner",
+       "tool_server, viewers", false},
+      {topics::kHealth, &pom_msgs_Health_desc, QosProfile::kHealth, "every node", "monitors",
+       false},
+  };
+  return table;
+}
+
+const TopicInfo& find_topic(const std::string& name) {
+  for (const TopicInfo& t : topic_registry()) {
+    if (name == t.name) return t;
+  }
+  std::ostringstream known;
+  for (const TopicInfo& t : topic_registry()) known << " " << t.name;
+  throw InputError("unknown topic '" + name + "' (known:" + known.str() + ")");
+}
+
+std::vector<const TopicInfo*> parse_topic_list(const std::string& list) {
+  std::vector<const TopicInfo*> out;
+  if (list == "all") {
+    for (const TopicInfo& t : topic_registry()) out.push_back(&t);
+    return out;
+  }
+  std::stringstream in(list);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    if (name.empty()) continue;
+    const TopicInfo* t = &find_topic(name);
+    if (std::find(out.begin(), out.end(), t) == out.end()) out.push_back(t);
+  }
+  if (out.empty()) throw InputError("empty topic list '" + list + "'");
+  return out;
+}
+
+const char* to_string(QosProfile p) {
+  switch (p) {
+    case QosProfile::kStream: return "stream";
+    case QosProfile::kLatest: return "latest";
+    case QosProfile::kEvents: return "events";
+    case QosProfile::kState: return "state";
+    case QosProfile::kHealth: return "health";
+  }
+  return "?";
+}
+
+}  // namespace pom::node
