@@ -21,7 +21,7 @@ foreach(src ${POM_INTEGRATION_TESTS})
   target_compile_definitions(${name} PRIVATE
     POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     POM_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json pom_node_common)
+  target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json pom_node_common SQLite::SQLite3)
   # Integration tests run the real executables.
   add_dependencies(${name} pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector pom_lifting
                    pom_reid pom_relations pom_replay)

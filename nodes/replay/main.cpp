@@ -2,6 +2,7 @@
 // oracle detections the folder carries), at a fixed rate (realtime) or as fast as the pipeline
 // acknowledges them (lossless: frame t + window is sent once frame t is acked by the pacing
 // role). Prints throughput and frame-stamp-to-ack latency at the end.
+// `pom_replay FILE ...` publishes a recording instead (recording_replay.cpp).
 
 #include <algorithm>
 #include <cstdio>
@@ -15,6 +16,7 @@
 #include "pipeline.hpp"
 #include "pom/memory/dataset.hpp"
 #include "pom/memory/errors.hpp"
+#include "recording_replay.hpp"
 
 using namespace pom;
 using namespace pom::node;
@@ -28,7 +30,8 @@ constexpr const char* kUsage =
     "  Publishes the frames of a dataset folder on pom/frame. --lossless waits for each frame's\n"
     "  ack (default), --rate publishes at HZ and never waits. --restamp stamps frames with the\n"
     "  wall clock at publication (for latency figures). --readers: readers of pom/frame to wait\n"
-    "  for before the first frame (default 3: detector, lifting, reid).\n";
+    "  for before the first frame (default 3: detector, lifting, reid).\n"
+    "\n";
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -39,7 +42,11 @@ double percentile(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  NodeArgs args = parse_args(argc, argv, "replay", kUsage);
+  NodeArgs args = parse_args(argc, argv, "replay", std::string(kUsage) + kRecordingReplayUsage);
+  // Without --dataset the argument is a recording (pom_record's LCM event log).
+  if (std::find(args.rest.begin(), args.rest.end(), "--dataset") == args.rest.end()) {
+    return replay_recording(args);
+  }
   std::string dataset, report_path, pace = "relations";
   double rate = 0, timeout_s = 30;
   long window = 1, max_frames = -1;

@@ -264,8 +264,8 @@ cv::Vec3b mix(const cv::Vec3b& a, const cv::Vec3b& b, double w) {
 cv::Vec3b pattern_colour(const Primitive& p, const Eigen::Vector3d& x) {
   const Material& m = p.material;
   if (m.pattern == Pattern::kPlain) return m.colour;
-  double a, b, hfrac;
-  bool side;
+  double a = 0, b = 0, hfrac = 0.5;
+  bool side = false;
   surface_coords(p, x, a, b, hfrac, side);
   const double s = m.scale > 1e-6 ? m.scale : 0.05;
   switch (m.pattern) {

@@ -1,0 +1,322 @@
+#include "recording_replay.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "convert.hpp"
+#include "pom/memory/errors.hpp"
+#include "raw_dds.hpp"
+#include "recording.hpp"
+#include "topic_registry.hpp"
+
+namespace pom::node {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Options {
+  std::string file, report_path, pace = "relations", topic_filter;
+  double rate = 0;  //!< 0: lossless
+  double timeout_s = 30, resend_after_s = 2;
+  long window = 1;
+  int readers = -1;  //!< -1: 3 on pom/frame, 0 elsewhere
+  bool loop = false, check_only = false;
+};
+
+double number(const std::string& key, const std::string& v) {
+  try {
+    std::size_t used = 0;
+    const double d = std::stod(v, &used);
+    if (used == v.size()) return d;
+  } catch (const std::exception&) {
+  }
+  throw InputError(key + " needs a number, got '" + v + "'");
+}
+
+Options parse(const std::vector<std::string>& rest) {
+  Options o;
+  for (std::size_t i = 0; i < rest.size(); ++i) {
+    const std::string& k = rest[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= rest.size()) throw InputError(k + " needs a value");
+      return rest[++i];
+    };
+    if (k == "--rate") o.rate = number(k, value());
+    else if (k == "--lossless") o.rate = 0;
+    else if (k == "--loop") o.loop = true;
+    else if (k == "--topics") o.topic_filter = value();
+    else if (k == "--pace-on") o.pace = value();
+    else if (k == "--window") o.window = long(number(k, value()));
+    else if (k == "--readers") o.readers = int(number(k, value()));
+    else if (k == "--timeout") o.timeout_s = number(k, value());
+    else if (k == "--resend-after") o.resend_after_s = number(k, value());
+    else if (k == "--report") o.report_path = value();
+    else if (k == "--check") o.check_only = true;
+    else if (!k.empty() && k[0] != '-' && o.file.empty()) o.file = k;
+    else throw InputError("unknown argument " + k);
+  }
+  if (o.file.empty()) throw InputError("a recording FILE (or --dataset DIR) is required");
+  if (o.pace != "reid" && o.pace != "relations") throw InputError("--pace-on must be reid or relations");
+  if (o.window < 1 || o.rate < 0 || o.timeout_s <= 0 || o.resend_after_s < 0) {
+    throw InputError("--window must be >= 1, --rate >= 0, --timeout > 0, --resend-after >= 0");
+  }
+  if (!o.topic_filter.empty()) parse_topic_list(o.topic_filter);
+  return o;
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, std::size_t(p * double(v.size())))];
+}
+
+std::string where(const RecordingReader& rec, const RecordedEvent& e) {
+  return rec.path() + ": event " + std::to_string(e.event) + " (" + e.topic->name + ")";
+}
+
+//! --check: every event read and its bytes deserialized; nothing is published.
+int check(RecordingReader& rec, const std::function<RawWriter&(const TopicInfo&)>& codec) {
+  std::map<std::string, std::int64_t> counts;
+  std::int64_t first = -1, last = -1, n = 0, bytes = 0;
+  RecordedEvent e;
+  while (rec.next(e)) {
+    if (!codec(*e.topic).valid(e.bytes.data(), e.bytes.size(), e.dispose)) {
+      throw RecordingError(where(rec, e) + ": the " + std::to_string(e.bytes.size()) +
+                           " bytes are not a valid " + (e.dispose ? "key of " : "") +
+                           e.topic->type_name());
+    }
+    ++counts[e.topic->name];
+    ++n;
+    bytes += std::int64_t(e.bytes.size());
+    if (first < 0) first = e.stamp_us;
+    last = e.stamp_us;
+  }
+  std::cout << rec.path() << ": POM recording v" << rec.header().value("version", 0) << " ("
+            << rec.header().value("source", std::string("?")) << "), " << n << " samples, "
+            << bytes << " bytes, " << (n ? double(last - first) / 1e6 : 0.0) << " s\n";
+  for (const auto& [t, k] : counts) std::cout << "  " << t << ": " << k << "\n";
+  if (!rec.closed_cleanly()) {
+    std::cout << "  not closed: no end event (truncated, or the recorder was killed)\n";
+    return 4;
+  }
+  std::cout << "  closed cleanly, valid\n";
+  return 0;
+}
+
+}  // namespace
+
+int replay_recording(const NodeArgs& args) {
+  Options o;
+  try {
+    o = parse(args.rest);
+  } catch (const std::exception& e) {
+    std::cerr << "pom_replay: " << e.what() << "\n" << kRecordingReplayUsage;
+    return 2;
+  }
+  install_stop_handlers();
+  try {
+    RecordingReader rec(o.file);
+    Participant p(args.domain);
+    std::vector<const TopicInfo*> wanted;
+    if (!o.topic_filter.empty()) wanted = parse_topic_list(o.topic_filter);
+    std::map<const TopicInfo*, std::unique_ptr<RawWriter>> writers;
+    auto selected = [&](const TopicInfo& t) {
+      return wanted.empty() || std::find(wanted.begin(), wanted.end(), &t) != wanted.end();
+    };
+    auto writer = [&](const TopicInfo& t) -> RawWriter& {
+      auto& w = writers[&t];
+      if (!w) w = std::make_unique<RawWriter>(p, t);
+      return *w;
+    };
+    // The topics the header lists get their writers now, so that readers can match them
+    // before the first sample.
+    if (rec.header().contains("topics") && rec.header()["topics"].is_array()) {
+      for (const auto& t : rec.header()["topics"]) {
+        const std::string name = t.value("topic", std::string());
+        try {
+          const TopicInfo& info = find_topic(name);
+          if (selected(info)) writer(info);
+        } catch (const InputError& e) {
+          throw RecordingError(o.file + ": header: " + e.what());
+        }
+      }
+    }
+    if (o.check_only) return check(rec, writer);
+
+    const bool lossless = o.rate == 0;
+    const TopicInfo& frame_topic = find_topic(topics::kFrame);
+    Topic t_ack(p, &pom_msgs_UpdateAck_desc, topics::kUpdateAck, QosProfile::kEvents);
+    Reader<pom_msgs_UpdateAck> acks(p, t_ack);
+    WaitSet ws(p);
+    ws.attach(acks.get());
+    const Role pace_role = o.pace == "reid" ? Role::kReid : Role::kRelations;
+    const auto timeout = std::chrono::duration<double>(o.timeout_s);
+
+    for (auto& [t, w] : writers) {
+      const int n = o.readers >= 0 ? o.readers : (t == &frame_topic ? 3 : 0);
+      if (n > 0 && !w->wait_for_readers(n, std::chrono::milliseconds(long(o.timeout_s * 1000)))) {
+        log("replay", std::string("only ") + std::to_string(w->matched()) + " of " +
+                          std::to_string(n) + " readers of " + t->name + " after " +
+                          std::to_string(o.timeout_s) + " s; going on");
+      }
+    }
+
+    struct Outstanding {
+      std::vector<std::uint8_t> bytes;  //!< kept for a resend
+      Clock::time_point first_sent, last_sent;
+    };
+    std::map<FrameId, Outstanding> outstanding;
+    std::vector<double> latency_ms;
+    std::size_t published = 0, frames = 0, acked = 0, rejected = 0, resent = 0;
+    std::uint64_t final_version = 0;
+    const auto start = Clock::now();
+    auto last_progress = Clock::now();
+    auto drain = [&]() {
+      acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
+        if (m.role != std::uint8_t(pace_role)) return;
+        const auto it = outstanding.find(m.frame_id);
+        if (it == outstanding.end()) return;
+        latency_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - it->second.first_sent).count());
+        outstanding.erase(it);
+        ++acked;
+        if (m.status == 2) ++rejected;
+        final_version = std::max(final_version, m.memory_version);
+        last_progress = Clock::now();
+      });
+    };
+    // Lossless: a frame that was not acknowledged in time is published again (a node that
+    // restarted missed it); no progress at all for --timeout is an error.
+    auto wait_for_acks = [&](std::size_t below) {
+      while (!stop_requested() && outstanding.size() >= below && !outstanding.empty()) {
+        ws.wait(std::chrono::milliseconds(50));
+        drain();
+        const auto now = Clock::now();
+        if (o.resend_after_s > 0 && !outstanding.empty()) {
+          auto& [id, f] = *outstanding.begin();
+          if (now - f.last_sent > std::chrono::duration<double>(o.resend_after_s)) {
+            log("replay", "frame " + std::to_string(id) + " not acknowledged after " +
+                              std::to_string(o.resend_after_s) + " s: publishing it again");
+            writer(frame_topic).write(f.bytes.data(), f.bytes.size(), false);
+            f.last_sent = now;
+            ++resent;
+          }
+        }
+        if (now - last_progress > timeout) {
+          throw std::runtime_error("no ack for " + std::to_string(o.timeout_s) + " s (frame " +
+                                   std::to_string(outstanding.begin()->first) + ")");
+        }
+      }
+    };
+
+    // Recorded pace: event i goes out at round_start + (stamp_i - first stamp of the round) / R.
+    Clock::time_point round_start = Clock::now();
+    std::int64_t round_first = -1, round_last = -1, round_count = 0;
+    bool warned_unclosed = false;
+    RecordedEvent e;
+    while (!stop_requested()) {
+      if (!rec.next(e)) {
+        if (!rec.closed_cleanly() && !warned_unclosed) {
+          log("replay", o.file + " has no end event (truncated, or the recorder was killed): "
+                                 "its complete events were replayed");
+          warned_unclosed = true;
+        }
+        if (!o.loop || round_count == 0) break;
+        const double span = double(round_last - round_first) / o.rate / 1e6;
+        const double gap = round_count > 1 ? span / double(round_count - 1) : 0.0;
+        if (!lossless) {
+          round_start += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(span + gap));
+        }
+        round_first = -1;
+        round_count = 0;
+        rec.rewind();
+        continue;
+      }
+      if (!selected(*e.topic)) continue;
+      RawWriter& w = writer(*e.topic);
+      const bool is_frame = e.topic == &frame_topic && !e.dispose;
+      FrameId frame_id = -1;
+      if (is_frame) {
+        Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
+        if (!w.deserialize(e.bytes.data(), e.bytes.size(), &*m)) {
+          throw RecordingError(where(rec, e) + ": the bytes are not a valid pom_msgs::Frame");
+        }
+        frame_id = m->frame_id;
+      }
+      if (round_first < 0) {
+        round_first = e.stamp_us;
+        if (!lossless && round_count == 0 && published == 0) round_start = Clock::now();
+      }
+      round_last = e.stamp_us;
+      ++round_count;
+      if (lossless) {
+        if (is_frame) wait_for_acks(std::size_t(o.window));
+      } else {
+        const auto due = round_start + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(double(e.stamp_us - round_first) / o.rate / 1e6));
+        while (!stop_requested() && Clock::now() < due) {
+          std::this_thread::sleep_until(std::min(due, Clock::now() + std::chrono::milliseconds(100)));
+        }
+        drain();
+      }
+      if (stop_requested()) break;
+      try {
+        w.write(e.bytes.data(), e.bytes.size(), e.dispose);
+      } catch (const InputError& x) {
+        throw RecordingError(where(rec, e) + ": " + x.what());
+      }
+      ++published;
+      last_progress = Clock::now();
+      if (is_frame) {
+        ++frames;
+        Outstanding& out = outstanding[frame_id];
+        out.first_sent = out.last_sent = Clock::now();
+        if (lossless) out.bytes = std::move(e.bytes);
+      }
+    }
+    // The last acks (lossless), or at least delivery to the matched readers (recorded pace).
+    if (lossless) {
+      wait_for_acks(1);
+    } else {
+      for (auto& [t, w] : writers) w->wait_for_acks(std::chrono::seconds(10));
+      const auto end = Clock::now() + std::chrono::seconds(2);
+      while (!stop_requested() && !outstanding.empty() && Clock::now() < end) {
+        ws.wait(std::chrono::milliseconds(100));
+        drain();
+      }
+    }
+    const double secs = std::chrono::duration<double>(Clock::now() - start).count();
+    char line[640];
+    std::snprintf(line, sizeof line,
+                  "replay: %s: %zu samples published (%zu frames, %zu resent), %zu frames acked "
+                  "(%zu rejected) in %.2f s: %.1f acked frames/s; latency to %s ack p50 %.1f ms, "
+                  "p99 %.1f ms; memory version %llu",
+                  o.file.c_str(), published, frames, resent, acked, rejected, secs,
+                  double(acked) / secs, o.pace.c_str(), percentile(latency_ms, 0.5),
+                  percentile(latency_ms, 0.99), static_cast<unsigned long long>(final_version));
+    std::cout << line << std::endl;
+    if (!o.report_path.empty()) {
+      std::ofstream r(o.report_path);
+      r << "{\"published\": " << published << ", \"frames\": " << frames << ", \"resent\": " << resent
+        << ", \"acked\": " << acked << ", \"rejected\": " << rejected << ", \"seconds\": " << secs
+        << ", \"fps\": " << double(acked) / secs
+        << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
+        << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
+        << ", \"memory_version\": " << final_version << "}\n";
+    }
+    return (lossless && acked < frames) ? 3 : 0;
+  } catch (const RecordingError& e) {
+    log("replay", std::string("bad recording: ") + e.what());
+    return 4;
+  } catch (const std::exception& e) {
+    log("replay", std::string("fatal: ") + e.what());
+    return 1;
+  }
+}
+
+}  // namespace pom::node
