@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstring>
 #include <thread>
@@ -76,8 +77,8 @@ RawReader::RawReader(const Participant& p, const TopicInfo& info)
                     std::string("create reader on ") + info.name)) {}
 
 int RawReader::take(const std::function<void(const RawSample&)>& on_sample) {
-  constexpr std::uint32_t kBatch = 32;
-  int total = 0;
+  constexpr std::uint32_t kBatch = 64;
+  std::vector<RawSample> taken;
   for (;;) {
     ddsi_serdata* buf[kBatch] = {};
     dds_sample_info_t infos[kBatch];
@@ -92,18 +93,23 @@ int RawReader::take(const std::function<void(const RawSample&)>& on_sample) {
       if (si.valid_data) {
         s.bytes = serdata_bytes(buf[i]);
       } else if (si.instance_state == DDS_IST_NOT_ALIVE_DISPOSED && info_.keyed) {
-        // A keyless topic has one instance; a writer going away "disposes" it: not an event.
+        // (A keyless topic has one instance, "disposed" when its writer goes: not an event.)
         s.dispose = true;
         s.bytes = serdata_bytes(buf[i]);
       } else {
         continue;  // NOT_ALIVE_NO_WRITERS: the writer went away, not something to replay
       }
-      on_sample(s);
-      ++total;
+      taken.push_back(std::move(s));
     }
     if (n < dds_return_t(kBatch)) break;
   }
-  return total;
+  // A take returns the samples of a keyed topic instance by instance; put them back in the
+  // order they were written (source timestamps; stable, so ties keep the take order).
+  std::stable_sort(taken.begin(), taken.end(), [](const RawSample& a, const RawSample& b) {
+    return a.source_time < b.source_time;
+  });
+  for (const RawSample& s : taken) on_sample(s);
+  return int(taken.size());
 }
 
 RawWriter::RawWriter(const Participant& p, const TopicInfo& info) : RawWriter(p, info, info.qos) {}

@@ -285,7 +285,7 @@ int replay_recording(const NodeArgs& args) {
     } else {
       for (auto& [t, w] : writers) w->wait_for_acks(std::chrono::seconds(10));
       const auto end = Clock::now() + std::chrono::seconds(2);
-      while (!stop_requested() && !outstanding.empty() && Clock::now() < end) {
+      while (!stop_requested() && acked > 0 && !outstanding.empty() && Clock::now() < end) {
         ws.wait(std::chrono::milliseconds(100));
         drain();
       }

@@ -102,8 +102,10 @@ Material random_wood(Rng& rng) {
 }
 
 Material random_paint(Rng& rng, double s_lo, double s_hi, double v_lo, double v_hi) {
-  return mat(hsv(rng.uniform(0, 360), rng.uniform(s_lo, s_hi), rng.uniform(v_lo, v_hi)),
-             Pattern::kNoise, 0.3);
+  Material m = mat(hsv(rng.uniform(0, 360), rng.uniform(s_lo, s_hi), rng.uniform(v_lo, v_hi)),
+                   Pattern::kNoise, 0.12);
+  m.contrast = 0.04;  // a painted surface: faint texture
+  return m;
 }
 
 Eigen::Matrix3d rot_z(double a) {
@@ -220,7 +222,8 @@ class Generator {
     doorway(1, Y1, 0, X1, room_index(0, 0), room_index(0, 1));
     doorway(1, Y1, X1, W, room_index(1, 0), room_index(1, 1));
 
-    const Material ceiling = mat({232, 236, 238}, Pattern::kNoise, 0.5);
+    Material ceiling = mat({232, 236, 238}, Pattern::kNoise, 0.5);
+  ceiling.contrast = 0.03;
     apt_.structure.push_back(Primitive::box(
         {Vector3d(-0.1, -0.1, H), Vector3d(W + 0.1, D + 0.1, H + 0.1)}, 0, ceiling));
     for (std::size_t r = 0; r < apt_.rooms.size(); ++r) {

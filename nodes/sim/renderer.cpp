@@ -292,7 +292,7 @@ cv::Vec3b pattern_colour(const Primitive& p, const Eigen::Vector3d& x) {
     case Pattern::kNoise: {
       const std::uint32_t h = hash3(std::int64_t(std::floor(a / s)), std::int64_t(std::floor(b / s)),
                                     side ? 1 : 2);
-      const double g = 0.85 + 0.3 * double(h & 0xFFFF) / 65535.0;
+      const double g = 1.0 + m.contrast * (2.0 * double(h & 0xFFFF) / 65535.0 - 1.0);
       cv::Vec3b out;
       for (int c = 0; c < 3; ++c) out[c] = cv::saturate_cast<std::uint8_t>(m.colour[c] * g);
       return out;

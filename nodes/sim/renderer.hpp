@@ -38,6 +38,7 @@ struct Material {
   cv::Vec3b colour2{64, 64, 64};    //!< BGR second colour of the pattern
   Pattern pattern = Pattern::kPlain;
   double scale = 0.05;  //!< pattern period, metres
+  double contrast = 0.15;  //!< kNoise: brightness varies by +- this
 };
 
 //! One convex primitive. Instance 0 is background geometry (walls, floor); > 0 are objects.

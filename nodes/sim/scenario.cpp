@@ -167,10 +167,10 @@ class Builder {
     if (o.width > 1.3 && dwell_s > 0.5) {
       const Vector2d across(-o.front.y(), o.front.x());
       const Vector3d a = v.look + Vector3d(across.x(), across.y(), 0) * (o.width / 3);
-      cam_.pan(a, 0.9, id);
-      cam_.pan(v.look - Vector3d(across.x(), across.y(), 0) * (o.width / 3), 1.5, id);
-      cam_.pan(v.look, 0.8, id);
-      if (dwell_s > 3.2) hold(dwell_s - 3.2, id);
+      cam_.pan(a, 0.6, id);
+      cam_.pan(v.look - Vector3d(across.x(), across.y(), 0) * (o.width / 3), 1.1, id);
+      cam_.pan(v.look, 0.6, id);
+      if (dwell_s > 2.3) hold(dwell_s - 2.3, id);
     } else if (dwell_s > 0) {
       hold(dwell_s, id);
     }
@@ -493,16 +493,17 @@ void static_walkthrough(Builder& b) {
   const std::vector<int> loop = b.loop_from(kitchen);
   const int counter = require(b.first_of(kitchen, "counter"), "counter");
   b.start_in(kitchen, counter);
-  b.look_around(4.5);
+  b.look_around(4.0);
   b.visit(counter, 2.0);
-  b.visit(require(b.first_of(kitchen, "fridge"), "fridge"), 0.8);
   b.visit(require(b.first_of(kitchen, "table"), "dining table"), 1.2);
   for (std::size_t i = 1; i < loop.size(); ++i) {
     const int room = loop[i];
     const int main = require(main_receptacle(b, room), "receptacle in the " + b.apt().rooms[room].name);
     b.visit(main, 1.5);
-    const int other = second_receptacle(b, room, main);
-    if (other) b.visit(other, 1.2);
+    if (i == 1) {
+      const int other = second_receptacle(b, room, main);
+      if (other) b.visit(other, 1.2);
+    }
   }
   b.visit(counter, 1.5);  // back where we started: a revisit
 }

@@ -229,9 +229,9 @@ void CameraPath::turn_to(const Eigen::Vector3d& p, double seconds, int target) {
   double ty, tp;
   look_angles(p, ty, tp);
   const double dy = wrap(ty - yaw_), dp = tp - pitch_;
-  const double in_place_rate = 100.0 * M_PI / 180.0;  // rad/s at the middle of a smoothstep
-  const double duration = std::max({seconds, 1.5 * std::abs(dy) / in_place_rate,
-                                    1.5 * std::abs(dp) / in_place_rate});
+  // Average turning rate in place; the smoothstep peaks at 1.5 times that.
+  const double rate = config_.turn_in_place_deg * M_PI / 180.0;
+  const double duration = std::max({seconds, std::abs(dy) / rate, std::abs(dp) / rate});
   const int n = std::max(1, int(std::ceil(duration * config_.hz)));
   const double y0 = yaw_, p0 = pitch_;
   for (int k = 1; k <= n; ++k) {
