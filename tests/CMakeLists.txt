@@ -13,6 +13,10 @@ foreach(src ${POM_UNIT_TESTS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endforeach()
 
+# A lifting node written only against the IDL (swap_lifting_node_test).
+add_executable(alt_lifting integration/alt_lifting.cpp)
+target_link_libraries(alt_lifting PRIVATE pom_idl)
+
 file(GLOB POM_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cpp)
 foreach(src ${POM_INTEGRATION_TESTS})
   get_filename_component(name ${src} NAME_WE)
@@ -24,7 +28,7 @@ foreach(src ${POM_INTEGRATION_TESTS})
   target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json pom_node_common SQLite::SQLite3)
   # Integration tests run the real executables.
   add_dependencies(${name} pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector pom_lifting
-                   pom_reid pom_relations pom_replay)
+                   pom_reid pom_relations pom_replay alt_lifting)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 

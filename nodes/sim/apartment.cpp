@@ -185,8 +185,9 @@ class Generator {
  private:
   // ----- layout: rooms, doorways, walls, floors, ceiling
   void layout() {
-    const double W = rng_.uniform(8.0, 9.6), D = rng_.uniform(7.6, 9.2);
-    const double X1 = W * rng_.uniform(0.45, 0.55), Y1 = D * rng_.uniform(0.45, 0.55);
+    // Rooms of 3.4-4.6 m: big enough for the furniture, small enough for short walks.
+    const double W = rng_.uniform(7.4, 8.6), D = rng_.uniform(7.0, 8.4);
+    const double X1 = W * rng_.uniform(0.46, 0.54), Y1 = D * rng_.uniform(0.46, 0.54);
     const double H = apt_.wall_height;
     std::vector<RoomType> types = {RoomType::kKitchen, RoomType::kLivingRoom, RoomType::kBedroom,
                                    RoomType::kOffice};

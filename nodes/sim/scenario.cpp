@@ -1,6 +1,8 @@
 #include "scenario.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -322,6 +324,11 @@ class Builder {
 
   Script finish() {
     script_.camera = cam_.take();
+    if (std::getenv("POM_SIM_DEBUG")) {
+      std::map<int, int> c;
+      for (const auto& x : script_.camera) ++c[int(x.activity)];
+      for (auto& [k, v] : c) std::fprintf(stderr, "activity %d: %d frames\n", k, v);
+    }
     std::stable_sort(script_.events.begin(), script_.events.end(),
                      [](const SimEvent& a, const SimEvent& b) { return a.frame < b.frame; });
     narrate();
@@ -370,7 +377,7 @@ class Builder {
       n.object_ids.push_back(id);
     }
     event_narrations_[e.frame] = n;
-    plan("frame " + std::to_string(e.frame) + ": " + e.narration.substr(6) + " (" + obj(e.object).name +
+    plan("frame " + std::to_string(e.frame) + ": " + e.narration.substr(5) + " (" + obj(e.object).name +
          (e.receptacle ? ", " + obj(e.receptacle).name : std::string()) + ")");
   }
 
@@ -494,16 +501,10 @@ void static_walkthrough(Builder& b) {
   const int counter = require(b.first_of(kitchen, "counter"), "counter");
   b.start_in(kitchen, counter);
   b.look_around(4.0);
-  b.visit(counter, 2.0);
-  b.visit(require(b.first_of(kitchen, "table"), "dining table"), 1.2);
+  b.visit(counter, 1.5);
   for (std::size_t i = 1; i < loop.size(); ++i) {
     const int room = loop[i];
-    const int main = require(main_receptacle(b, room), "receptacle in the " + b.apt().rooms[room].name);
-    b.visit(main, 1.5);
-    if (i == 1) {
-      const int other = second_receptacle(b, room, main);
-      if (other) b.visit(other, 1.2);
-    }
+    b.visit(require(main_receptacle(b, room), "receptacle in the " + b.apt().rooms[room].name), 1.2);
   }
   b.visit(counter, 1.5);  // back where we started: a revisit
 }
@@ -524,29 +525,26 @@ void move_one_object(Builder& b) {
   require(x, "object on the counter");
   // Target: the main receptacle of the next room on the loop.
   const std::vector<int> loop = b.loop_from(kitchen);
-  int target = 0, target_room = -1;
+  int target = 0;
   for (int k : {1, 3, 2}) {
     const int r = main_receptacle(b, loop[k]);
     if (r && b.find_spot(x, r, std::nullopt)) {
       target = r;
-      target_room = loop[k];
       break;
     }
   }
   require(target, "free receptacle for the move");
   b.start_in(kitchen, counter);
-  b.look_around(3.0);
+  b.look_around(2.5);
   b.visit(counter, 1.5);
   b.look_at_object(x, 0.6);
-  b.hold(0.8, x);
+  b.hold(0.5, x);
   b.pick(x);
-  b.visit(target, 0.5);
+  b.visit(target, 0.3);
   b.place(x, target);
   b.hold(1.0, target);
-  const int other = second_receptacle(b, target_room, target);
-  if (other) b.visit(other, 1.2);
-  b.visit(counter, 2.5);  // the place is empty now
-  b.visit(target, 2.5);   // and the object is here
+  b.visit(counter, 2.0);  // the place is empty now
+  b.visit(target, 2.0);   // and the object is here
 }
 
 void swap_same_category(Builder& b) {
@@ -651,17 +649,15 @@ void moved_while_away(Builder& b) {
     const int away = loop[1];
     const int away_main = require(main_receptacle(b, away), "receptacle in the next room");
     b.start_in(room, a);
-    b.visit(a, 2.0);
+    b.visit(a, 1.5);
     b.visit(target, 1.5);
     b.visit(away_main, 0.0);
     const FrameId lo = b.frame();
-    b.hold(4.0, away_main);
+    b.hold(3.0, away_main);
     const FrameId hi = b.frame();
     b.move_by_other_during(x, target, lo, hi);
-    const int other = second_receptacle(b, away, away_main);
-    if (other) b.visit(other, 1.5);
-    b.visit(a, 2.5);       // it is gone
-    b.visit(target, 2.5);  // it is here
+    b.visit(a, 2.0);       // it is gone
+    b.visit(target, 2.0);  // it is here
     return;
   }
   throw std::runtime_error("scenario: no object to move while away");
@@ -672,8 +668,8 @@ void long_revisit_noisy_pose(Builder& b) {
   const std::vector<int> loop = b.loop_from(kitchen);
   const int counter = require(b.first_of(kitchen, "counter"), "counter");
   b.start_in(kitchen, counter);
-  b.look_around(4.0);
-  b.visit(counter, 1.5);
+  b.look_around(3.5);
+  b.visit(counter, 1.2);
   // Second room: pick something from its main receptacle; third room: put it down.
   const int r1 = require(main_receptacle(b, loop[1]), "receptacle");
   const int r2 = require(main_receptacle(b, loop[2]), "receptacle");
@@ -689,12 +685,12 @@ void long_revisit_noisy_pose(Builder& b) {
   b.visit(r2, 0.5);
   if (x) b.place(x, r2);
   const int r3 = require(main_receptacle(b, loop[3]), "receptacle");
-  b.visit(r3, 1.2);
+  b.visit(r3, 1.0);
   // And back the other way round: every room again.
-  b.visit(r2, 1.2);
-  b.visit(r1, 1.2);
-  b.visit(counter, 1.2);
-  b.look_around(3.0);
+  b.visit(r2, 1.0);
+  b.visit(r1, 1.0);
+  b.visit(counter, 1.0);
+  b.look_around(2.5);
 }
 
 }  // namespace

@@ -2,7 +2,7 @@
 // Camera trajectories through an apartment: an occupancy grid of the floor with A* paths
 // between free points, and a camera path built from walking, turning, looking at things and
 // looking around, sampled at 15 Hz. The camera is the eye of a person ~1.5 m tall (the sensor
-// height of the authors' habitat setup) who walks at up to 1 m/s and turns smoothly.
+// height of the authors' habitat setup) who walks at up to 1.1 m/s and turns smoothly.
 
 #include <optional>
 #include <string>
@@ -52,8 +52,8 @@ struct CameraSample {
 struct CameraPathConfig {
   double hz = 15.0;            //!< frame rate
   double eye_height = 1.5;     //!< metres
-  double walk_speed = 1.0;     //!< m/s, top speed
-  double walk_accel = 1.2;     //!< m/s^2
+  double walk_speed = 1.1;     //!< m/s, top speed (a brisk indoor walk)
+  double walk_accel = 1.5;     //!< m/s^2
   double turn_rate_deg = 90;   //!< deg/s, top rate while walking
   double turn_in_place_deg = 120;  //!< deg/s, average rate of a turn in place
   double walk_pitch_deg = -14; //!< looking slightly down while walking
