@@ -18,6 +18,9 @@
 #include "pom/memory/memory_json.hpp"
 #include "pom/memory/memory_updater.hpp"
 #include "pom/memory/object_store.hpp"
+#include "pom/memory/state_rules.hpp"
+
+#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -115,6 +118,30 @@ int main(int argc, char** argv) {
     std::cerr << "pom_offline: " << dataset.layout() << " dataset " << args.dataset << ", " << n
               << " frames, " << dataset.intrinsics().width << "x" << dataset.intrinsics().height
               << (args.config.empty() ? ", default config" : ", config " + args.config) << "\n";
+    // Narrations (narrations.jsonl, when the folder has one) set STATE with the built-in rules
+    // after the frame they belong to, as the vlm_state node does.
+    std::multimap<long long, pom::Narration> narrations;
+    if (fs::exists(fs::path(args.dataset) / "narrations.jsonl")) {
+      std::ifstream in(fs::path(args.dataset) / "narrations.jsonl");
+      int line_no = 0;
+      for (std::string line; std::getline(in, line);) {
+        ++line_no;
+        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+        try {
+          const auto j = nlohmann::json::parse(line);
+          pom::Narration n;
+          n.frame = j.at("frame").get<long long>();
+          n.stamp = j.value("stamp_ns", 0LL);
+          n.text = j.value("text", std::string());
+          n.verb = j.value("verb", std::string());
+          n.objects = j.value("objects", std::vector<std::string>{});
+          narrations.emplace(n.frame, n);
+        } catch (const std::exception& e) {
+          throw pom::InputError("narrations.jsonl:" + std::to_string(line_no) + ": " + e.what());
+        }
+      }
+    }
+    int state_changes = 0;
     const bool tty = isatty(STDERR_FILENO);
     std::map<std::string, int> rejected;
     int bad_frames = 0, detections = 0, lifted = 0, dynamic_matches = 0, duplicates = 0;
@@ -132,6 +159,15 @@ int main(int argc, char** argv) {
         dynamic_matches += r.dynamic_matches;
         duplicates += r.duplicates_merged;
         for (const auto& [why, count] : r.rejected) rejected[why] += count;
+        const auto range = narrations.equal_range(frame.frame_id);
+        for (auto it = range.first; it != range.second; ++it) {
+          const pom::MemoryUpdate u = pom::state_update_from_narration(it->second, memory);
+          if (u.ops.empty()) continue;
+          const pom::PreparedUpdate p = memory.prepare(u);
+          store.commit(p);
+          memory.commit(p);
+          ++state_changes;
+        }
       } catch (const pom::InputError& e) {
         ++bad_frames;
         std::cerr << (tty ? "\r" : "") << "pom_offline: skipped frame " << i << ": " << e.what()
@@ -156,7 +192,8 @@ int main(int argc, char** argv) {
     std::cout << "pom_offline: " << n - bad_frames << "/" << n << " frames in " << total
               << " s (update " << (n > std::size_t(bad_frames) ? 1000.0 * update_seconds / double(n - bad_frames) : 0.0)
               << " ms/frame); detections " << detections << ", lifted " << lifted
-              << ", dynamic re-IDs " << dynamic_matches << ", duplicates merged " << duplicates << "\n";
+              << ", dynamic re-IDs " << dynamic_matches << ", duplicates merged " << duplicates
+              << ", state changes " << state_changes << "\n";
     for (const auto& [why, count] : rejected) std::cout << "  dropped (" << why << "): " << count << "\n";
     std::cout << "  memory: " << memory.size() << " objects (" << memory.dynamic_ids().size()
               << " dynamic), version " << memory.version() << ":";

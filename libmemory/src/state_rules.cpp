@@ -1,0 +1,120 @@
+#include "pom/memory/state_rules.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <map>
+#include <sstream>
+
+namespace pom {
+namespace {
+
+const std::map<std::string, ObjectState>& rules() {
+  static const std::map<std::string, ObjectState> r = {
+      {"pick", ObjectState::kInHand},  {"take", ObjectState::kInHand},
+      {"grab", ObjectState::kInHand},  {"lift", ObjectState::kInHand},
+      {"hold", ObjectState::kInHand},  {"carry", ObjectState::kInHand},
+      {"put", ObjectState::kNormal},   {"place", ObjectState::kNormal},
+      {"drop", ObjectState::kNormal},  {"leave", ObjectState::kNormal},
+      {"open", ObjectState::kOpen},    {"close", ObjectState::kClose},
+      {"shut", ObjectState::kClose},
+  };
+  return r;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// "picks" -> "pick", "closes" -> "close", "places" -> "place", "carries" -> "carry".
+std::string base_verb(std::string v) {
+  v = lower(v);
+  if (rules().count(v)) return v;
+  if (v.size() > 3 && v.compare(v.size() - 3, 3, "ies") == 0) return v.substr(0, v.size() - 3) + "y";
+  if (v.size() > 1 && v.back() == 's' && rules().count(v.substr(0, v.size() - 1))) return v.substr(0, v.size() - 1);
+  if (v.size() > 2 && v.compare(v.size() - 2, 2, "es") == 0) return v.substr(0, v.size() - 2);
+  return v;
+}
+
+std::string singular(const std::string& w) {
+  if (w.size() > 3 && w.compare(w.size() - 3, 3, "ies") == 0) return w.substr(0, w.size() - 3) + "y";
+  if (w.size() > 1 && w.back() == 's' && w[w.size() - 2] != 's') return w.substr(0, w.size() - 1);
+  return w;
+}
+
+}  // namespace
+
+Narration parse_narration(const std::string& text) {
+  Narration n;
+  n.text = text;
+  std::istringstream in(text);
+  std::vector<std::string> words;
+  for (std::string w; in >> w;) {
+    w.erase(std::remove_if(w.begin(), w.end(), [](char c) { return c == ',' || c == '.'; }), w.end());
+    if (!w.empty()) words.push_back(w);
+  }
+  std::size_t i = 0;
+  while (i < words.size() && (words[i][0] == '#' || words[i] == "C" || words[i] == "c")) ++i;
+  if (i < words.size()) n.verb = base_verb(words[i++]);
+  for (; i < words.size(); ++i) {
+    const std::string w = lower(words[i]);
+    if ((w == "the" || w == "a" || w == "an") && i + 1 < words.size()) {
+      n.objects.push_back(lower(words[i + 1]));
+      ++i;
+    }
+  }
+  return n;
+}
+
+std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narration& given,
+                                                                     const Memory& memory) {
+  Narration n = given;
+  if (n.verb.empty() || n.objects.empty()) {
+    const Narration p = parse_narration(n.text);
+    if (n.verb.empty()) n.verb = p.verb;
+    if (n.objects.empty()) n.objects = p.objects;
+  }
+  const auto rule = rules().find(base_verb(n.verb));
+  if (rule == rules().end() || n.objects.empty()) return std::nullopt;
+  const std::string noun = lower(n.objects.front());
+  // The object of that category seen most recently; ties go to the nearest to that camera.
+  const ObjectEntry* best = nullptr;
+  double best_dist = 0;
+  for (const auto& [id, e] : memory.entries()) {
+    if (lower(e.category) != noun && singular(lower(e.category)) != singular(noun)) continue;
+    double dist = 0;
+    for (auto f = memory.frames().rbegin(); f != memory.frames().rend(); ++f) {
+      if (f->frame_id == e.last_seen_frame) {
+        dist = (e.box.center() - f->pose.t).norm();
+        break;
+      }
+    }
+    if (!best || e.last_seen_frame > best->last_seen_frame ||
+        (e.last_seen_frame == best->last_seen_frame && dist < best_dist)) {
+      best = &e;
+      best_dist = dist;
+    }
+  }
+  if (!best) return std::nullopt;
+  return std::make_pair(best->id, rule->second);
+}
+
+MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory) {
+  MemoryUpdate u;
+  u.update_id = "state/" + std::to_string(n.frame) + "/" + std::to_string(n.stamp);
+  u.role = Role::kState;
+  u.base_version = memory.version();
+  const auto change = state_from_narration(n, memory);
+  if (!change) return u;
+  const ObjectEntry* e = memory.find(change->first);
+  if (e->state == change->second) return u;
+  MemoryOp op;
+  op.kind = OpKind::kSetState;
+  op.object_id = e->id;
+  op.base_revision = e->revision;
+  op.state = change->second;
+  u.ops.push_back(op);
+  return u;
+}
+
+}  // namespace pom

@@ -1,0 +1,65 @@
+#include "pom/memory/state_rules.hpp"
+
+#include <gtest/gtest.h>
+
+namespace pom {
+namespace {
+
+MemoryOp create(ObjectId ph, const std::string& cat, double x, FrameId seen) {
+  MemoryOp op;
+  op.kind = OpKind::kCreate;
+  op.object_id = ph;
+  op.entry.category = cat;
+  op.entry.category_votes[cat] = 1;
+  op.entry.box = {Eigen::Vector3d(x, 0, 0), Eigen::Vector3d(x + 0.1, 0.1, 0.1)};
+  op.entry.last_seen_frame = seen;
+  return op;
+}
+
+Memory scene() {
+  Memory m;
+  MemoryUpdate u;
+  u.update_id = "u";
+  u.ops = {create(-1, "mug", 0, 3), create(-2, "mug", 2, 9), create(-3, "fridge", 5, 9),
+           create(-4, "book", 1, 4)};
+  m.apply(u);
+  return m;
+}
+
+TEST(StateRules, ParsesLavilaNarrations) {
+  const Narration n = parse_narration("#C C picks the mug from the counter");
+  EXPECT_EQ(n.verb, "pick");
+  EXPECT_EQ(n.objects, (std::vector<std::string>{"mug", "counter"}));
+  EXPECT_EQ(parse_narration("#C C closes the fridge.").verb, "close");
+  EXPECT_EQ(parse_narration("#C C places the book on a shelf").objects,
+            (std::vector<std::string>{"book", "shelf"}));
+}
+
+TEST(StateRules, VerbsSetTheStateOfTheMostRecentlySeenObject) {
+  Memory m = scene();
+  auto pick = state_from_narration(parse_narration("#C C picks the mug from the counter"), m);
+  ASSERT_TRUE(pick);
+  EXPECT_EQ(pick->first, 1);  // the mug seen at frame 9, not the one at frame 3
+  EXPECT_EQ(pick->second, ObjectState::kInHand);
+  EXPECT_EQ(state_from_narration(parse_narration("#C C opens the fridge"), m)->second, ObjectState::kOpen);
+  EXPECT_EQ(state_from_narration(parse_narration("#C C shuts the fridge"), m)->second, ObjectState::kClose);
+  EXPECT_EQ(state_from_narration(parse_narration("#C C puts the books down"), m)->second, ObjectState::kNormal);
+  EXPECT_FALSE(state_from_narration(parse_narration("#C C looks at the mug"), m));  // no rule
+  EXPECT_FALSE(state_from_narration(parse_narration("#C C opens the oven"), m));    // no oven
+}
+
+TEST(StateRules, UpdateGoesThroughTheMemoryAsTheStateRole) {
+  Memory m = scene();
+  Narration n = parse_narration("#C C opens the fridge");
+  n.frame = 10;
+  const MemoryUpdate u = state_update_from_narration(n, m);
+  ASSERT_EQ(u.ops.size(), 1u);
+  EXPECT_EQ(u.role, Role::kState);
+  m.apply(u);
+  EXPECT_EQ(m.find(2)->state, ObjectState::kOpen);
+  n.frame = 11;
+  EXPECT_TRUE(state_update_from_narration(n, m).ops.empty());  // already open
+}
+
+}  // namespace
+}  // namespace pom
