@@ -71,6 +71,16 @@ int main(int argc, char** argv) {
     };
     std::map<FrameId, Pending> pending;
     std::optional<Outstanding> out;
+    // A (re)started reid must not compute an update on a view that does not hold the owner's
+    // memory yet (it would create every object again): before the first frame it waits until
+    // pom/object is matched and the transient-local history has stopped arriving (kSettle
+    // without a sample), at most kSyncLimit (no owner at all: start anyway).
+    constexpr auto kSettle = std::chrono::milliseconds(200);
+    constexpr auto kSyncLimit = std::chrono::seconds(3);
+    const auto started = std::chrono::steady_clock::now();
+    std::optional<std::chrono::steady_clock::time_point> matched_at;
+    auto last_object_at = started;
+    bool view_synced = false;
 
     const auto resend_after = std::chrono::milliseconds(
         args.config["resend_ms"] ? args.config["resend_ms"].as<int>() : 1500);
@@ -88,7 +98,7 @@ int main(int argc, char** argv) {
     while (!stop_requested()) {
       ws.wait(std::chrono::milliseconds(100));
       health.tick();
-      view.poll();
+      int objects_taken = view.poll();
       acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
         if (!out) return;
         Ack a = from_msg(m);
@@ -126,8 +136,20 @@ int main(int argc, char** argv) {
           health.rejected(e.what());
         }
       });
-      view.poll();
+      objects_taken += view.poll();
       health.set_memory_version(view.memory().version());
+      if (!view_synced) {
+        const auto now = std::chrono::steady_clock::now();
+        if (objects_taken > 0) last_object_at = now;
+        dds_subscription_matched_status_t st{};
+        dds_get_subscription_matched_status(view.reader(), &st);
+        if (st.current_count > 0 && !matched_at) matched_at = now;
+        view_synced = (matched_at && now - *matched_at >= kSettle && now - last_object_at >= kSettle) ||
+                      now - started >= kSyncLimit;
+        if (!view_synced) continue;
+        log("reid", "view holds " + std::to_string(view.memory().size()) + " objects at version " +
+                        std::to_string(view.memory().version()) + (matched_at ? "" : " (no memory owner seen)"));
+      }
 
       if (out && !out->ack && std::chrono::steady_clock::now() - out->sent > resend_after) {
         // No ack: the owner may have restarted. Updates are idempotent by id, so resend.

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "rng.hpp"
+#include "trajectory.hpp"
 
 namespace pom::sim {
 namespace {
@@ -604,7 +605,8 @@ class Generator {
       const Rect fp{c - ext / 2, c + ext / 2};
       bool ok = true;
       for (const Rect& o : ctx.occupied) ok = ok && !fp.grown(0.65).overlaps(o);
-      for (const Rect& k : ctx.keepout) ok = ok && !fp.overlaps(k);
+      // The chairs stand within 0.55 m of the table: keep them out of doorways and fronts.
+      for (const Rect& k : ctx.keepout) ok = ok && !fp.grown(0.55).overlaps(k);
       if (!ok) continue;
       // `out` across the short side, towards the room centre's free half.
       Vector2d out = along_x ? Vector2d(0, 1) : Vector2d(1, 0);
@@ -1169,7 +1171,19 @@ Aabb object_box(const SimObject& o, const Eigen::Vector3d& anchor, double door_a
 Apartment generate_apartment(std::uint64_t seed) {
   for (std::uint64_t attempt = 0; attempt < 200; ++attempt) {
     Generator g(seed, attempt);
-    if (g.run()) return g.take();
+    if (!g.run()) continue;
+    Apartment apt = g.take();
+    // Every room must be reachable from every other one: furniture must not cut the floor.
+    const NavGrid nav(apt);
+    int comp = -2;
+    bool connected = true;
+    for (const Room& r : apt.rooms) {
+      const auto p = nav.nearest_free(r.centre());
+      const int c = p ? nav.component(*p) : -1;
+      if (c < 0 || (comp != -2 && c != comp)) connected = false;
+      comp = c;
+    }
+    if (connected) return apt;
   }
   throw std::logic_error("apartment: no layout found for seed " + std::to_string(seed));
 }

@@ -138,16 +138,18 @@ class Builder {
     const double half_fov = 0.5 * 70.0 * M_PI / 180.0;
     double d = (o.width / 2 + 0.1) / std::tan(0.8 * half_fov);
     d = std::clamp(d, o.kind == ObjectKind::kArticulated ? 1.35 : 1.0, 2.2);
-    for (double dd : {d, d + 0.3, d - 0.2, d + 0.6, d - 0.4, d + 0.9}) {
+    // Reachable from where the camera is now.
+    const int here = nav_.component(cam_.position());
+    for (double dd : {d, d + 0.3, d - 0.2, d + 0.6, d - 0.4, d + 0.9, d + 1.2}) {
       if (dd < 0.7) continue;
-      for (double lat : {0.0, 0.3, -0.3, 0.6, -0.6}) {
+      for (double lat : {0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9}) {
         const Vector2d p = face + f * dd + across * lat;
-        if (nav_.free(p) && apt_.room_at(p) == o.room) return {p, o.look_point};
+        if (nav_.free(p) && nav_.component(p) == here && apt_.room_at(p) == o.room) {
+          return {p, o.look_point};
+        }
       }
     }
-    const auto p = nav_.nearest_free(face + f * d);
-    if (!p) throw std::runtime_error("scenario: no place to stand in front of " + o.name);
-    return {*p, o.look_point};
+    throw std::runtime_error("scenario: no reachable place to stand in front of " + o.name);
   }
 
   // ----- camera actions
@@ -559,8 +561,10 @@ void swap_same_category(Builder& b) {
       if (o2.id <= o1.id || o2.category != o1.category || !b.on_top(o2.id)) continue;
       const int r1 = b.receptacle_of(o1.id), r2 = b.receptacle_of(o2.id);
       if (r1 == r2) continue;
+      // Short walks: receptacles in one room first; mugs make the classic case.
       const double d = (b.obj(r1).look_point - b.obj(r2).look_point).norm() +
-                       (o1.category == "mug" ? -0.5 : 0.0);  // mugs make the classic case
+                       (b.obj(r1).room != b.obj(r2).room ? 3.0 : 0.0) +
+                       (o1.category == "mug" ? -0.5 : 0.0);
       if (d < best_d) {
         best_d = d;
         best_a = o1.id;
@@ -667,24 +671,23 @@ void long_revisit_noisy_pose(Builder& b) {
   const int kitchen = b.apt().room_of_type(RoomType::kKitchen);
   const std::vector<int> loop = b.loop_from(kitchen);
   const int counter = require(b.first_of(kitchen, "counter"), "counter");
-  b.start_in(kitchen, counter);
-  b.look_around(3.5);
-  b.visit(counter, 1.2);
-  // Second room: pick something from its main receptacle; third room: put it down.
   const int r1 = require(main_receptacle(b, loop[1]), "receptacle");
   const int r2 = require(main_receptacle(b, loop[2]), "receptacle");
-  b.visit(r1, 1.0);
-  int x = 0;
-  for (int id : b.resting_on(r1)) {
-    if (b.on_top(id) && b.find_spot(id, r2, std::nullopt)) x = id;
-  }
-  if (x) {
-    b.look_at_object(x, 0.5);
-    b.pick(x);
-  }
-  b.visit(r2, 0.5);
-  if (x) b.place(x, r2);
   const int r3 = require(main_receptacle(b, loop[3]), "receptacle");
+  // Something from the counter is carried two rooms on and left there.
+  int x = 0;
+  for (int id : b.resting_on(counter)) {
+    if (b.on_top(id) && b.find_spot(id, r2, std::nullopt) && (!x || b.obj(id).category == "mug")) x = id;
+  }
+  require(x, "object on the counter to carry");
+  b.start_in(kitchen, counter);
+  b.look_around(3.5);
+  b.visit(counter, 1.0);
+  b.look_at_object(x, 0.4);
+  b.pick(x);
+  b.visit(r1, 1.0);
+  b.visit(r2, 0.3);
+  b.place(x, r2);
   b.visit(r3, 1.0);
   // And back the other way round: every room again.
   b.visit(r2, 1.0);
@@ -713,8 +716,8 @@ const std::vector<ScenarioInfo>& scenarios() {
        "an object is seen on a table, the camera goes to the next room, another person moves it to "
        "other furniture of the first room (not narrated), the camera comes back"},
       {"long_revisit_noisy_pose", 16, "realistic",
-       "a long loop through every room and back (one pick and place on the way) with pose drift: "
-       "the realistic noise preset by default"},
+       "a long loop through every room and back with pose drift (the realistic noise preset by "
+       "default); an object from the kitchen counter is carried two rooms on and left there"},
   };
   return list;
 }

@@ -97,6 +97,42 @@ NavGrid::NavGrid(const Apartment& apt, double cell, double radius) : cell_(cell)
       }
     }
   }
+  // Connected regions (4-connected), for reachability queries.
+  label_.assign(free_.size(), -1);
+  std::vector<int> queue;
+  for (int start = 0; start < int(free_.size()); ++start) {
+    if (!free_[start] || label_[start] >= 0) continue;
+    const int lab = int(label_size_.size());
+    label_size_.push_back(0);
+    queue.assign(1, start);
+    label_[start] = lab;
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const int k = queue[q];
+      ++label_size_[lab];
+      const int x = k % nx_, y = k / nx_;
+      const int nb[4][2] = {{x + 1, y}, {x - 1, y}, {x, y + 1}, {x, y - 1}};
+      for (const auto& c : nb) {
+        if (!cell_free(c[0], c[1]) || label_[index(c[0], c[1])] >= 0) continue;
+        label_[index(c[0], c[1])] = lab;
+        queue.push_back(index(c[0], c[1]));
+      }
+    }
+  }
+}
+
+int NavGrid::component(const Eigen::Vector2d& p) const {
+  const int ix = int(std::floor((p.x() - origin_.x()) / cell_));
+  const int iy = int(std::floor((p.y() - origin_.y()) / cell_));
+  return cell_free(ix, iy) ? label_[index(ix, iy)] : -1;
+}
+
+double NavGrid::largest_component_share() const {
+  int total = 0, best = 0;
+  for (int n : label_size_) {
+    total += n;
+    best = std::max(best, n);
+  }
+  return total ? double(best) / total : 0.0;
 }
 
 bool NavGrid::free(const Eigen::Vector2d& p) const {

@@ -24,6 +24,11 @@ class NavGrid {
   std::vector<Eigen::Vector2d> plan(const Eigen::Vector2d& from, const Eigen::Vector2d& to) const;
   //! True when the straight segment stays on free cells.
   bool line_free(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
+  //! Label of the connected free region holding p (-1 when p is not free): two points are
+  //! mutually reachable exactly when their labels are equal.
+  int component(const Eigen::Vector2d& p) const;
+  //! Free cells of the largest connected region, as a share of all free cells.
+  double largest_component_share() const;
 
  private:
   int index(int ix, int iy) const { return iy * nx_ + ix; }
@@ -37,6 +42,8 @@ class NavGrid {
   Eigen::Vector2d origin_;
   int nx_ = 0, ny_ = 0;
   std::vector<char> free_;
+  std::vector<int> label_;
+  std::vector<int> label_size_;
 };
 
 //! What the camera wearer does at a frame (for the filler narrations).
