@@ -167,6 +167,18 @@ int replay_recording(const NodeArgs& args) {
       }
     }
 
+    // Lossless pacing needs the owner's acks: wait for the memory owner's pom/update_ack writer
+    // too (an update sent before the owner is there is lost, and the pipeline would stall).
+    if (lossless && writers.count(&frame_topic)) {
+      const auto end = Clock::now() + timeout;
+      dds_subscription_matched_status_t st{};
+      while (!stop_requested() && dds_get_subscription_matched_status(acks.get(), &st) == 0 &&
+             st.current_count == 0 && Clock::now() < end) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      if (st.current_count == 0) log("replay", "no writer of pom/update_ack (memory owner) yet; going on");
+    }
+
     struct Outstanding {
       std::vector<std::uint8_t> bytes;  //!< kept for a resend
       Clock::time_point first_sent, last_sent;
