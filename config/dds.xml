@@ -10,6 +10,8 @@
       <MaxMessageSize>65500B</MaxMessageSize>
     </General>
     <Discovery>
+      <!-- A killed node is noticed after 2 s instead of the default 10 s. -->
+      <LeaseDuration>2 s</LeaseDuration>
       <Peers><Peer address="127.0.0.1"/></Peers>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>50</MaxAutoParticipantIndex>

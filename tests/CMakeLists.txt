@@ -28,7 +28,8 @@ foreach(src ${POM_INTEGRATION_TESTS})
   target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json pom_node_common SQLite::SQLite3)
   # Integration tests run the real executables.
   add_dependencies(${name} pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector pom_lifting
-                   pom_reid pom_relations pom_replay alt_lifting)
+                   pom_reid pom_relations pom_replay alt_lifting pom_record
+                   pom_test_publisher pom_launch pom_vlm_state)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 

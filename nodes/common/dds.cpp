@@ -36,6 +36,9 @@ QosPtr make_qos(QosProfile p) {
       // Late joiners get durability_service history depth samples per key (BUILD_NOTES.md).
       dds_qset_durability_service(q.get(), 0, DDS_HISTORY_KEEP_LAST, 1, DDS_LENGTH_UNLIMITED,
                                   DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+      // A stopping owner must not tell every view that all objects are gone: only explicit
+      // removals dispose instances.
+      dds_qset_writer_data_lifecycle(q.get(), false);
       break;
     case QosProfile::kHealth:
       dds_qset_reliability(q.get(), DDS_RELIABILITY_BEST_EFFORT, 0);

@@ -132,11 +132,10 @@ class Reader {
     check(n, "take from " + topic_);
     for (int i = 0; i < n; ++i) {
       const T& s = *static_cast<const T*>(samples[std::size_t(i)]);
-      if (infos[std::size_t(i)].valid_data) {
-        on_data(s, infos[std::size_t(i)]);
-      } else if (infos[std::size_t(i)].instance_state != DDS_IST_ALIVE) {
-        on_dispose(s, infos[std::size_t(i)]);
-      }
+      const dds_sample_info_t& info = infos[std::size_t(i)];
+      if (info.valid_data) on_data(s, info);
+      // A disposal can also arrive as the instance state of an unread data sample.
+      if (info.instance_state == DDS_IST_NOT_ALIVE_DISPOSED) on_dispose(s, info);
     }
     if (n > 0) dds_return_loan(e_.get(), samples.data(), n);
     return n;

@@ -1,12 +1,25 @@
 #include "topic_registry.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <sstream>
 
 #include "node.hpp"
 #include "pom/memory/errors.hpp"
 
 namespace pom::node {
+
+std::string TopicInfo::type_hash() const {
+  if (!(descriptor->m_flagset & DDS_TOPIC_XTYPES_METADATA) || !descriptor->type_information.data)
+    return "";
+  std::uint64_t h = 1469598103934665603ull;
+  for (std::uint32_t i = 0; i < descriptor->type_information.sz; ++i) {
+    h = (h ^ descriptor->type_information.data[i]) * 1099511628211ull;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
 
 const std::vector<TopicInfo>& topic_registry() {
   // Keep in step with the nodes' mains and the README's topic table.
@@ -61,11 +74,16 @@ std::vector<const TopicInfo*> parse_topic_list(const std::string& list) {
 
 const char* to_string(QosProfile p) {
   switch (p) {
-    case QosProfile::kStream: return "stream";
-    case QosProfile::kLatest: return "latest";
-    case QosProfile::kEvents: return "events";
-    case QosProfile::kState: return "state";
-    case QosProfile::kHealth: return "health";
+    case QosProfile::kStream:
+      return "stream";
+    case QosProfile::kLatest:
+      return "latest";
+    case QosProfile::kEvents:
+      return "events";
+    case QosProfile::kState:
+      return "state";
+    case QosProfile::kHealth:
+      return "health";
   }
   return "?";
 }

@@ -18,9 +18,13 @@ struct TopicInfo {
   QosProfile qos;                            //!< the profile of the lossless graph
   const char* producers;                     //!< documentation only
   const char* consumers;
-  bool keyed;                                //!< has @key fields (instances, disposes)
+  bool keyed;  //!< has @key fields (instances, disposes)
   //! The IDL type name, "pom_msgs::Frame" (the descriptor's m_typename).
   std::string type_name() const { return descriptor->m_typename; }
+  //! A fingerprint of the type's definition (FNV-1a 64 of idlc's XTypes TypeInformation, which
+  //! holds the hashes of the type objects): it changes whenever the IDL of the type changes.
+  //! Hex; "" when idlc generated no type information.
+  std::string type_hash() const;
 };
 
 //! Every topic of the graph, in data-flow order.

@@ -34,7 +34,8 @@ constexpr const char* kUsage =
     "  seconds. --import turns a dataset folder (POM layout of pom_demo_scene / the simulator,\n"
     "  TUM RGB-D, TUM keyframes) into a recording of pom/frame samples with the folder's oracle\n"
     "  detections, plus pom/narration from DIR/narrations.jsonl when present (one JSON object a\n"
-    "  line: {\"frame\": 12, \"stamp_ns\": ..., \"text\": \"...\", \"verb\": \"pick\", \"objects\": [\"mug\"]}).\n"
+    "  line: {\"frame\": 12, \"stamp_ns\": ..., \"text\": \"...\", \"verb\": \"pick\", "
+    "\"objects\": [\"mug\"]}).\n"
     "  Replay with pom_replay FILE.\n";
 
 double number(const std::string& key, const std::string& v) {
@@ -82,8 +83,8 @@ int record(const NodeArgs& args, const std::string& topic_list, const std::strin
   RecordingWriter out(out_path, topics, {{"source", "record"}, {"domain", args.domain}});
   std::string names;
   for (const TopicInfo* t : topics) names += std::string(names.empty() ? "" : ",") + t->name;
-  log("record", "recording " + names + " on domain " + std::to_string(args.domain) + " to " +
-                    out_path);
+  log("record",
+      "recording " + names + " on domain " + std::to_string(args.domain) + " to " + out_path);
   const auto start = std::chrono::steady_clock::now();
   auto last_flush = start;
   auto drain = [&]() {
@@ -105,9 +106,10 @@ int record(const NodeArgs& args, const std::string& topic_list, const std::strin
   }
   drain();  // what arrived while stopping
   out.close();
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << "pom_record: wrote " << summary(out) << " to " << out_path << " in " << secs
-            << " s" << std::endl;
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "pom_record: wrote " << summary(out) << " to " << out_path << " in " << secs << " s"
+            << std::endl;
   return 0;
 }
 
@@ -137,7 +139,8 @@ std::vector<NarrationLine> read_narrations(const std::string& path, std::size_t 
     }
     if (!j.is_object()) throw InputError(where + "not a JSON object");
     NarrationLine n;
-    if (!j.contains("frame") || !j["frame"].is_number_integer() || j["frame"].get<long long>() < 0) {
+    if (!j.contains("frame") || !j["frame"].is_number_integer() ||
+        j["frame"].get<long long>() < 0) {
       throw InputError(where + "\"frame\" must be a frame index >= 0");
     }
     n.frame = std::size_t(j["frame"].get<long long>());
@@ -145,10 +148,12 @@ std::vector<NarrationLine> read_narrations(const std::string& path, std::size_t 
       throw InputError(where + "frame " + std::to_string(n.frame) + " is past the dataset's " +
                        std::to_string(frames) + " frames");
     }
-    if (!j.contains("text") || !j["text"].is_string()) throw InputError(where + "\"text\" must be a string");
+    if (!j.contains("text") || !j["text"].is_string())
+      throw InputError(where + "\"text\" must be a string");
     n.text = j["text"].get<std::string>();
     if (j.contains("stamp_ns")) {
-      if (!j["stamp_ns"].is_number_integer()) throw InputError(where + "\"stamp_ns\" must be an integer");
+      if (!j["stamp_ns"].is_number_integer())
+        throw InputError(where + "\"stamp_ns\" must be an integer");
       n.stamp_ns = j["stamp_ns"].get<std::int64_t>();
     }
     if (j.contains("verb")) {
@@ -156,7 +161,8 @@ std::vector<NarrationLine> read_narrations(const std::string& path, std::size_t 
       n.verb = j["verb"].get<std::string>();
     }
     if (j.contains("objects")) {
-      if (!j["objects"].is_array()) throw InputError(where + "\"objects\" must be an array of strings");
+      if (!j["objects"].is_array())
+        throw InputError(where + "\"objects\" must be an array of strings");
       for (const auto& o : j["objects"]) {
         if (!o.is_string()) throw InputError(where + "\"objects\" must be an array of strings");
         n.objects.push_back(o.get<std::string>());
@@ -164,8 +170,9 @@ std::vector<NarrationLine> read_narrations(const std::string& path, std::size_t 
     }
     out.push_back(std::move(n));
   }
-  std::stable_sort(out.begin(), out.end(),
-                   [](const NarrationLine& a, const NarrationLine& b) { return a.frame < b.frame; });
+  std::stable_sort(out.begin(), out.end(), [](const NarrationLine& a, const NarrationLine& b) {
+    return a.frame < b.frame;
+  });
   return out;
 }
 
@@ -173,12 +180,14 @@ int import(const NodeArgs& args, const std::string& dir, const std::string& out_
            std::string narrations_path, long max_frames) {
   namespace fs = std::filesystem;
   const Dataset ds = Dataset::open(dir);
-  const std::size_t n = max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
+  const std::size_t n =
+      max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
   if (narrations_path.empty() && fs::exists(fs::path(dir) / "narrations.jsonl")) {
     narrations_path = (fs::path(dir) / "narrations.jsonl").string();
   }
-  const std::vector<NarrationLine> narrations =
-      narrations_path.empty() ? std::vector<NarrationLine>{} : read_narrations(narrations_path, ds.size());
+  const std::vector<NarrationLine> narrations = narrations_path.empty()
+                                                    ? std::vector<NarrationLine>{}
+                                                    : read_narrations(narrations_path, ds.size());
   // The serializer is the sertype of a real writer (nothing is published): the bytes are the
   // ones pom_replay --dataset would put on the wire for the same frame.
   Participant p(args.domain);
@@ -208,7 +217,8 @@ int import(const NodeArgs& args, const std::string& dir, const std::string& out_
       log("record", std::string("import: skipping frame ") + std::to_string(i) + ": " + e.what());
       ++skipped;
     }
-    for (; next_narration < narrations.size() && narrations[next_narration].frame == i; ++next_narration) {
+    for (; next_narration < narrations.size() && narrations[next_narration].frame == i;
+         ++next_narration) {
       const NarrationLine& l = narrations[next_narration];
       Msg<pom_msgs_Narration> m(&pom_msgs_Narration_desc);
       m->frame_id = FrameId(i);
@@ -217,15 +227,17 @@ int import(const NodeArgs& args, const std::string& dir, const std::string& out_
       m->verb = dup(l.verb);
       m->objects._length = m->objects._maximum = std::uint32_t(l.objects.size());
       m->objects._release = true;
-      m->objects._buffer = l.objects.empty() ? nullptr
-                                             : static_cast<char**>(dds_alloc(sizeof(char*) * l.objects.size()));
+      m->objects._buffer = l.objects.empty()
+                               ? nullptr
+                               : static_cast<char**>(dds_alloc(sizeof(char*) * l.objects.size()));
       for (std::size_t k = 0; k < l.objects.size(); ++k) m->objects._buffer[k] = dup(l.objects[k]);
       const std::vector<std::uint8_t> bytes = narration_writer.serialize(&*m);
       out.write(narration_topic, false, m->stamp_ns / 1000, bytes.data(), bytes.size());
     }
   }
   out.close();
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::cout << "pom_record: imported " << ds.layout() << " dataset " << dir << " (" << n - skipped
             << "/" << n << " frames) as " << summary(out) << " to " << out_path << " in " << secs
             << " s" << std::endl;
@@ -246,16 +258,24 @@ int main(int argc, char** argv) {
         if (i + 1 >= args.rest.size()) throw InputError(k + " needs a value");
         return args.rest[++i];
       };
-      if (k == "--topics") topic_list = value();
-      else if (k == "--out") out_path = value();
-      else if (k == "--duration") duration_s = number(k, value());
-      else if (k == "--import") import_dir = value();
-      else if (k == "--narrations") narrations = value();
-      else if (k == "--max-frames") max_frames = long(number(k, value()));
-      else throw InputError("unknown argument " + k);
+      if (k == "--topics")
+        topic_list = value();
+      else if (k == "--out")
+        out_path = value();
+      else if (k == "--duration")
+        duration_s = number(k, value());
+      else if (k == "--import")
+        import_dir = value();
+      else if (k == "--narrations")
+        narrations = value();
+      else if (k == "--max-frames")
+        max_frames = long(number(k, value()));
+      else
+        throw InputError("unknown argument " + k);
     }
     if (out_path.empty()) throw InputError("--out is required");
-    if (import_dir.empty() == topic_list.empty()) throw InputError("give either --topics or --import");
+    if (import_dir.empty() == topic_list.empty())
+      throw InputError("give either --topics or --import");
     if (duration_s < 0) throw InputError("--duration must be >= 0");
     if (!topic_list.empty()) parse_topic_list(topic_list);  // unknown names are usage errors
   } catch (const std::exception& e) {

@@ -43,9 +43,11 @@ SerdataPtr serdata_from_bytes(const ddsi_sertype* type, bool key, const std::uin
 
 //! One sample taken as bytes.
 struct RawSample {
-  bool dispose = false;            //!< true: the instance was disposed; `bytes` is its key
+  //! true: the instance was disposed; `bytes` is its key as a writer serializes it for a
+  //! dispose (the same bytes however the reader learnt of the disposal)
+  bool dispose = false;
   std::vector<std::uint8_t> bytes;
-  dds_time_t source_time = 0;      //!< the writer's timestamp (ns)
+  dds_time_t source_time = 0;  //!< the writer's timestamp (ns)
 };
 
 //! A reader of one registry topic that takes samples as bytes. Its QoS is the topic's profile
@@ -56,15 +58,20 @@ class RawReader {
  public:
   RawReader(const Participant& p, const TopicInfo& info);
   //! Takes everything pending; calls `on_sample` for each data sample and each disposal
-  //! (instances that lost their writers are not samples and are skipped). Returns the count.
+  //! (instances that lost their writers are not samples and are skipped), in write order per
+  //! instance. A disposal DDS reported only as the state of unread samples comes after the
+  //! samples of this take; a dispose followed by a new write of the same instance between two
+  //! takes is not seen. Returns the count.
   int take(const std::function<void(const RawSample&)>& on_sample);
   dds_entity_t get() const { return reader_.get(); }
   const TopicInfo& info() const { return info_; }
 
  private:
+  std::vector<std::uint8_t> canonical_key(const ddsi_serdata* d) const;
   const TopicInfo& info_;
   Topic topic_;
   Entity reader_;
+  const ddsi_sertype* type_;
 };
 
 //! A writer of one registry topic that publishes serialized samples unchanged.

@@ -14,7 +14,7 @@ namespace {
 
 constexpr std::uint32_t kLcmMagic = 0xEDA1DA01u;
 constexpr std::size_t kLcmEventHeader = 4 + 8 + 8 + 4 + 4;  // magic, eventnum, stamp, lengths
-constexpr std::int32_t kLcmMaxChannel = 1000;                // LCM refuses longer channel names
+constexpr std::int32_t kLcmMaxChannel = 1000;               // LCM refuses longer channel names
 
 std::int64_t wall_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -46,8 +46,7 @@ std::string sample_channel(const TopicInfo& t, bool dispose) {
 
 // ---------------------------------------------------------------------------------------------
 RecordingWriter::RecordingWriter(const std::string& path,
-                                 const std::vector<const TopicInfo*>& topics,
-                                 nlohmann::json header)
+                                 const std::vector<const TopicInfo*>& topics, nlohmann::json header)
     : path_(path) {
   log_ = lcm_eventlog_create(path.c_str(), "w");
   if (!log_) throw RecordingError(path + ": cannot create (" + std::strerror(errno) + ")");
@@ -56,7 +55,10 @@ RecordingWriter::RecordingWriter(const std::string& path,
   header["created_ns"] = wall_ns();
   nlohmann::json list = nlohmann::json::array();
   for (const TopicInfo* t : topics) {
-    list.push_back({{"topic", t->name}, {"type", t->type_name()}, {"qos", to_string(t->qos)}});
+    list.push_back({{"topic", t->name},
+                    {"type", t->type_name()},
+                    {"type_hash", t->type_hash()},
+                    {"qos", to_string(t->qos)}});
   }
   header["topics"] = list;
   const std::string text = header.dump();
@@ -70,8 +72,8 @@ RecordingWriter::~RecordingWriter() {
   }
 }
 
-void RecordingWriter::write_raw(const std::string& channel, std::int64_t stamp_us,
-                                const void* data, std::size_t size) {
+void RecordingWriter::write_raw(const std::string& channel, std::int64_t stamp_us, const void* data,
+                                std::size_t size) {
   if (!log_) throw RecordingError(path_ + ": write after close");
   if (size > std::size_t(INT32_MAX)) {
     throw RecordingError(path_ + ": a " + std::to_string(size) +
@@ -147,9 +149,9 @@ void RecordingReader::open() {
     throw RecordingError(path_ + ": not an LCM event log (no event header at byte 0)");
   }
   std::fseek(log_->f, 0, SEEK_SET);
-  RecordedEvent dummy;
   std::unique_ptr<lcm_eventlog_event_t, EventDeleter> e(lcm_eventlog_read_next_event(log_));
-  if (!e || e->eventnum != 0 || std::string(e->channel, std::size_t(e->channellen)) != kRecordingHeaderChannel) {
+  if (!e || e->eventnum != 0 ||
+      std::string(e->channel, std::size_t(e->channellen)) != kRecordingHeaderChannel) {
     throw RecordingError(path_ + ": not a POM recording (event 0 is not on channel '" +
                          kRecordingHeaderChannel + "')");
   }
@@ -162,9 +164,31 @@ void RecordingReader::open() {
   if (!header_.is_object() || header_.value("format", "") != kRecordingFormat) {
     throw RecordingError(path_ + ": the header's format is not '" + kRecordingFormat + "'");
   }
-  if (!header_["version"].is_number_integer() || header_["version"].get<int>() != kRecordingVersion) {
+  if (!header_["version"].is_number_integer() ||
+      header_["version"].get<int>() != kRecordingVersion) {
     throw RecordingError(path_ + ": recording format version " + header_["version"].dump() +
                          ", this build reads version " + std::to_string(kRecordingVersion));
+  }
+  // The types must be the ones this build was compiled with (same IDL), or the bytes would be
+  // read as something else.
+  if (header_.contains("topics") && header_["topics"].is_array()) {
+    for (const auto& t : header_["topics"]) {
+      const std::string name = t.value("topic", std::string());
+      const TopicInfo* info = nullptr;
+      try {
+        info = &find_topic(name);
+      } catch (const InputError& e) {
+        throw RecordingError(path_ + ": header: " + e.what());
+      }
+      const std::string hash = t.value("type_hash", std::string());
+      if (t.value("type", std::string()) != info->type_name() ||
+          (!hash.empty() && !info->type_hash().empty() && hash != info->type_hash())) {
+        throw RecordingError(path_ + ": " + name + " was recorded with another definition of " +
+                             t.value("type", std::string("?")) + " (type hash " + hash +
+                             ", this build's " + info->type_name() + " is " + info->type_hash() +
+                             "): the IDL changed since");
+      }
+    }
   }
   last_event_ = 0;
 }
@@ -187,7 +211,8 @@ bool RecordingReader::next(RecordedEvent& out) {
     if (size_ - at < std::int64_t(kLcmEventHeader) ||
         std::fread(head, 1, kLcmEventHeader, log_->f) != kLcmEventHeader) {
       throw RecordingError(where + "truncated (" + std::to_string(size_ - at) +
-                           " bytes left, an event header is " + std::to_string(kLcmEventHeader) + ")");
+                           " bytes left, an event header is " + std::to_string(kLcmEventHeader) +
+                           ")");
     }
     const std::int64_t eventnum = be64(head + 4);
     const std::int32_t channellen = std::int32_t(be32(head + 20));
@@ -203,14 +228,21 @@ bool RecordingReader::next(RecordedEvent& out) {
     }
     const std::int64_t end = at + std::int64_t(kLcmEventHeader) + channellen + datalen;
     if (end > size_) {
-      throw RecordingError(where + "truncated (the event needs " +
-                           std::to_string(end - at) + " bytes, " + std::to_string(size_ - at) +
-                           " are left)");
+      throw RecordingError(where + "truncated (the event needs " + std::to_string(end - at) +
+                           " bytes, " + std::to_string(size_ - at) + " are left)");
     }
     fseeko(log_->f, at, SEEK_SET);
     std::unique_ptr<lcm_eventlog_event_t, EventDeleter> e(lcm_eventlog_read_next_event(log_));
     if (!e || e->eventnum != eventnum) {
-      throw RecordingError(where + "corrupt (the LCM reader refused it: bad data after it?)");
+      // LCM checks that the next event starts with a sync word: say where the damage is.
+      unsigned char next[4];
+      fseeko(log_->f, end, SEEK_SET);
+      if (end < size_ &&
+          (size_ - end < 4 || std::fread(next, 1, 4, log_->f) != 4 || be32(next) != kLcmMagic)) {
+        throw RecordingError(path_ + ": event " + std::to_string(eventnum + 1) + " at byte " +
+                             std::to_string(end) + ": corrupt (no LCM sync word)");
+      }
+      throw RecordingError(where + "corrupt (the LCM reader refused it)");
     }
     last_event_ = eventnum;
     const std::string channel(e->channel, std::size_t(e->channellen));

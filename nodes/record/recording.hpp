@@ -55,8 +55,8 @@ constexpr int kRecordingVersion = 1;
 std::string sample_channel(const TopicInfo& t, bool dispose);
 
 struct RecordedEvent {
-  std::int64_t event = -1;     //!< LCM event number (0 is the header)
-  std::int64_t stamp_us = 0;   //!< microseconds since the epoch
+  std::int64_t event = -1;    //!< LCM event number (0 is the header)
+  std::int64_t stamp_us = 0;  //!< microseconds since the epoch
   const TopicInfo* topic = nullptr;
   bool dispose = false;
   std::vector<std::uint8_t> bytes;  //!< encapsulation header + CDR

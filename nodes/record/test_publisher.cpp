@@ -42,7 +42,9 @@ void fill_image(pom_msgs_Image& im, std::uint32_t w, std::uint32_t h, const char
   auto* d = alloc_seq(im.data, std::size_t(w) * h * bpp);
   std::uint32_t x = seed * 2654435761u + 1;
   for (std::size_t i = 0; i < std::size_t(w) * h * bpp; ++i) {
-    x ^= x << 13; x ^= x >> 17; x ^= x << 5;  // xorshift: deterministic, incompressible
+    x ^= x << 13;
+    x ^= x >> 17;
+    x ^= x << 5;  // xorshift: deterministic, incompressible
     d[i] = std::uint8_t(x);
   }
 }
@@ -58,7 +60,10 @@ void make_frame(pom_msgs_Frame& f, std::int64_t id, std::uint32_t w, std::uint32
   for (int k = 0; k < 2; ++k) {
     d[k].category = dup(k == 0 ? "mug" : "table");
     d[k].score = 0.5 + 0.25 * k;
-    d[k].x = 4 + k; d[k].y = 6; d[k].w = 10; d[k].h = 8;
+    d[k].x = 4 + k;
+    d[k].y = 6;
+    d[k].w = 10;
+    d[k].h = 8;
     d[k].instance = k;
     d[k].has_mask = k == 0;
     d[k].mask.width = k == 0 ? 10 : 0;
@@ -108,8 +113,10 @@ int main(int argc, char** argv) {
   std::string originals;
   int readers = 1;
   for (std::size_t i = 0; i < args.rest.size(); ++i) {
-    if (args.rest[i] == "--originals" && i + 1 < args.rest.size()) originals = args.rest[++i];
-    else if (args.rest[i] == "--readers" && i + 1 < args.rest.size()) readers = std::stoi(args.rest[++i]);
+    if (args.rest[i] == "--originals" && i + 1 < args.rest.size())
+      originals = args.rest[++i];
+    else if (args.rest[i] == "--readers" && i + 1 < args.rest.size())
+      readers = std::stoi(args.rest[++i]);
     else {
       std::cerr << usage;
       return 2;
@@ -127,9 +134,18 @@ int main(int argc, char** argv) {
     Topic t_frame(p, tf.descriptor, tf.name, tf.qos);
     Topic t_narr(p, tn.descriptor, tn.name, tn.qos);
     Topic t_obj(p, to.descriptor, to.name, to.qos);
-    Writer<pom_msgs_Frame> frames(p, t_frame);
-    Writer<pom_msgs_Narration> narrations(p, t_narr);
-    Writer<pom_msgs_ObjectEntry> objects(p, t_obj);
+    // The topics' profiles with KEEP_ALL history, so that no sample (not even a superseded
+    // revision of an object) can be lost on the way and the test can expect every one.
+    auto writer = [&](const Topic& t) {
+      QosPtr q = make_qos(t.qos());
+      dds_qset_history(q.get(), DDS_HISTORY_KEEP_ALL, 0);
+      return Entity(check(dds_create_writer(p.get(), t.get(), q.get(), nullptr),
+                          "create writer on " + t.name()));
+    };
+    Entity frames = writer(t_frame), narrations = writer(t_narr), objects = writer(t_obj);
+    auto write = [](const Entity& w, const void* sample) {
+      check(dds_write(w.get(), sample), "write");
+    };
     // Serializers of the same types (separate writers: their sertypes are what dds_write uses).
     RawWriter sf(p, tf), sn(p, tn), so(p, to);
     for (dds_entity_t w : {frames.get(), narrations.get(), objects.get()}) {
@@ -152,21 +168,21 @@ int main(int argc, char** argv) {
         make_narration(*n, i);
         const auto b = sn.serialize(&*n);
         out.write(tn, false, stamp(), b.data(), b.size());
-        narrations.write(*n);
+        write(narrations, &*n);
       }
       if (i < 3) {
         Msg<pom_msgs_Frame> f(&pom_msgs_Frame_desc);
         make_frame(*f, i, i == 1 ? 640 : 64, i == 1 ? 480 : 48);
         const auto b = sf.serialize(&*f);
         out.write(tf, false, stamp(), b.data(), b.size());
-        frames.write(*f);
+        write(frames, &*f);
       }
       {
         Msg<pom_msgs_ObjectEntry> e(&pom_msgs_ObjectEntry_desc);
         make_object(*e, 1 + i % 3, std::uint64_t(1 + i));
         const auto b = so.serialize(&*e);
         out.write(to, false, stamp(), b.data(), b.size());
-        objects.write(*e);
+        write(objects, &*e);
       }
       pause();
     }
@@ -175,7 +191,7 @@ int main(int argc, char** argv) {
       make_object(*key, 2, 0);
       const auto b = so.serialize_key(&*key);
       out.write(to, true, stamp(), b.data(), b.size());
-      objects.dispose(*key);
+      check(dds_dispose(objects.get(), &*key), "dispose");
     }
     out.close();
     for (dds_entity_t w : {frames.get(), narrations.get(), objects.get()}) {

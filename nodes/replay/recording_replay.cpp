@@ -47,22 +47,36 @@ Options parse(const std::vector<std::string>& rest) {
       if (i + 1 >= rest.size()) throw InputError(k + " needs a value");
       return rest[++i];
     };
-    if (k == "--rate") o.rate = number(k, value());
-    else if (k == "--lossless") o.rate = 0;
-    else if (k == "--loop") o.loop = true;
-    else if (k == "--topics") o.topic_filter = value();
-    else if (k == "--pace-on") o.pace = value();
-    else if (k == "--window") o.window = long(number(k, value()));
-    else if (k == "--readers") o.readers = int(number(k, value()));
-    else if (k == "--timeout") o.timeout_s = number(k, value());
-    else if (k == "--resend-after") o.resend_after_s = number(k, value());
-    else if (k == "--report") o.report_path = value();
-    else if (k == "--check") o.check_only = true;
-    else if (!k.empty() && k[0] != '-' && o.file.empty()) o.file = k;
-    else throw InputError("unknown argument " + k);
+    if (k == "--rate")
+      o.rate = number(k, value());
+    else if (k == "--lossless")
+      o.rate = 0;
+    else if (k == "--loop")
+      o.loop = true;
+    else if (k == "--topics")
+      o.topic_filter = value();
+    else if (k == "--pace-on")
+      o.pace = value();
+    else if (k == "--window")
+      o.window = long(number(k, value()));
+    else if (k == "--readers")
+      o.readers = int(number(k, value()));
+    else if (k == "--timeout")
+      o.timeout_s = number(k, value());
+    else if (k == "--resend-after")
+      o.resend_after_s = number(k, value());
+    else if (k == "--report")
+      o.report_path = value();
+    else if (k == "--check")
+      o.check_only = true;
+    else if (!k.empty() && k[0] != '-' && o.file.empty())
+      o.file = k;
+    else
+      throw InputError("unknown argument " + k);
   }
   if (o.file.empty()) throw InputError("a recording FILE (or --dataset DIR) is required");
-  if (o.pace != "reid" && o.pace != "relations") throw InputError("--pace-on must be reid or relations");
+  if (o.pace != "reid" && o.pace != "relations")
+    throw InputError("--pace-on must be reid or relations");
   if (o.window < 1 || o.rate < 0 || o.timeout_s <= 0 || o.resend_after_s < 0) {
     throw InputError("--window must be >= 1, --rate >= 0, --timeout > 0, --resend-after >= 0");
   }
@@ -98,8 +112,8 @@ int check(RecordingReader& rec, const std::function<RawWriter&(const TopicInfo&)
     last = e.stamp_us;
   }
   std::cout << rec.path() << ": POM recording v" << rec.header().value("version", 0) << " ("
-            << rec.header().value("source", std::string("?")) << "), " << n << " samples, "
-            << bytes << " bytes, " << (n ? double(last - first) / 1e6 : 0.0) << " s\n";
+            << rec.header().value("source", std::string("?")) << "), " << n << " samples, " << bytes
+            << " bytes, " << (n ? double(last - first) / 1e6 : 0.0) << " s\n";
   for (const auto& [t, k] : counts) std::cout << "  " << t << ": " << k << "\n";
   if (!rec.closed_cleanly()) {
     std::cout << "  not closed: no end event (truncated, or the recorder was killed)\n";
@@ -176,7 +190,8 @@ int replay_recording(const NodeArgs& args) {
              st.current_count == 0 && Clock::now() < end) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
-      if (st.current_count == 0) log("replay", "no writer of pom/update_ack (memory owner) yet; going on");
+      if (st.current_count == 0)
+        log("replay", "no writer of pom/update_ack (memory owner) yet; going on");
     }
 
     struct Outstanding {
@@ -194,7 +209,9 @@ int replay_recording(const NodeArgs& args) {
         if (m.role != std::uint8_t(pace_role)) return;
         const auto it = outstanding.find(m.frame_id);
         if (it == outstanding.end()) return;
-        latency_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - it->second.first_sent).count());
+        latency_ms.push_back(
+            std::chrono::duration<double, std::milli>(Clock::now() - it->second.first_sent)
+                .count());
         outstanding.erase(it);
         ++acked;
         if (m.status == 2) ++rejected;
@@ -234,15 +251,17 @@ int replay_recording(const NodeArgs& args) {
     while (!stop_requested()) {
       if (!rec.next(e)) {
         if (!rec.closed_cleanly() && !warned_unclosed) {
-          log("replay", o.file + " has no end event (truncated, or the recorder was killed): "
-                                 "its complete events were replayed");
+          log("replay", o.file +
+                            " has no end event (truncated, or the recorder was killed): "
+                            "its complete events were replayed");
           warned_unclosed = true;
         }
         if (!o.loop || round_count == 0) break;
         const double span = double(round_last - round_first) / o.rate / 1e6;
         const double gap = round_count > 1 ? span / double(round_count - 1) : 0.0;
         if (!lossless) {
-          round_start += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(span + gap));
+          round_start += std::chrono::duration_cast<Clock::duration>(
+              std::chrono::duration<double>(span + gap));
         }
         round_first = -1;
         round_count = 0;
@@ -269,10 +288,12 @@ int replay_recording(const NodeArgs& args) {
       if (lossless) {
         if (is_frame) wait_for_acks(std::size_t(o.window));
       } else {
-        const auto due = round_start + std::chrono::duration_cast<Clock::duration>(
-                                           std::chrono::duration<double>(double(e.stamp_us - round_first) / o.rate / 1e6));
+        const auto due =
+            round_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                              double(e.stamp_us - round_first) / o.rate / 1e6));
         while (!stop_requested() && Clock::now() < due) {
-          std::this_thread::sleep_until(std::min(due, Clock::now() + std::chrono::milliseconds(100)));
+          std::this_thread::sleep_until(
+              std::min(due, Clock::now() + std::chrono::milliseconds(100)));
         }
         drain();
       }
@@ -314,9 +335,9 @@ int replay_recording(const NodeArgs& args) {
     std::cout << line << std::endl;
     if (!o.report_path.empty()) {
       std::ofstream r(o.report_path);
-      r << "{\"published\": " << published << ", \"frames\": " << frames << ", \"resent\": " << resent
-        << ", \"acked\": " << acked << ", \"rejected\": " << rejected << ", \"seconds\": " << secs
-        << ", \"fps\": " << double(acked) / secs
+      r << "{\"published\": " << published << ", \"frames\": " << frames
+        << ", \"resent\": " << resent << ", \"acked\": " << acked << ", \"rejected\": " << rejected
+        << ", \"seconds\": " << secs << ", \"fps\": " << double(acked) / secs
         << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
         << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
         << ", \"memory_version\": " << final_version << "}\n";

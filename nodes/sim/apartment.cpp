@@ -138,8 +138,8 @@ Primitive rotate_quarter(const Primitive& p, int quarters) {
 // Generation state
 
 struct SurfaceSlot {
-  int object = 0;    // receptacle id
-  int surface = 0;   // index in its surfaces
+  int object = 0;   // receptacle id
+  int surface = 0;  // index in its surfaces
   std::vector<Rect> taken;
 };
 
@@ -225,9 +225,9 @@ class Generator {
     doorway(1, Y1, X1, W, room_index(1, 0), room_index(1, 1));
 
     Material ceiling = mat({232, 236, 238}, Pattern::kNoise, 0.5);
-  ceiling.contrast = 0.03;
-    apt_.structure.push_back(Primitive::box(
-        {Vector3d(-0.1, -0.1, H), Vector3d(W + 0.1, D + 0.1, H + 0.1)}, 0, ceiling));
+    ceiling.contrast = 0.03;
+    apt_.structure.push_back(
+        Primitive::box({Vector3d(-0.1, -0.1, H), Vector3d(W + 0.1, D + 0.1, H + 0.1)}, 0, ceiling));
     for (std::size_t r = 0; r < apt_.rooms.size(); ++r) {
       const Room& room = apt_.rooms[r];
       Material floor, wall;
@@ -248,10 +248,10 @@ class Generator {
       }
       wall = random_paint(rng_, 0.05, 0.25, 0.75, 0.92);
       // Floor slab under the room and half the walls around it.
-      apt_.structure.push_back(Primitive::box(
-          {Vector3d(room.min.x() - kWallHalf, room.min.y() - kWallHalf, -0.1),
-           Vector3d(room.max.x() + kWallHalf, room.max.y() + kWallHalf, 0.0)},
-          0, floor));
+      apt_.structure.push_back(
+          Primitive::box({Vector3d(room.min.x() - kWallHalf, room.min.y() - kWallHalf, -0.1),
+                          Vector3d(room.max.x() + kWallHalf, room.max.y() + kWallHalf, 0.0)},
+                         0, floor));
       // The room's own wall faces: four half-thickness slabs with gaps at its doorways.
       for (int side = 0; side < 4; ++side) {
         const int axis = side < 2 ? 1 : 0;  // sides 0/1: y = const walls; 2/3: x = const
@@ -265,8 +265,10 @@ class Generator {
         for (const Doorway& d : apt_.doorways) {
           if ((d.room_a != int(r) && d.room_b != int(r)) || d.wall_axis != axis) continue;
           const double wall_line = axis == 1 ? d.centre.y() : d.centre.x();
-          const double face = side == 0 ? room.min.y() : side == 1 ? room.max.y()
-                              : side == 2 ? room.min.x() : room.max.x();
+          const double face = side == 0   ? room.min.y()
+                              : side == 1 ? room.max.y()
+                              : side == 2 ? room.min.x()
+                                          : room.max.x();
           if (std::abs(wall_line - face) > 2 * kWallHalf) continue;
           const double c = axis == 1 ? d.centre.x() : d.centre.y();
           gaps.push_back({c - d.width / 2, c + d.width / 2});
@@ -292,8 +294,8 @@ class Generator {
       ctx.interior = {room.min, room.max};
       for (const Doorway& d : apt_.doorways) {
         if (d.room_a != int(r) && d.room_b != int(r)) continue;
-        const Vector2d half = d.wall_axis == 0 ? Vector2d(1.1, d.width / 2 + 0.25)
-                                               : Vector2d(d.width / 2 + 0.25, 1.1);
+        const Vector2d half = d.wall_axis == 0 ? Vector2d(0.95, d.width / 2 + 0.2)
+                                               : Vector2d(d.width / 2 + 0.2, 0.95);
         ctx.keepout.push_back({d.centre - half, d.centre + half});
       }
       ctx_.push_back(ctx);
@@ -457,10 +459,12 @@ class Generator {
 
   int bookshelf(const RoomCtx& ctx, const Frame& f, double w, double d, double h) {
     SimObject& o = add_object("shelf", ObjectKind::kReceptacle, ctx.index);
-    const Material m = rng_.chance(0.5) ? random_wood(rng_) : random_paint(rng_, 0.0, 0.2, 0.3, 0.9);
+    const Material m =
+        rng_.chance(0.5) ? random_wood(rng_) : random_paint(rng_, 0.0, 0.2, 0.3, 0.9);
     o.parts.push_back(Primitive::box(f.box(0, 0.02, 0, d, 0, h), o.id, m));
     o.parts.push_back(Primitive::box(f.box(w - 0.02, w, 0, d, 0, h), o.id, m));
-    o.parts.push_back(Primitive::box(f.box(0.02, w - 0.02, 0, 0.02, 0, h), o.id, scaled_mat(m, 0.8)));
+    o.parts.push_back(
+        Primitive::box(f.box(0.02, w - 0.02, 0, 0.02, 0, h), o.id, scaled_mat(m, 0.8)));
     const std::vector<double> boards = {0.0, 0.42, 0.84, 1.26, h - 0.02};
     for (std::size_t i = 0; i < boards.size(); ++i) {
       const double z0 = boards[i], z1 = i == 0 ? 0.05 : boards[i] + 0.02;
@@ -481,12 +485,13 @@ class Generator {
     return m;
   }
 
-  // A box with an open front and a door hinged on one side (fridge, microwave).
+  // A box with an open front and a door hinged on one side (fridge, microwave). Seen from the
+  // front, s = 0 is on the right: a control panel of width `panel` sits there and the door
+  // covers the rest, hinged on the left (s = w) when `hinge_left`, else next to the panel.
   int cabinet_with_door(const RoomCtx& ctx, const Frame& f, double w, double d, double h,
                         double z_base, double wall, const std::string& category, bool hinge_left,
                         double panel, const std::vector<double>& shelves, const Material& outside,
-                        const Material& inside, const Material& door_mat,
-                        const std::string& tag) {
+                        const Material& inside, const Material& door_mat, const std::string& tag) {
     SimObject& o = add_object(category, ObjectKind::kArticulated, ctx.index);
     const double z = z_base;
     o.parts.push_back(Primitive::box(f.box(0, w, 0, wall, z, z + h), o.id, inside));  // back
@@ -494,33 +499,31 @@ class Generator {
     o.parts.push_back(Primitive::box(f.box(w - wall, w, 0, d, z, z + h), o.id, outside));
     const double base = shelves.empty() ? wall : shelves.front();
     o.parts.push_back(Primitive::box(f.box(wall, w - wall, wall, d, z, z + base), o.id, inside));
-    o.parts.push_back(Primitive::box(f.box(wall, w - wall, wall, d, z + h - wall, z + h), o.id, outside));
-    const double inner_w = w - panel;  // the door covers [0, inner_w]; a control panel the rest
+    o.parts.push_back(
+        Primitive::box(f.box(wall, w - wall, wall, d, z + h - wall, z + h), o.id, outside));
+    const double s0 = std::max(wall, panel);  // the open inside is [s0, w - wall]
     if (panel > 0) {
-      o.parts.push_back(Primitive::box(f.box(inner_w, w - wall, wall, d, z + wall, z + h - wall),
-                                       o.id, mat({50, 50, 50}, Pattern::kDots, 0.03, {90, 160, 90})));
+      o.parts.push_back(Primitive::box(f.box(wall, panel, wall, d, z + wall, z + h - wall), o.id,
+                                       mat({50, 50, 50}, Pattern::kDots, 0.03, {90, 160, 90})));
     }
     std::vector<double> levels = shelves.empty() ? std::vector<double>{wall} : shelves;
     for (std::size_t i = 1; i < levels.size(); ++i) {
       o.parts.push_back(Primitive::box(
-          f.box(wall, inner_w - (panel > 0 ? 0 : wall), wall, d - 0.03, z + levels[i] - 0.02,
-                z + levels[i]),
-          o.id, inside));
+          f.box(s0, w - wall, wall, d - 0.03, z + levels[i] - 0.02, z + levels[i]), o.id, inside));
     }
     for (std::size_t i = 0; i < levels.size(); ++i) {
       const double z0 = z + levels[i];
       const double z1 = (i + 1 < levels.size() ? z + levels[i + 1] - 0.02 : z + h - wall) - 0.01;
-      add_surface(o, f.box(wall + 0.02, inner_w - (panel > 0 ? 0.01 : wall + 0.02), wall + 0.03,
-                           d - 0.03, z0, z1),
-                  true, tag, f.out);
+      add_surface(o, f.box(s0 + 0.02, w - wall - 0.02, wall + 0.03, d - 0.03, z0, z1), true, tag,
+                  f.out);
     }
     Door door;
     const double th = std::max(0.025, wall);
-    door.hinge = hinge_left ? f.point(0, d) : f.point(inner_w, d);
-    door.along = hinge_left ? f.along : Vector2d(-f.along);
+    door.hinge = hinge_left ? f.point(w, d) : f.point(panel, d);
+    door.along = hinge_left ? Vector2d(-f.along) : f.along;
     door.outward = f.out;
     door.z0 = z + 0.005;
-    door.size = Vector3d(inner_w, th, h - 0.01);
+    door.size = Vector3d(w - panel, th, h - 0.01);
     door.material = door_mat;
     door.handle = mat({170, 170, 175});
     door.max_angle = 95.0 * M_PI / 180.0;
@@ -534,13 +537,16 @@ class Generator {
     const double cw = rng_.uniform(1.8, 2.6), cd = 0.6, ch = 0.9;
     auto cf = against_wall(ctx, cw, cd, 1.0);
     if (!cf) return false;
-    const Material cab = rng_.chance(0.5) ? random_wood(rng_) : random_paint(rng_, 0.1, 0.5, 0.4, 0.9);
+    const Material cab =
+        rng_.chance(0.5) ? random_wood(rng_) : random_paint(rng_, 0.1, 0.5, 0.4, 0.9);
     Material cab_doors = cab;
     cab_doors.pattern = Pattern::kStripes;
     cab_doors.scale = cw / 6;
     const Material granite =
-        mat(hsv(rng_.uniform(0, 360), rng_.uniform(0, 0.2), rng_.uniform(0.2, 0.8)), Pattern::kNoise, 0.02);
-    const int counter = box_furniture(ctx, *cf, cw, cd, ch, "counter", "counter", cab_doors, granite);
+        mat(hsv(rng_.uniform(0, 360), rng_.uniform(0, 0.2), rng_.uniform(0.2, 0.8)),
+            Pattern::kNoise, 0.02);
+    const int counter =
+        box_furniture(ctx, *cf, cw, cd, ch, "counter", "counter", cab_doors, granite);
     // Fridge next to the counter on the same wall if it fits, else anywhere.
     const double fw = 0.7, fd = 0.7, fh = 1.8, door_th = 0.05;
     std::optional<Frame> ff;
@@ -559,7 +565,7 @@ class Generator {
       for (const Rect& kz : ctx.keepout) ok = ok && !fp.overlaps(kz);
       if (ok) {
         ff = f;
-        fridge_hinge_left_ = !right;  // the hinge on the far side from the counter
+        fridge_hinge_left_ = right;  // the hinge on the far side from the counter (s = w)
       }
     }
     if (!ff) {
@@ -571,8 +577,10 @@ class Generator {
     }
     const Material white = mat({235, 238, 240}, Pattern::kPlain);
     const Material inner = mat({215, 225, 228}, Pattern::kPlain);
-    Material fdoor = mat(rng_.chance(0.7) ? cv::Vec3b{228, 230, 232} : hsv(rng_.uniform(0, 360), 0.3, 0.8),
-                         Pattern::kNoise, 0.2);
+    Material fdoor =
+        mat(rng_.chance(0.7) ? cv::Vec3b{228, 230, 232} : hsv(rng_.uniform(0, 360), 0.3, 0.8),
+            Pattern::kNoise, 0.2);
+    fdoor.contrast = 0.04;
     cabinet_with_door(ctx, *ff, fw, fd, fh, 0.0, 0.04, "fridge", fridge_hinge_left_, 0.0,
                       {0.10, 0.62, 1.17}, white, inner, fdoor, "fridge");
     // Microwave on the counter, at the end away from the fridge.
@@ -582,31 +590,34 @@ class Generator {
       const double s0 = fridge_right ? 0.08 : cw - mw - 0.08;
       Frame mf = *cf;
       mf.origin = cf->point(s0, 0.06);
-      const int mid = cabinet_with_door(ctx, mf, mw, md, mh, ch, 0.02, "microwave", true, 0.12, {},
-                                        mat({60, 60, 60}), mat({200, 200, 200}),
-                                        mat({35, 35, 35}, Pattern::kChecker, 0.01, {20, 20, 20}),
-                                        "microwave");
+      const int mid =
+          cabinet_with_door(ctx, mf, mw, md, mh, ch, 0.02, "microwave", true, 0.12, {},
+                            mat({60, 60, 60}), mat({200, 200, 200}),
+                            mat({35, 35, 35}, Pattern::kChecker, 0.01, {20, 20, 20}), "microwave");
       // Nothing goes in front of the microwave's door: its strip of the counter is taken.
       slot(counter, 0)->taken.push_back(cf->rect(s0 - 0.03, s0 + mw + 0.03, 0.0, cd));
       SimObject& m = apt_.objects[mid - 1];
       m.receptacle = counter;
     }
-    // Dining table with two chairs, free-standing.
+    // Dining table with two chairs, free-standing; in a crowded kitchen against a wall with
+    // one chair.
     const Material top = random_wood(rng_);
-    for (int i = 0; i < 200; ++i) {
-      const double tw = rng_.uniform(1.0, 1.3), td = rng_.uniform(0.7, 0.85);
+    const Material cm = rng_.chance(0.5) ? top : random_paint(rng_, 0.2, 0.7, 0.3, 0.8);
+    for (int i = 0; i < 150; ++i) {
+      const double tw = rng_.uniform(0.9, 1.25), td = rng_.uniform(0.7, 0.82);
       const bool along_x = rng_.chance(0.5);
       const Vector2d ext = along_x ? Vector2d(tw, td) : Vector2d(td, tw);
-      const double m = 0.6;
+      const double m = 0.55;
       const Rect& in = ctx.interior;
-      if (in.hi.x() - in.lo.x() < ext.x() + 2 * m || in.hi.y() - in.lo.y() < ext.y() + 2 * m) continue;
+      if (in.hi.x() - in.lo.x() < ext.x() + 2 * m || in.hi.y() - in.lo.y() < ext.y() + 2 * m)
+        continue;
       const Vector2d c(rng_.uniform(in.lo.x() + m + ext.x() / 2, in.hi.x() - m - ext.x() / 2),
                        rng_.uniform(in.lo.y() + m + ext.y() / 2, in.hi.y() - m - ext.y() / 2));
       const Rect fp{c - ext / 2, c + ext / 2};
       bool ok = true;
-      for (const Rect& o : ctx.occupied) ok = ok && !fp.grown(0.65).overlaps(o);
-      // The chairs stand within 0.55 m of the table: keep them out of doorways and fronts.
-      for (const Rect& k : ctx.keepout) ok = ok && !fp.grown(0.55).overlaps(k);
+      for (const Rect& o : ctx.occupied) ok = ok && !fp.grown(0.6).overlaps(o);
+      // The chairs stand within 0.5 m of the table: keep them out of doorways and fronts.
+      for (const Rect& k : ctx.keepout) ok = ok && !fp.grown(0.45).overlaps(k);
       if (!ok) continue;
       // `out` across the short side, towards the room centre's free half.
       Vector2d out = along_x ? Vector2d(0, 1) : Vector2d(1, 0);
@@ -616,16 +627,20 @@ class Generator {
       table(ctx, f, tw, td, 0.75, "table", "dining_table", top, top);
       ctx.occupied.push_back(fp);
       ctx.keepout.push_back(fp.grown(0.6));
-      const Material cm = rng_.chance(0.5) ? top : random_paint(rng_, 0.2, 0.7, 0.3, 0.8);
       // Chairs on both long sides (along `along`), facing the table.
       for (double sgn : {-1.0, 1.0}) {
-        const Vector2d chair_c = c + sgn * out * (td / 2 + 0.08 + 0.21) +
-                                 f.along * rng_.uniform(-tw / 4, tw / 4);
+        const Vector2d chair_c =
+            c + sgn * out * (td / 2 + 0.08 + 0.21) + f.along * rng_.uniform(-tw / 4, tw / 4);
         chair(ctx, chair_c, -sgn * out, cm);
       }
       return true;
     }
-    return false;
+    const double tw = rng_.uniform(0.9, 1.1), td = 0.7;
+    auto f = against_wall(ctx, tw, td, 0.9);
+    if (!f) return false;
+    table(ctx, *f, tw, td, 0.75, "table", "dining_table", top, top);
+    chair(ctx, f->point(tw / 2, td + 0.29), -f->out, cm);
+    return true;
   }
 
   bool living_room(RoomCtx& ctx) {
@@ -634,12 +649,16 @@ class Generator {
     if (!sf) return false;
     {
       SimObject& o = add_object("sofa", ObjectKind::kReceptacle, ctx.index);
-      const Material fabric = mat(hsv(rng_.uniform(0, 360), rng_.uniform(0.2, 0.6), rng_.uniform(0.3, 0.7)),
-                                  Pattern::kNoise, 0.03);
+      const Material fabric =
+          mat(hsv(rng_.uniform(0, 360), rng_.uniform(0.2, 0.6), rng_.uniform(0.3, 0.7)),
+              Pattern::kNoise, 0.03);
       o.parts.push_back(Primitive::box(sf->box(0.15, sw - 0.15, 0.2, sd, 0, 0.42), o.id, fabric));
-      o.parts.push_back(Primitive::box(sf->box(0, sw, 0, 0.2, 0, 0.85), o.id, scaled_mat(fabric, 0.85)));
-      o.parts.push_back(Primitive::box(sf->box(0, 0.15, 0.2, sd, 0, 0.6), o.id, scaled_mat(fabric, 0.9)));
-      o.parts.push_back(Primitive::box(sf->box(sw - 0.15, sw, 0.2, sd, 0, 0.6), o.id, scaled_mat(fabric, 0.9)));
+      o.parts.push_back(
+          Primitive::box(sf->box(0, sw, 0, 0.2, 0, 0.85), o.id, scaled_mat(fabric, 0.85)));
+      o.parts.push_back(
+          Primitive::box(sf->box(0, 0.15, 0.2, sd, 0, 0.6), o.id, scaled_mat(fabric, 0.9)));
+      o.parts.push_back(
+          Primitive::box(sf->box(sw - 0.15, sw, 0.2, sd, 0, 0.6), o.id, scaled_mat(fabric, 0.9)));
       finish_furniture(o, *sf, sw, sd, 0.42);
     }
     {
@@ -657,9 +676,10 @@ class Generator {
       auto f = against_wall(ctx, w, d, 1.2, opposite, 60);
       if (!f) f = against_wall(ctx, w, d, 1.2);
       if (f) {
-        const int stand = box_furniture(ctx, *f, w, d, h, "cabinet", "tv_stand",
-                                        mat(hsv(0, 0, rng_.uniform(0.15, 0.4)), Pattern::kStripes, w / 3),
-                                        random_wood(rng_), 0.16);
+        const int stand =
+            box_furniture(ctx, *f, w, d, h, "cabinet", "tv_stand",
+                          mat(hsv(0, 0, rng_.uniform(0.15, 0.4)), Pattern::kStripes, w / 3),
+                          random_wood(rng_), 0.16);
         SimObject& tv = add_object("tv", ObjectKind::kFixed, ctx.index);
         const double tw = std::min(w - 0.1, rng_.uniform(0.9, 1.1)), th = rng_.uniform(0.5, 0.62);
         tv.parts.push_back(Primitive::box(f->box((w - tw) / 2, (w + tw) / 2, 0.05, 0.11, h, h + th),
@@ -680,8 +700,10 @@ class Generator {
 
   void lamp(RoomCtx& ctx) {
     const Rect& in = ctx.interior;
-    std::vector<Vector2d> corners = {{in.lo.x() + 0.3, in.lo.y() + 0.3}, {in.hi.x() - 0.3, in.lo.y() + 0.3},
-                                     {in.lo.x() + 0.3, in.hi.y() - 0.3}, {in.hi.x() - 0.3, in.hi.y() - 0.3}};
+    std::vector<Vector2d> corners = {{in.lo.x() + 0.3, in.lo.y() + 0.3},
+                                     {in.hi.x() - 0.3, in.lo.y() + 0.3},
+                                     {in.lo.x() + 0.3, in.hi.y() - 0.3},
+                                     {in.hi.x() - 0.3, in.hi.y() - 0.3}};
     rng_.shuffle(corners);
     for (const Vector2d& c : corners) {
       const Rect fp{c - Vector2d(0.2, 0.2), c + Vector2d(0.2, 0.2)};
@@ -691,7 +713,8 @@ class Generator {
       if (!ok) continue;
       SimObject& o = add_object("lamp", ObjectKind::kFixed, ctx.index);
       const Material metal = mat(hsv(0, 0, rng_.uniform(0.2, 0.7)));
-      const Material shade = mat(hsv(rng_.uniform(20, 60), rng_.uniform(0.1, 0.5), 0.9), Pattern::kNoise, 0.05);
+      const Material shade =
+          mat(hsv(rng_.uniform(20, 60), rng_.uniform(0.1, 0.5), 0.9), Pattern::kNoise, 0.05);
       o.parts.push_back(Primitive::cylinder(Vector3d(c.x(), c.y(), 0), 0.15, 0.03, o.id, metal));
       o.parts.push_back(Primitive::cylinder(Vector3d(c.x(), c.y(), 0.03), 0.015, 1.3, o.id, metal));
       o.parts.push_back(Primitive::cylinder(Vector3d(c.x(), c.y(), 1.3), 0.18, 0.28, o.id, shade));
@@ -710,10 +733,12 @@ class Generator {
     {
       SimObject& o = add_object("bed", ObjectKind::kReceptacle, ctx.index);
       const Material frame = random_wood(rng_);
-      const Material sheet = mat(hsv(rng_.uniform(0, 360), rng_.uniform(0.1, 0.5), rng_.uniform(0.6, 0.95)),
-                                 rng_.chance(0.5) ? Pattern::kChecker : Pattern::kStripes, 0.15);
+      const Material sheet =
+          mat(hsv(rng_.uniform(0, 360), rng_.uniform(0.1, 0.5), rng_.uniform(0.6, 0.95)),
+              rng_.chance(0.5) ? Pattern::kChecker : Pattern::kStripes, 0.15);
       o.parts.push_back(Primitive::box(bf->box(0, bw, 0, bl, 0, 0.3), o.id, frame));
-      o.parts.push_back(Primitive::box(bf->box(0.03, bw - 0.03, 0.03, bl - 0.03, 0.3, 0.5), o.id, sheet));
+      o.parts.push_back(
+          Primitive::box(bf->box(0.03, bw - 0.03, 0.03, bl - 0.03, 0.3, 0.5), o.id, sheet));
       add_surface(o, bf->box(0.2, bw - 0.2, 0.5, bl - 0.3, 0.5, 0.9), false, "bed", bf->out);
       finish_furniture(o, *bf, bw, bl, 0.5);
     }
@@ -733,7 +758,8 @@ class Generator {
         for (const Rect& k : ctx.keepout) ok = ok && !fp.overlaps(k);
         if (!ok) continue;
         claim(ctx, f, nw, nd, 0.5);
-        box_furniture(ctx, f, nw, nd, nh, "nightstand", "nightstand", random_wood(rng_), random_wood(rng_));
+        box_furniture(ctx, f, nw, nd, nh, "nightstand", "nightstand", random_wood(rng_),
+                      random_wood(rng_));
         break;
       }
     }
@@ -761,23 +787,29 @@ class Generator {
     if (!df) return false;
     {
       SimObject& o = add_object("desk", ObjectKind::kReceptacle, ctx.index);
-      const Material top = rng_.chance(0.6) ? random_wood(rng_) : random_paint(rng_, 0.0, 0.2, 0.6, 0.95);
+      const Material top =
+          rng_.chance(0.6) ? random_wood(rng_) : random_paint(rng_, 0.0, 0.2, 0.6, 0.95);
       const Material side = scaled_mat(top, 0.85);
       o.parts.push_back(Primitive::box(df->box(0, dw, 0, dd, dh - 0.03, dh), o.id, top));
       o.parts.push_back(Primitive::box(df->box(0, 0.03, 0, dd, 0, dh - 0.03), o.id, side));
       o.parts.push_back(Primitive::box(df->box(dw - 0.03, dw, 0, dd, 0, dh - 0.03), o.id, side));
-      o.parts.push_back(Primitive::box(df->box(0.03, dw - 0.03, 0.02, 0.04, 0.35, dh - 0.03), o.id, side));
-      add_surface(o, df->box(0.05, dw - 0.05, 0.05, dd - 0.05, dh, dh + 0.5), false, "desk", df->out);
+      o.parts.push_back(
+          Primitive::box(df->box(0.03, dw - 0.03, 0.02, 0.04, 0.35, dh - 0.03), o.id, side));
+      add_surface(o, df->box(0.05, dw - 0.05, 0.05, dd - 0.05, dh, dh + 0.5), false, "desk",
+                  df->out);
       finish_furniture(o, *df, dw, dd, dh);
       const int desk = o.id;
       // Monitor at the back of the desk.
       SimObject& mon = add_object("monitor", ObjectKind::kFixed, ctx.index);
       const double cx = dw * rng_.uniform(0.35, 0.65);
       const Material black = mat({30, 30, 32});
-      mon.parts.push_back(Primitive::box(df->box(cx - 0.1, cx + 0.1, 0.08, 0.24, dh, dh + 0.02), mon.id, black));
-      mon.parts.push_back(Primitive::box(df->box(cx - 0.02, cx + 0.02, 0.12, 0.15, dh + 0.02, dh + 0.14), mon.id, black));
-      mon.parts.push_back(Primitive::box(df->box(cx - 0.28, cx + 0.28, 0.10, 0.13, dh + 0.12, dh + 0.45), mon.id,
-                                         mat({20, 20, 22}, Pattern::kPlain)));
+      mon.parts.push_back(
+          Primitive::box(df->box(cx - 0.1, cx + 0.1, 0.08, 0.24, dh, dh + 0.02), mon.id, black));
+      mon.parts.push_back(Primitive::box(
+          df->box(cx - 0.02, cx + 0.02, 0.12, 0.15, dh + 0.02, dh + 0.14), mon.id, black));
+      mon.parts.push_back(
+          Primitive::box(df->box(cx - 0.28, cx + 0.28, 0.10, 0.13, dh + 0.12, dh + 0.45), mon.id,
+                         mat({20, 20, 22}, Pattern::kPlain)));
       finish_furniture(mon, *df, dw, dd, dh + 0.28);
       mon.receptacle = desk;
       slot(desk, 0)->taken.push_back(df->rect(cx - 0.3, cx + 0.3, 0.0, 0.27));
@@ -794,8 +826,8 @@ class Generator {
       const double w = rng_.uniform(0.6, 0.9), d = 0.45, h = 0.7;
       auto f = against_wall(ctx, w, d, 0.9);
       if (f) {
-        box_furniture(ctx, *f, w, d, h, "cabinet", "dresser", random_paint(rng_, 0.0, 0.3, 0.3, 0.9),
-                      random_wood(rng_));
+        box_furniture(ctx, *f, w, d, h, "cabinet", "dresser",
+                      random_paint(rng_, 0.0, 0.3, 0.3, 0.9), random_wood(rng_));
       }
     }
     return true;
@@ -813,7 +845,8 @@ class Generator {
     };
     cv::Vec3b c;
     if (cat == "apple") {
-      c = rng_.chance(0.6) ? hsv(rng_.uniform(355, 365), 0.85, 0.75) : hsv(rng_.uniform(75, 95), 0.7, 0.7);
+      c = rng_.chance(0.6) ? hsv(rng_.uniform(355, 365), 0.85, 0.75)
+                           : hsv(rng_.uniform(75, 95), 0.7, 0.7);
     } else if (cat == "orange") {
       c = hsv(rng_.uniform(25, 35), 0.9, 0.95);
     } else if (cat == "banana") {
@@ -834,7 +867,8 @@ class Generator {
     static const Pattern kPatterns[] = {Pattern::kPlain, Pattern::kStripes, Pattern::kDots,
                                         Pattern::kBand, Pattern::kChecker};
     Pattern p = kPatterns[rng_.integer(0, 4)];
-    if (cat == "apple" || cat == "orange" || cat == "banana" || cat == "cheese") p = Pattern::kNoise;
+    if (cat == "apple" || cat == "orange" || cat == "banana" || cat == "cheese")
+      p = Pattern::kNoise;
     if (cat == "book") p = rng_.chance(0.5) ? Pattern::kBand : Pattern::kStripes;
     if (cat == "soda_can" || cat == "milk" || cat == "juice" || cat == "bottle") p = Pattern::kBand;
     const cv::Vec3b c2 = p == Pattern::kNoise ? scaled(c, 0.8) : any(0.3, 0.9, 0.2, 0.9);
@@ -850,8 +884,8 @@ class Generator {
     };
     auto box = [&](double sx, double sy, double sz, Vector3d c = Vector3d::Zero(),
                    const Material* mm = nullptr) {
-      b.parts.push_back(Primitive::box({c + Vector3d(-sx / 2, -sy / 2, 0), c + Vector3d(sx / 2, sy / 2, sz)}, 0,
-                                       mm ? *mm : m));
+      b.parts.push_back(Primitive::box(
+          {c + Vector3d(-sx / 2, -sy / 2, 0), c + Vector3d(sx / 2, sy / 2, sz)}, 0, mm ? *mm : m));
     };
     if (cat == "mug") {
       const double r = rng_.uniform(0.038, 0.046), h = rng_.uniform(0.09, 0.11);
@@ -868,7 +902,8 @@ class Generator {
       cyl(r, h * 0.7);
       cyl(r * 0.4, h * 0.3, h * 0.7);
     } else if (cat == "book") {
-      const double th = rng_.uniform(0.03, 0.05), dp = rng_.uniform(0.15, 0.2), ht = rng_.uniform(0.21, 0.27);
+      const double th = rng_.uniform(0.03, 0.05), dp = rng_.uniform(0.15, 0.2),
+                   ht = rng_.uniform(0.21, 0.27);
       if (standing) {
         box(th, dp, ht);
       } else {
@@ -879,8 +914,9 @@ class Generator {
     } else if (cat == "plant") {
       const double r = rng_.uniform(0.055, 0.07), h = rng_.uniform(0.09, 0.12);
       cyl(r, h);
-      Material leaf = mat(hsv(rng_.uniform(90, 140), rng_.uniform(0.5, 0.8), rng_.uniform(0.35, 0.6)),
-                          Pattern::kNoise, 0.015);
+      Material leaf =
+          mat(hsv(rng_.uniform(90, 140), rng_.uniform(0.5, 0.8), rng_.uniform(0.35, 0.6)),
+              Pattern::kNoise, 0.015);
       const double fr = rng_.uniform(0.08, 0.11);
       b.parts.push_back(Primitive::sphere(Vector3d(0, 0, h + fr * 0.8), fr, 0, leaf));
     } else if (cat == "apple" || cat == "orange") {
@@ -924,7 +960,8 @@ class Generator {
       const Vector3d centre = hinge + R * Vector3d(0, -0.005, h / 2);
       Material screen = mat({40, 40, 40}, Pattern::kPlain);
       screen.colour = scaled(m.colour, 0.6);
-      b.parts.push_back(Primitive::oriented_box(centre, R, Vector3d(w / 2, 0.005, h / 2), 0, screen));
+      b.parts.push_back(
+          Primitive::oriented_box(centre, R, Vector3d(w / 2, 0.005, h / 2), 0, screen));
     } else if (cat == "keyboard") {
       Material k = m;
       k.pattern = Pattern::kChecker;
@@ -1032,11 +1069,15 @@ class Generator {
     };
     // Several objects of one category in every apartment, so re-identification is not trivial.
     const std::vector<std::pair<std::string, std::vector<std::string>>> required = {
-        {"mug", {"counter"}},  {"mug", {"dining_table", "desk", "coffee_table"}},
-        {"book", {"shelf"}},   {"book", {"shelf"}},
+        {"mug", {"counter"}},
+        {"mug", {"dining_table", "desk", "coffee_table"}},
+        {"book", {"shelf"}},
+        {"book", {"shelf"}},
         {"book", {"shelf", "coffee_table", "nightstand"}},
-        {"milk", {"fridge"}},  {"cheese", {"fridge"}},
-        {"juice", {"fridge"}}, {"bowl", {"counter", "dining_table"}},
+        {"milk", {"fridge"}},
+        {"cheese", {"fridge"}},
+        {"juice", {"fridge"}},
+        {"bowl", {"counter", "dining_table"}},
     };
     for (const auto& [cat, tags] : required) {
       if (place_small(cat, tags) == 0) return false;
@@ -1054,7 +1095,8 @@ class Generator {
 
   void name_objects() {
     std::map<std::string, int> count;
-    for (SimObject& o : apt_.objects) o.name = o.category + "_" + std::to_string(++count[o.category]);
+    for (SimObject& o : apt_.objects)
+      o.name = o.category + "_" + std::to_string(++count[o.category]);
   }
 
   Rng rng_;
@@ -1147,10 +1189,12 @@ void append_object_primitives(const SimObject& o, const Eigen::Vector3d& anchor,
     R.col(2) = ex.cross(ey);
     const Vector3d hinge(d.hinge.x(), d.hinge.y(), d.z0);
     const Vector3d up = Vector3d::UnitZ();
-    const Vector3d c = hinge + ex * (d.size.x() / 2) + ey * (d.size.y() / 2) + up * (d.size.z() / 2);
+    const Vector3d c =
+        hinge + ex * (d.size.x() / 2) + ey * (d.size.y() / 2) + up * (d.size.z() / 2);
     out.push_back(Primitive::oriented_box(c, R, d.size / 2, o.id, d.material));
     const double hh = std::min(0.4, 0.35 * d.size.z());
-    const Vector3d hc = hinge + ex * (d.size.x() - 0.05) + ey * (d.size.y() + 0.015) + up * (d.size.z() * 0.55);
+    const Vector3d hc =
+        hinge + ex * (d.size.x() - 0.05) + ey * (d.size.y() + 0.015) + up * (d.size.z() * 0.55);
     out.push_back(Primitive::oriented_box(hc, R, Vector3d(0.012, 0.015, hh / 2), o.id, d.handle));
   }
 }

@@ -39,8 +39,8 @@ struct Room {
 
 struct Doorway {
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  //!< on the wall's centre line, floor level
-  int wall_axis = 0;     //!< 0: the wall is x = const (crossed along x); 1: y = const
-  double width = 1.0;    //!< metres
+  int wall_axis = 0;   //!< 0: the wall is x = const (crossed along x); 1: y = const
+  double width = 1.0;  //!< metres
   int room_a = -1, room_b = -1;
 };
 
@@ -52,16 +52,16 @@ std::string_view to_string(ObjectKind k);
 struct Surface {
   Aabb region;          //!< footprint in x, y; min.z = support height; max.z = highest top allowed
   bool inside = false;  //!< inside the receptacle (fridge shelf, bookshelf compartment)
-  std::string tag;      //!< what it is for ("counter", "fridge", "shelf", ...): placement by function
+  std::string tag;  //!< what it is for ("counter", "fridge", "shelf", ...): placement by function
   Eigen::Vector2d front = Eigen::Vector2d::UnitX();  //!< the side one reaches in from
 };
 
 //! A door turning about a vertical hinge (fridge, microwave).
 struct Door {
-  Eigen::Vector2d hinge = Eigen::Vector2d::Zero();  //!< x, y of the hinge axis
-  double z0 = 0;                                    //!< bottom of the door
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();   //!< width (from the hinge), thickness, height
-  Eigen::Vector2d along = Eigen::Vector2d::UnitX();    //!< hinge to free edge, closed
+  Eigen::Vector2d hinge = Eigen::Vector2d::Zero();   //!< x, y of the hinge axis
+  double z0 = 0;                                     //!< bottom of the door
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();    //!< width (from the hinge), thickness, height
+  Eigen::Vector2d along = Eigen::Vector2d::UnitX();  //!< hinge to free edge, closed
   Eigen::Vector2d outward = Eigen::Vector2d::UnitY();  //!< the door's outside, closed
   double max_angle = 1.65;                             //!< radians when fully open
   Material material;
@@ -71,8 +71,8 @@ struct Door {
 };
 
 struct SimObject {
-  int id = 0;                //!< GT id = instance id in the renders, objects[id - 1]
-  std::string name;          //!< category_k, k counting per category from 1 (the authors' names)
+  int id = 0;        //!< GT id = instance id in the renders, objects[id - 1]
+  std::string name;  //!< category_k, k counting per category from 1 (the authors' names)
   std::string category;
   ObjectKind kind = ObjectKind::kPickable;
   int room = -1;
@@ -83,7 +83,7 @@ struct SimObject {
   //! Furniture: the direction it faces (where one stands to use it) and the point to look at.
   Eigen::Vector2d front = Eigen::Vector2d::UnitX();
   Eigen::Vector3d look_point = Eigen::Vector3d::Zero();
-  double width = 0;                                  //!< furniture: extent across `front`
+  double width = 0;  //!< furniture: extent across `front`
   //! Pickable: footprint x, y and height. Initial placement: anchor, receptacle id, surface.
   Eigen::Vector3d size = Eigen::Vector3d::Zero();
   Eigen::Vector3d anchor = Eigen::Vector3d::Zero();

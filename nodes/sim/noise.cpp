@@ -1,9 +1,8 @@
 #include "noise.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
 #include <map>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "rng.hpp"
@@ -36,20 +35,34 @@ int poisson(Rng& rng, double lambda) {
 // Categories a detector plausibly mixes up; anything else becomes a random other category.
 const std::map<std::string, std::vector<std::string>>& confusable() {
   static const std::map<std::string, std::vector<std::string>> m = {
-      {"mug", {"cup", "jar"}},         {"cup", {"mug", "yogurt"}},
-      {"bowl", {"plate", "cup"}},      {"plate", {"bowl"}},
-      {"bottle", {"vase", "soda_can"}}, {"vase", {"bottle", "candle"}},
-      {"apple", {"orange"}},           {"orange", {"apple"}},
-      {"milk", {"juice"}},             {"juice", {"milk", "cereal_box"}},
-      {"book", {"cereal_box", "tissue_box"}}, {"cereal_box", {"book", "juice"}},
-      {"remote", {"phone"}},           {"phone", {"remote"}},
-      {"laptop", {"keyboard"}},        {"keyboard", {"laptop"}},
-      {"candle", {"cup", "vase"}},     {"jar", {"mug", "yogurt"}},
-      {"table", {"desk", "counter"}},  {"desk", {"table"}},
-      {"counter", {"table", "cabinet"}}, {"cabinet", {"nightstand", "counter"}},
-      {"nightstand", {"cabinet"}},     {"shelf", {"cabinet"}},
-      {"sofa", {"bed", "chair"}},      {"bed", {"sofa"}},
-      {"tv", {"monitor"}},             {"monitor", {"tv", "laptop"}},
+      {"mug", {"cup", "jar"}},
+      {"cup", {"mug", "yogurt"}},
+      {"bowl", {"plate", "cup"}},
+      {"plate", {"bowl"}},
+      {"bottle", {"vase", "soda_can"}},
+      {"vase", {"bottle", "candle"}},
+      {"apple", {"orange"}},
+      {"orange", {"apple"}},
+      {"milk", {"juice"}},
+      {"juice", {"milk", "cereal_box"}},
+      {"book", {"cereal_box", "tissue_box"}},
+      {"cereal_box", {"book", "juice"}},
+      {"remote", {"phone"}},
+      {"phone", {"remote"}},
+      {"laptop", {"keyboard"}},
+      {"keyboard", {"laptop"}},
+      {"candle", {"cup", "vase"}},
+      {"jar", {"mug", "yogurt"}},
+      {"table", {"desk", "counter"}},
+      {"desk", {"table"}},
+      {"counter", {"table", "cabinet"}},
+      {"cabinet", {"nightstand", "counter"}},
+      {"nightstand", {"cabinet"}},
+      {"shelf", {"cabinet"}},
+      {"sofa", {"bed", "chair"}},
+      {"bed", {"sofa"}},
+      {"tv", {"monitor"}},
+      {"monitor", {"tv", "laptop"}},
   };
   return m;
 }
@@ -72,8 +85,9 @@ NoiseConfig NoiseConfig::preset(const std::string& name) {
     c.drift_m_per_sqrt_s = 0.01;
     c.drift_yaw_deg_per_sqrt_s = 0.15;
     c.drift_tilt_deg_per_sqrt_s = 0.04;
-    c.depth_sigma_a_m = 0.001;
-    c.depth_sigma_b_per_m = 0.0012;
+    c.depth_sigma_m = 0.0;
+    c.disparity_sigma_px = 0.04;
+    c.disparity_step_px = 0.125;
     c.depth_dropout = 0.005;
     c.depth_hole_blobs = 1;
     c.depth_hole_radius_px = 16;
@@ -94,8 +108,9 @@ NoiseConfig NoiseConfig::preset(const std::string& name) {
     c.drift_m_per_sqrt_s = 0.03;
     c.drift_yaw_deg_per_sqrt_s = 0.5;
     c.drift_tilt_deg_per_sqrt_s = 0.15;
-    c.depth_sigma_a_m = 0.003;
-    c.depth_sigma_b_per_m = 0.004;
+    c.depth_sigma_m = 0.001;
+    c.disparity_sigma_px = 0.12;
+    c.disparity_step_px = 0.125;
     c.depth_dropout = 0.03;
     c.depth_hole_blobs = 4;
     c.depth_hole_radius_px = 30;
@@ -135,7 +150,8 @@ Pose NoiseModel::next_pose(const Pose& true_pose) {
   const Eigen::Matrix3d Rd = rotation_rpy(drift_r_.x(), drift_r_.y(), drift_r_.z());
   const double jr = config_.pose_jitter_deg * deg;
   const Eigen::Matrix3d Rj = rotation_rpy(rng.normal(0, jr), rng.normal(0, jr), rng.normal(0, jr));
-  const Eigen::Vector3d tj(rng.normal(0, config_.pose_jitter_m), rng.normal(0, config_.pose_jitter_m),
+  const Eigen::Vector3d tj(rng.normal(0, config_.pose_jitter_m),
+                           rng.normal(0, config_.pose_jitter_m),
                            rng.normal(0, config_.pose_jitter_m));
   Pose p;
   p.R = Rd * true_pose.R * Rj;
@@ -168,8 +184,13 @@ void NoiseModel::corrupt_depth(std::int64_t frame, cv::Mat& depth) const {
     for (int u = 0; u < W; ++u) {
       float& z = row[u];
       if (!(z > 0)) continue;
-      const double sigma = config_.depth_sigma_a_m + config_.depth_sigma_b_per_m * double(z) * z;
-      z = float(std::max(0.0, double(z) + sigma * rng.normal()));
+      const double fb = config_.focal_baseline_px_m;
+      double d = fb / double(z) + config_.disparity_sigma_px * rng.normal();
+      if (config_.disparity_step_px > 0)
+        d = std::round(d / config_.disparity_step_px) * config_.disparity_step_px;
+      double zn = d > 1e-6 ? fb / d : 0.0;
+      if (zn > 0 && config_.depth_sigma_m > 0) zn += config_.depth_sigma_m * rng.normal();
+      z = float(std::max(0.0, zn));
       const double u01 = rng.uniform();
       if (u01 < config_.depth_dropout || (e[u] && u01 < config_.depth_edge_dropout) ||
           (config_.max_depth_m > 0 && z > config_.max_depth_m)) {
@@ -210,10 +231,13 @@ void NoiseModel::corrupt_detections(std::int64_t frame, const cv::Size& image,
     if (confuse && !categories.empty()) {
       const auto it = confusable().find(d.category);
       if (it != confusable().end()) {
-        d.category = it->second[std::min(it->second.size() - 1, std::size_t(pick * it->second.size()))];
+        d.category =
+            it->second[std::min(it->second.size() - 1, std::size_t(pick * it->second.size()))];
       } else {
-        std::string c = categories[std::min(categories.size() - 1, std::size_t(pick * categories.size()))];
-        if (c == d.category) c = categories[(std::size_t(pick * categories.size()) + 1) % categories.size()];
+        std::string c =
+            categories[std::min(categories.size() - 1, std::size_t(pick * categories.size()))];
+        if (c == d.category)
+          c = categories[(std::size_t(pick * categories.size()) + 1) % categories.size()];
         d.category = c;
       }
     }
@@ -244,8 +268,9 @@ void NoiseModel::corrupt_detections(std::int64_t frame, const cv::Size& image,
       const int x = rng.integer(0, std::max(0, size.width - w - 1));
       const int y = rng.integer(0, std::max(0, size.height - h - 1));
       d.mask = cv::Mat::zeros(size, CV_8UC1);
-      cv::ellipse(d.mask, cv::Point(x + w / 2, y + h / 2), cv::Size(std::max(1, w / 2), std::max(1, h / 2)), 0,
-                  0, 360, cv::Scalar(255), cv::FILLED);
+      cv::ellipse(d.mask, cv::Point(x + w / 2, y + h / 2),
+                  cv::Size(std::max(1, w / 2), std::max(1, h / 2)), 0, 0, 360, cv::Scalar(255),
+                  cv::FILLED);
       d.box = cv::boundingRect(d.mask);
       d.category = categories[rng.index(categories)];
       d.score = rng.uniform(0.3, 0.8);

@@ -19,19 +19,24 @@ namespace pom::sim {
 struct NoiseConfig {
   std::string name = "none";
   // Pose (values at 1 s of sequence; drift is a random walk started at frame 0).
-  double pose_jitter_m = 0;            //!< white translation noise per frame, sigma per axis
-  double pose_jitter_deg = 0;          //!< white rotation noise per frame, sigma per axis
-  double drift_m_per_sqrt_s = 0;       //!< horizontal translation drift, sigma after 1 s
-  double drift_yaw_deg_per_sqrt_s = 0; //!< heading drift, sigma after 1 s
-  double drift_tilt_deg_per_sqrt_s = 0;//!< roll / pitch drift, sigma after 1 s
-  // Depth: sigma(z) = a + b z^2 (a structured-light sensor's error model), then holes.
-  double depth_sigma_a_m = 0;
-  double depth_sigma_b_per_m = 0;
-  double depth_dropout = 0;       //!< share of pixels set to 0 at random
-  int depth_hole_blobs = 0;       //!< elliptic holes per frame
-  double depth_hole_radius_px = 0;//!< largest blob radius at 640 px width
-  double depth_edge_dropout = 0;  //!< share of pixels on depth edges (> 10 cm steps) set to 0
-  double max_depth_m = 0;         //!< farther readings become 0 (0 = no limit)
+  double pose_jitter_m = 0;              //!< white translation noise per frame, sigma per axis
+  double pose_jitter_deg = 0;            //!< white rotation noise per frame, sigma per axis
+  double drift_m_per_sqrt_s = 0;         //!< horizontal translation drift, sigma after 1 s
+  double drift_yaw_deg_per_sqrt_s = 0;   //!< heading drift, sigma after 1 s
+  double drift_tilt_deg_per_sqrt_s = 0;  //!< roll / pitch drift, sigma after 1 s
+  // Depth, modelled on a structured-light sensor (Kinect v1: focal length x baseline about
+  // 580 px x 7.5 cm): the disparity d = fb / z gets Gaussian noise and is quantised to 1/8 px,
+  // so the depth error grows with z^2 (about 3 mm per step at 1 m, 26 mm at 3 m) and
+  // neighbouring pixels share values as on the real sensor.
+  double depth_sigma_m = 0;           //!< extra white noise on z, metres
+  double disparity_sigma_px = 0;      //!< disparity noise, pixels
+  double disparity_step_px = 0;       //!< disparity quantisation (0 = none)
+  double focal_baseline_px_m = 43.5;  //!< f * b of the modelled sensor, pixel metres
+  double depth_dropout = 0;           //!< share of pixels set to 0 at random
+  int depth_hole_blobs = 0;           //!< elliptic holes per frame
+  double depth_hole_radius_px = 0;    //!< largest blob radius at 640 px width
+  double depth_edge_dropout = 0;      //!< share of pixels on depth edges (> 10 cm steps) set to 0
+  double max_depth_m = 0;             //!< farther readings become 0 (0 = no limit)
   // Detections.
   int mask_morph_px = 0;          //!< largest erosion / dilation radius at 640 px width
   double mask_morph_prob = 0;     //!< share of masks eroded or dilated

@@ -47,7 +47,8 @@ std::array<Eigen::Vector3d, 8> corners(const Eigen::Vector3d& c, const Eigen::Ma
 double frac(double x) { return x - std::floor(x); }
 
 std::uint32_t hash3(std::int64_t a, std::int64_t b, std::int64_t c) {
-  std::uint64_t h = std::uint64_t(a) * 0x9E3779B97F4A7C15ull ^ std::uint64_t(b) * 0xC2B2AE3D27D4EB4Full ^
+  std::uint64_t h = std::uint64_t(a) * 0x9E3779B97F4A7C15ull ^
+                    std::uint64_t(b) * 0xC2B2AE3D27D4EB4Full ^
                     std::uint64_t(c) * 0x165667B19E3779F9ull;
   h ^= h >> 29;
   h *= 0xBF58476D1CE4E5B9ull;
@@ -61,8 +62,9 @@ struct Point2 {
 
 // Andrew's monotone chain; returns the hull counter-clockwise without repeating the first point.
 std::vector<Point2> convex_hull(std::vector<Point2> p) {
-  std::sort(p.begin(), p.end(),
-            [](const Point2& a, const Point2& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
+  std::sort(p.begin(), p.end(), [](const Point2& a, const Point2& b) {
+    return a.x < b.x || (a.x == b.x && a.y < b.y);
+  });
   if (p.size() < 3) return p;
   auto cross = [](const Point2& o, const Point2& a, const Point2& b) {
     return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
@@ -208,7 +210,8 @@ void surface_coords(const Primitive& p, const Eigen::Vector3d& x, double& a, dou
     case Shape::kBox:
     case Shape::kOrientedBox: {
       const Eigen::Vector3d q =
-          (p.shape == Shape::kBox ? (x - p.centre) : Eigen::Vector3d(p.R.transpose() * (x - p.centre))) +
+          (p.shape == Shape::kBox ? (x - p.centre)
+                                  : Eigen::Vector3d(p.R.transpose() * (x - p.centre))) +
           p.half;
       int k = 0;
       double best = kInf;
@@ -290,8 +293,8 @@ cv::Vec3b pattern_colour(const Primitive& p, const Eigen::Vector3d& x) {
     case Pattern::kBand:
       return (side && hfrac > 0.3 && hfrac < 0.7) ? m.colour2 : m.colour;
     case Pattern::kNoise: {
-      const std::uint32_t h = hash3(std::int64_t(std::floor(a / s)), std::int64_t(std::floor(b / s)),
-                                    side ? 1 : 2);
+      const std::uint32_t h =
+          hash3(std::int64_t(std::floor(a / s)), std::int64_t(std::floor(b / s)), side ? 1 : 2);
       const double g = 1.0 + m.contrast * (2.0 * double(h & 0xFFFF) / 65535.0 - 1.0);
       cv::Vec3b out;
       for (int c = 0; c < 3; ++c) out[c] = cv::saturate_cast<std::uint8_t>(m.colour[c] * g);
@@ -391,7 +394,8 @@ double Primitive::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d) 
         }
       }
       if (d.z() != 0) {
-        const double zc = o.z() >= z1 ? z1 : (o.z() <= z0 ? z0 : std::numeric_limits<double>::quiet_NaN());
+        const double zc =
+            o.z() >= z1 ? z1 : (o.z() <= z0 ? z0 : std::numeric_limits<double>::quiet_NaN());
         if (!std::isnan(zc)) {
           const double t = (zc - o.z()) / d.z();
           if (t > 0 && t < best) {
@@ -420,8 +424,9 @@ Eigen::Vector3d Primitive::normal_at(const Eigen::Vector3d& x) const {
   switch (shape) {
     case Shape::kBox:
     case Shape::kOrientedBox: {
-      const Eigen::Vector3d q =
-          shape == Shape::kBox ? Eigen::Vector3d(x - centre) : Eigen::Vector3d(R.transpose() * (x - centre));
+      const Eigen::Vector3d q = shape == Shape::kBox
+                                    ? Eigen::Vector3d(x - centre)
+                                    : Eigen::Vector3d(R.transpose() * (x - centre));
       int k = 0;
       double best = kInf;
       for (int i = 0; i < 3; ++i) {
@@ -449,16 +454,20 @@ Eigen::Vector3d Primitive::normal_at(const Eigen::Vector3d& x) const {
   return Eigen::Vector3d::UnitZ();
 }
 
-Render render_primitives(const std::vector<Primitive>& prims, const Intrinsics& K,
-                         const Pose& pose, const RenderOptions& options, RenderStats* stats) {
+Render render_primitives(const std::vector<Primitive>& prims, const Intrinsics& K, const Pose& pose,
+                         const RenderOptions& options, RenderStats* stats) {
   Render r;
   r.rgb = cv::Mat(K.height, K.width, CV_8UC3,
                   cv::Scalar(options.background[0], options.background[1], options.background[2]));
   r.depth = cv::Mat::zeros(K.height, K.width, CV_32FC1);
   r.instance = cv::Mat::zeros(K.height, K.width, CV_32SC1);
   const int npix = K.width * K.height;
-  std::vector<double> zbuf(npix, kInf);
-  std::vector<int> owner(npix, -1);
+  // Reused from frame to frame: allocating 3.7 MB per 640 x 480 frame cost a fifth of the time
+  // in page faults.
+  thread_local std::vector<double> zbuf;
+  thread_local std::vector<int> owner;
+  zbuf.assign(std::size_t(npix), kInf);
+  owner.assign(std::size_t(npix), -1);
 
   std::vector<Prepared> prepared;
   prepared.reserve(prims.size());
@@ -490,7 +499,8 @@ Render render_primitives(const std::vector<Primitive>& prims, const Intrinsics& 
         const Eigen::Vector3d d = row + double(u) * cu;
         ++tests;
         const double t = prim.intersect(o, d);
-        if (t < zrow[u]) {
+        // Ties (touching parts) go to the lower index, so the drawing order never matters.
+        if (t < zrow[u] || (t == zrow[u] && t < kInf && pp.index < orow[u])) {
           zrow[u] = t;
           orow[u] = pp.index;
         }

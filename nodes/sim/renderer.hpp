@@ -37,7 +37,7 @@ struct Material {
   cv::Vec3b colour{128, 128, 128};  //!< BGR base colour
   cv::Vec3b colour2{64, 64, 64};    //!< BGR second colour of the pattern
   Pattern pattern = Pattern::kPlain;
-  double scale = 0.05;  //!< pattern period, metres
+  double scale = 0.05;     //!< pattern period, metres
   double contrast = 0.15;  //!< kNoise: brightness varies by +- this
 };
 
@@ -58,8 +58,8 @@ struct Primitive {
   static Primitive oriented_box(const Eigen::Vector3d& centre, const Eigen::Matrix3d& R,
                                 const Eigen::Vector3d& half, int instance, const Material& m);
   //! Vertical cylinder standing on `base` (centre of its bottom disc).
-  static Primitive cylinder(const Eigen::Vector3d& base, double radius, double height,
-                            int instance, const Material& m);
+  static Primitive cylinder(const Eigen::Vector3d& base, double radius, double height, int instance,
+                            const Material& m);
   static Primitive sphere(const Eigen::Vector3d& centre, double radius, int instance,
                           const Material& m);
 
@@ -75,20 +75,19 @@ struct Primitive {
 };
 
 struct RenderOptions {
-  bool cull = true;           //!< false: test every pixel against every primitive (tests)
-  double near_plane = 1e-3;   //!< metres; geometry nearer than this is clipped
+  bool cull = true;          //!< false: test every pixel against every primitive (tests)
+  double near_plane = 1e-3;  //!< metres; geometry nearer than this is clipped
   cv::Vec3b background{40, 40, 40};
   Eigen::Vector3d light = Eigen::Vector3d(0.3, 0.5, 1.0);  //!< direction to the light (world)
 };
 
 struct RenderStats {
-  int primitives_drawn = 0;    //!< primitives with a non-empty image footprint
-  long long ray_tests = 0;     //!< ray-primitive intersection tests
+  int primitives_drawn = 0;  //!< primitives with a non-empty image footprint
+  long long ray_tests = 0;   //!< ray-primitive intersection tests
 };
 
 //! Renders `prims` seen from `pose`. Depth is planar (camera z), 0 where nothing is hit.
-Render render_primitives(const std::vector<Primitive>& prims, const Intrinsics& K,
-                         const Pose& pose, const RenderOptions& options = {},
-                         RenderStats* stats = nullptr);
+Render render_primitives(const std::vector<Primitive>& prims, const Intrinsics& K, const Pose& pose,
+                         const RenderOptions& options = {}, RenderStats* stats = nullptr);
 
 }  // namespace pom::sim

@@ -1,8 +1,6 @@
 #include "scenario.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -39,13 +37,18 @@ Vector3d hand_anchor(const SimObject& o, const Pose& camera, const ScriptTiming&
 // rests now), and records events and narrations.
 class Builder {
  public:
-  Builder(const Apartment& apt, const std::string& name, std::uint64_t seed, const ScriptTiming& timing)
-      : apt_(apt), nav_(apt), cam_(apt, nav_, [&] {
-          CameraPathConfig c;
-          c.hz = timing.hz;
-          return c;
-        }()),
-        rng_(hash_seed(seed, hash_name(name), 0x5C21)), timing_(timing) {
+  Builder(const Apartment& apt, const std::string& name, std::uint64_t seed,
+          const ScriptTiming& timing)
+      : apt_(apt),
+        nav_(apt),
+        cam_(apt, nav_,
+             [&] {
+               CameraPathConfig c;
+               c.hz = timing.hz;
+               return c;
+             }()),
+        rng_(hash_seed(seed, hash_name(name), 0x5C21)),
+        timing_(timing) {
     script_.scenario = name;
     script_.seed = seed;
     script_.timing = timing;
@@ -66,7 +69,8 @@ class Builder {
   std::vector<int> resting_on(int receptacle) const {
     std::vector<int> out;
     for (const auto& [id, r] : receptacle_) {
-      if (r == receptacle && obj(id).kind == ObjectKind::kPickable && id != held_) out.push_back(id);
+      if (r == receptacle && obj(id).kind == ObjectKind::kPickable && id != held_)
+        out.push_back(id);
     }
     return out;
   }
@@ -92,7 +96,9 @@ class Builder {
   std::vector<int> furniture_in(int room, bool with_open_surface) const {
     std::vector<int> out;
     for (const SimObject& o : apt_.objects) {
-      if (o.room != room || (o.kind != ObjectKind::kReceptacle && o.kind != ObjectKind::kArticulated)) continue;
+      if (o.room != room ||
+          (o.kind != ObjectKind::kReceptacle && o.kind != ObjectKind::kArticulated))
+        continue;
       if (with_open_surface) {
         bool any = false;
         for (const Surface& s : o.surfaces) any = any || !s.inside;
@@ -132,20 +138,35 @@ class Builder {
     const Aabb b = object_box(o, Vector3d::Zero(), 0.0);
     const Vector2d c = b.center().head<2>();
     const Vector2d e = 0.5 * (b.max - b.min).head<2>();
-    const Vector2d f = o.front;
-    const Vector2d across(-f.y(), f.x());
-    const Vector2d face = c + f * (std::abs(f.x()) * e.x() + std::abs(f.y()) * e.y());
-    const double half_fov = 0.5 * 70.0 * M_PI / 180.0;
+    // Far enough to see the whole width, and for shelves and the fridge every level inside
+    // (70 x 55 degree field of view at 640 x 480).
+    const double half_fov = 0.5 * 70.0 * M_PI / 180.0,
+                 half_vfov = std::atan(std::tan(half_fov) * 0.75);
     double d = (o.width / 2 + 0.1) / std::tan(0.8 * half_fov);
+    double z0 = 1e9, z1 = -1e9;
+    for (const Surface& s : o.surfaces) {
+      if (!s.inside) continue;
+      z0 = std::min(z0, s.region.min.z());
+      z1 = std::max(z1, s.region.max.z());
+    }
+    if (z1 > z0 && z1 - z0 > 0.6)
+      d = std::max(d, (0.5 * (z1 - z0) + 0.05) / std::tan(0.85 * half_vfov));
     d = std::clamp(d, o.kind == ObjectKind::kArticulated ? 1.35 : 1.0, 2.2);
-    // Reachable from where the camera is now.
+    // Reachable from where the camera is now; from the front, else (free-standing tables) from
+    // another side.
     const int here = nav_.component(cam_.position());
-    for (double dd : {d, d + 0.3, d - 0.2, d + 0.6, d - 0.4, d + 0.9, d + 1.2}) {
-      if (dd < 0.7) continue;
-      for (double lat : {0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9}) {
-        const Vector2d p = face + f * dd + across * lat;
-        if (nav_.free(p) && nav_.component(p) == here && apt_.room_at(p) == o.room) {
-          return {p, o.look_point};
+    const Vector2d f0 = o.front;
+    for (const Vector2d& f :
+         {f0, Vector2d(-f0.y(), f0.x()), Vector2d(f0.y(), -f0.x()), Vector2d(-f0)}) {
+      const Vector2d across(-f.y(), f.x());
+      const Vector2d face = c + f * (std::abs(f.x()) * e.x() + std::abs(f.y()) * e.y());
+      for (double dd : {d, d + 0.3, d - 0.2, d + 0.6, d - 0.4, d + 0.9, d + 1.2}) {
+        if (dd < 0.7) continue;
+        for (double lat : {0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9}) {
+          const Vector2d p = face + f * dd + across * lat;
+          if (nav_.free(p) && nav_.component(p) == here && apt_.room_at(p) == o.room) {
+            return {p, o.look_point};
+          }
         }
       }
     }
@@ -157,10 +178,13 @@ class Builder {
     const Room& r = apt_.rooms.at(std::size_t(room));
     const auto p = nav_.nearest_free(r.centre());
     if (!p) throw std::runtime_error("scenario: no free floor in the " + r.name);
-    cam_.start(*p, look_at_id ? obj(look_at_id).look_point : Vector3d(r.centre().x() + 1, r.centre().y(), 1.0));
+    cam_.start(*p, look_at_id ? obj(look_at_id).look_point
+                              : Vector3d(r.centre().x() + 1, r.centre().y(), 1.0));
   }
   void look_around(double seconds) { cam_.look_around(seconds); }
-  void hold(double seconds, int target = 0) { cam_.hold(int(std::lround(seconds * timing_.hz)), target); }
+  void hold(double seconds, int target = 0) {
+    cam_.hold(int(std::lround(seconds * timing_.hz)), target);
+  }
 
   //! Walks to the furniture's viewpoint and looks at it (panning across wide pieces).
   void visit(int id, double dwell_s) {
@@ -178,8 +202,8 @@ class Builder {
     } else if (dwell_s > 0) {
       hold(dwell_s, id);
     }
-    plan("frames " + std::to_string(start) + "-" + std::to_string(frame() - 1) + ": walk to and look at " +
-         o.name + " (" + apt_.rooms[std::size_t(o.room)].name + ")");
+    plan("frames " + std::to_string(start) + "-" + std::to_string(frame() - 1) +
+         ": walk to and look at " + o.name + " (" + apt_.rooms[std::size_t(o.room)].name + ")");
   }
   void look_at_object(int id, double seconds) {
     const Vector3d c = object_box(obj(id), anchor_of(id), 0.0).center();
@@ -211,7 +235,9 @@ class Builder {
     const SimObject& o = obj(id);
     if (held_ != id) throw std::logic_error("scenario: place of an object not in hand");
     const auto spot = find_spot(id, receptacle, preferred);
-    if (!spot) throw std::runtime_error("scenario: no free spot for " + o.name + " on " + obj(receptacle).name);
+    if (!spot)
+      throw std::runtime_error("scenario: no free spot for " + o.name + " on " +
+                               obj(receptacle).name);
     const Surface& s = obj(receptacle).surfaces[spot->second];
     cam_.turn_to(spot->first + Vector3d(0, 0, o.size.z() / 2), 0.5, receptacle);
     const FrameId f = align(frame() + timing_.transit_frames);
@@ -223,8 +249,9 @@ class Builder {
     e.receptacle = receptacle;
     e.actor = "camera_wearer";
     e.anchor = spot->first;
-    e.narration = std::string("#C C ") + (s.inside ? "puts the " : "places the ") + words(o.category) +
-                  (s.inside ? " in the " : " on the ") + words(obj(receptacle).category);
+    e.narration = std::string("#C C ") + (s.inside ? "puts the " : "places the ") +
+                  words(o.category) + (s.inside ? " in the " : " on the ") +
+                  words(obj(receptacle).category);
     add(e, {id, receptacle});
     receptacle_[id] = receptacle;
     anchor_[id] = spot->first;
@@ -270,52 +297,66 @@ class Builder {
     throw std::runtime_error("scenario: the camera never looks away from " + obj(id).name);
   }
 
-  //! A free place for `id` on `receptacle` (nearest the front middle of a surface), or nullopt.
+  //! A free place for `id` on `receptacle` (nearest the front middle of a surface), or nullopt;
+  //! `ignore` is an object to leave out (one that will have gone by then).
   std::optional<std::pair<Vector3d, int>> find_spot(int id, int receptacle,
-                                                    std::optional<Vector3d> preferred) {
+                                                    std::optional<Vector3d> preferred,
+                                                    int ignore = 0) const {
     const SimObject& o = obj(id);
     const Aabb local = object_box(o, Vector3d::Zero(), 0.0);
     const SimObject& r = obj(receptacle);
-    std::optional<std::pair<Vector3d, int>> best;
-    double best_score = 1e18;
+    // Everything the object must not touch (3 cm gap), the swing of doors included.
+    std::vector<Aabb> obstacles;
+    for (const SimObject& other : apt_.objects) {
+      if (other.id == id || other.id == receptacle || other.id == held_ || other.id == ignore)
+        continue;
+      Aabb ob = other.kind == ObjectKind::kPickable ? object_box(other, anchor_of(other.id), 0.0)
+                                                    : object_box(other, Vector3d::Zero(), 0.0);
+      if (other.door) {
+        const Vector2d f = other.front;
+        ob.min.head<2>() = ob.min.head<2>().cwiseMin(ob.min.head<2>() + 0.35 * f);
+        ob.max.head<2>() = ob.max.head<2>().cwiseMax(ob.max.head<2>() + 0.35 * f);
+      }
+      obstacles.push_back(ob.grown(0.03));
+    }
     auto valid = [&](const Vector3d& a, const Surface& s) {
       const Aabb b{a + local.min, a + local.max};
-      if (b.min.x() < s.region.min.x() || b.max.x() > s.region.max.x() || b.min.y() < s.region.min.y() ||
-          b.max.y() > s.region.max.y() || b.max.z() > s.region.max.z()) {
+      if (b.min.x() < s.region.min.x() - 1e-9 || b.max.x() > s.region.max.x() + 1e-9 ||
+          b.min.y() < s.region.min.y() - 1e-9 || b.max.y() > s.region.max.y() + 1e-9 ||
+          b.max.z() > s.region.max.z()) {
         return false;
       }
-      for (const SimObject& other : apt_.objects) {
-        if (other.id == id || other.id == receptacle || other.id == held_) continue;
-        Aabb ob = other.kind == ObjectKind::kPickable ? object_box(other, anchor_of(other.id), 0.0)
-                                                      : object_box(other, Vector3d::Zero(), 0.0);
-        if (other.door) {  // keep the swing of a door free
-          const Vector2d f = other.front;
-          ob.min.head<2>() = ob.min.head<2>().cwiseMin(ob.min.head<2>() + 0.35 * f);
-          ob.max.head<2>() = ob.max.head<2>().cwiseMax(ob.max.head<2>() + 0.35 * f);
-        }
-        if (ob.grown(0.03).intersects(b) && !(ob.max.z() <= b.min.z() + 1e-6)) return false;
+      for (const Aabb& ob : obstacles) {
+        // Things below the support (the counter under a microwave's floor) do not count.
+        if (ob.intersects(b) && ob.max.z() > b.min.z() + 0.03 + 1e-6) return false;
       }
       return true;
     };
+    std::optional<std::pair<Vector3d, int>> best;
+    double best_score = 1e18;
     for (std::size_t si = 0; si < r.surfaces.size(); ++si) {
       const Surface& s = r.surfaces[si];
       if (s.region.min.z() + (local.max.z() - local.min.z()) > s.region.max.z()) continue;
       const Vector2d lo = s.region.min.head<2>() - local.min.head<2>();
       const Vector2d hi = s.region.max.head<2>() - local.max.head<2>();
       if ((hi.array() < lo.array()).any()) continue;
-      // Front middle of the surface, a little way in.
-      const Vector2d mid = 0.5 * (s.region.min + s.region.max).head<2>();
-      const Vector2d ext = (s.region.max - s.region.min).head<2>();
-      const Vector2d front_mid =
-          mid + s.front.cwiseProduct(0.5 * ext) - s.front * (0.5 * (local.max - local.min).head<2>().maxCoeff() + 0.02);
       if (preferred && std::abs(preferred->z() - s.region.min.z()) < 1e-6 && valid(*preferred, s)) {
         return std::make_pair(*preferred, int(si));
       }
-      for (int t = 0; t < 120; ++t) {
-        const Vector3d a(rng_.uniform(lo.x(), hi.x()), rng_.uniform(lo.y(), hi.y()), s.region.min.z());
-        if (!valid(a, s)) continue;
-        const double score = (a.head<2>() - front_mid).norm() + 0.5 * si;
-        if (score < best_score) {
+      // The free place nearest the middle of the surface's front edge (visible, in reach),
+      // on a 2 cm grid.
+      const Vector2d mid = 0.5 * (s.region.min + s.region.max).head<2>();
+      const Vector2d ext = (s.region.max - s.region.min).head<2>();
+      const Vector2d front_mid = mid + s.front.cwiseProduct(0.5 * ext);
+      const int nx = int((hi.x() - lo.x()) / 0.02) + 1, ny = int((hi.y() - lo.y()) / 0.02) + 1;
+      for (int iy = 0; iy < ny; ++iy) {
+        for (int ix = 0; ix < nx; ++ix) {
+          const Vector3d a(
+              nx > 1 ? lo.x() + (hi.x() - lo.x()) * ix / (nx - 1) : 0.5 * (lo.x() + hi.x()),
+              ny > 1 ? lo.y() + (hi.y() - lo.y()) * iy / (ny - 1) : 0.5 * (lo.y() + hi.y()),
+              s.region.min.z());
+          const double score = (a.head<2>() - front_mid).norm() + 0.5 * double(si);
+          if (score >= best_score || !valid(a, s)) continue;
           best_score = score;
           best = std::make_pair(a, int(si));
         }
@@ -326,11 +367,6 @@ class Builder {
 
   Script finish() {
     script_.camera = cam_.take();
-    if (std::getenv("POM_SIM_DEBUG")) {
-      std::map<int, int> c;
-      for (const auto& x : script_.camera) ++c[int(x.activity)];
-      for (auto& [k, v] : c) std::fprintf(stderr, "activity %d: %d frames\n", k, v);
-    }
     std::stable_sort(script_.events.begin(), script_.events.end(),
                      [](const SimEvent& a, const SimEvent& b) { return a.frame < b.frame; });
     narrate();
@@ -379,8 +415,8 @@ class Builder {
       n.object_ids.push_back(id);
     }
     event_narrations_[e.frame] = n;
-    plan("frame " + std::to_string(e.frame) + ": " + e.narration.substr(5) + " (" + obj(e.object).name +
-         (e.receptacle ? ", " + obj(e.receptacle).name : std::string()) + ")");
+    plan("frame " + std::to_string(e.frame) + ": " + e.narration.substr(5) + " (" +
+         obj(e.object).name + (e.receptacle ? ", " + obj(e.receptacle).name : std::string()) + ")");
   }
 
   // Is `id` (at anchor `a`) visible from the camera of frame g? A quarter-resolution render.
@@ -482,18 +518,6 @@ int main_receptacle(const Builder& b, int room) {
   return 0;
 }
 
-// Another piece of furniture in the room than `not_this` (prefer ones with an open surface).
-int second_receptacle(Builder& b, int room, int not_this) {
-  std::vector<int> c = b.furniture_in(room, true);
-  c.erase(std::remove(c.begin(), c.end(), not_this), c.end());
-  if (c.empty()) {
-    c = b.furniture_in(room, false);
-    c.erase(std::remove(c.begin(), c.end(), not_this), c.end());
-  }
-  if (c.empty()) return 0;
-  return c[b.rng().index(c)];
-}
-
 // ---------------------------------------------------------------------------------------------
 // The scripts
 
@@ -501,12 +525,23 @@ void static_walkthrough(Builder& b) {
   const int kitchen = b.apt().room_of_type(RoomType::kKitchen);
   const std::vector<int> loop = b.loop_from(kitchen);
   const int counter = require(b.first_of(kitchen, "counter"), "counter");
+  // The bookshelf holding the most objects (the books) is looked at in its room's turn.
+  int shelf = 0;
+  std::size_t most = 0;
+  for (const SimObject& o : b.apt().objects) {
+    if (o.category == "shelf" && b.resting_on(o.id).size() > most) {
+      most = b.resting_on(o.id).size();
+      shelf = o.id;
+    }
+  }
   b.start_in(kitchen, counter);
   b.look_around(4.0);
   b.visit(counter, 1.5);
   for (std::size_t i = 1; i < loop.size(); ++i) {
     const int room = loop[i];
-    b.visit(require(main_receptacle(b, room), "receptacle in the " + b.apt().rooms[room].name), 1.2);
+    b.visit(require(main_receptacle(b, room), "receptacle in the " + b.apt().rooms[room].name),
+            1.0);
+    if (shelf && b.obj(shelf).room == room) b.visit(shelf, 1.2);
   }
   b.visit(counter, 1.5);  // back where we started: a revisit
 }
@@ -560,7 +595,10 @@ void swap_same_category(Builder& b) {
     for (const SimObject& o2 : apt.objects) {
       if (o2.id <= o1.id || o2.category != o1.category || !b.on_top(o2.id)) continue;
       const int r1 = b.receptacle_of(o1.id), r2 = b.receptacle_of(o2.id);
-      if (r1 == r2) continue;
+      if (r1 == r2 || !b.find_spot(o1.id, r2, std::nullopt) ||
+          !b.find_spot(o2.id, r1, std::nullopt, o1.id)) {
+        continue;
+      }
       // Short walks: receptacles in one room first; mugs make the classic case.
       const double d = (b.obj(r1).look_point - b.obj(r2).look_point).norm() +
                        (b.obj(r1).room != b.obj(r2).room ? 3.0 : 0.0) +
@@ -575,10 +613,11 @@ void swap_same_category(Builder& b) {
   require(best_a, "pair of same-category objects on two receptacles");
   const int ra = b.receptacle_of(best_a), rb = b.receptacle_of(best_b);
   const Vector3d anchor_a = b.anchor_of(best_a);
-  b.start_in(b.obj(ra).room, ra);
-  b.visit(ra, 1.5);
+  // See both where they are, then: the first to the second's receptacle, the second to where
+  // the first was; look at both results.
+  b.start_in(b.obj(rb).room, rb);
   b.visit(rb, 1.5);
-  b.visit(ra, 0.5);
+  b.visit(ra, 1.5);
   b.look_at_object(best_a, 0.5);
   b.pick(best_a);
   b.visit(rb, 0.3);
@@ -587,9 +626,8 @@ void swap_same_category(Builder& b) {
   b.pick(best_b);
   b.visit(ra, 0.3);
   b.place(best_b, ra, anchor_a);
-  b.hold(1.0, ra);
+  b.hold(1.5, ra);
   b.visit(rb, 2.0);
-  b.visit(ra, 2.0);
 }
 
 void fridge_open_take_close(Builder& b) {
@@ -630,7 +668,8 @@ void fridge_open_take_close(Builder& b) {
 void moved_while_away(Builder& b) {
   // An object on an open surface in the living room or the office, moved to another piece of
   // furniture of the same room while the camera is in the next room.
-  for (RoomType t : {RoomType::kLivingRoom, RoomType::kOffice, RoomType::kBedroom, RoomType::kKitchen}) {
+  for (RoomType t :
+       {RoomType::kLivingRoom, RoomType::kOffice, RoomType::kBedroom, RoomType::kKitchen}) {
     const int room = b.apt().room_of_type(t);
     const int a = main_receptacle(b, room);
     if (!a) continue;
@@ -672,28 +711,38 @@ void long_revisit_noisy_pose(Builder& b) {
   const std::vector<int> loop = b.loop_from(kitchen);
   const int counter = require(b.first_of(kitchen, "counter"), "counter");
   const int r1 = require(main_receptacle(b, loop[1]), "receptacle");
-  const int r2 = require(main_receptacle(b, loop[2]), "receptacle");
   const int r3 = require(main_receptacle(b, loop[3]), "receptacle");
-  // Something from the counter is carried two rooms on and left there.
-  int x = 0;
-  for (int id : b.resting_on(counter)) {
-    if (b.on_top(id) && b.find_spot(id, r2, std::nullopt) && (!x || b.obj(id).category == "mug")) x = id;
+  // Something from the kitchen (the counter first) is carried two rooms on and left on the
+  // main receptacle there (or other furniture of that room with room for it).
+  std::vector<int> targets = b.furniture_in(loop[2], true);
+  const int main2 = main_receptacle(b, loop[2]);
+  std::stable_partition(targets.begin(), targets.end(), [&](int r) { return r == main2; });
+  int x = 0, r2 = 0;
+  for (int target : targets) {
+    for (int from : {counter, b.first_of(kitchen, "table")}) {
+      for (int id : from ? b.resting_on(from) : std::vector<int>{}) {
+        if (!x && b.on_top(id) && b.find_spot(id, target, std::nullopt)) {
+          x = id;
+          r2 = target;
+        }
+      }
+    }
   }
-  require(x, "object on the counter to carry");
+  require(x, "object in the kitchen to carry");
   b.start_in(kitchen, counter);
-  b.look_around(3.5);
-  b.visit(counter, 1.0);
+  b.look_around(3.0);
+  b.visit(b.receptacle_of(x), 1.0);
   b.look_at_object(x, 0.4);
   b.pick(x);
   b.visit(r1, 1.0);
   b.visit(r2, 0.3);
   b.place(x, r2);
   b.visit(r3, 1.0);
-  // And back the other way round: every room again.
-  b.visit(r2, 1.0);
+  // On round the loop (the four rooms form a cycle): the kitchen and the next room again,
+  // where a drifting pose estimate has to close the loop.
+  b.visit(counter, 0.8);
+  b.look_around(2.0);
   b.visit(r1, 1.0);
-  b.visit(counter, 1.0);
-  b.look_around(2.5);
 }
 
 }  // namespace
@@ -702,11 +751,11 @@ void long_revisit_noisy_pose(Builder& b) {
 const std::vector<ScenarioInfo>& scenarios() {
   static const std::vector<ScenarioInfo> list = {
       {"static_walkthrough", 11, "none",
-       "a walk through all four rooms, looking around the kitchen and at the main furniture of each "
-       "room, back to the kitchen counter; nothing moves"},
+       "a walk through all four rooms, looking around the kitchen, at the main furniture of each "
+       "room and at the bookshelf, back to the kitchen counter; nothing moves"},
       {"move_one_object", 12, "none",
-       "the camera wearer picks the mug (or another object) from the kitchen counter, carries it to "
-       "the next room and places it there, looks elsewhere, then revisits both places"},
+       "the camera wearer picks the mug (or another object) from the kitchen counter, carries it "
+       "to the next room, places it there, then looks at the counter and the new place again"},
       {"swap_same_category", 13, "none",
        "two objects of one category (usually two mugs) on two receptacles change places"},
       {"fridge_open_take_close", 14, "none",
@@ -716,8 +765,9 @@ const std::vector<ScenarioInfo>& scenarios() {
        "an object is seen on a table, the camera goes to the next room, another person moves it to "
        "other furniture of the first room (not narrated), the camera comes back"},
       {"long_revisit_noisy_pose", 16, "realistic",
-       "a long loop through every room and back with pose drift (the realistic noise preset by "
-       "default); an object from the kitchen counter is carried two rooms on and left there"},
+       "a loop through all four rooms and round again to the kitchen and the next room, with pose "
+       "drift (the realistic noise preset by default); an object from the kitchen counter is "
+       "carried two rooms on and left there"},
   };
   return list;
 }
@@ -781,7 +831,8 @@ ObjectPlacement World::at(int id, FrameId frame) const {
     } else if (e->type == "place") {
       if (f < e->frame - tm.transit_frames) break;
       if (f < e->frame) {
-        const double s = smoothstep(double(f - (e->frame - tm.transit_frames) + 1) / (tm.transit_frames + 1));
+        const double s =
+            smoothstep(double(f - (e->frame - tm.transit_frames) + 1) / (tm.transit_frames + 1));
         p.anchor = hand(f) + (e->anchor - hand(f)) * s;
       } else {
         p.anchor = e->anchor;

@@ -32,12 +32,12 @@ const std::vector<ScenarioInfo>& scenarios();
 const ScenarioInfo* find_scenario(std::string_view name);
 
 struct SimEvent {
-  FrameId frame = -1;  //!< pick / open / close: first frame of the change; place: first frame
-                       //!< at rest on the receptacle; move_by_other: the frame of the move
-  std::string type;    //!< pick | place | open | close | move_by_other
-  int object = 0;      //!< GT id
-  int receptacle = 0;  //!< GT id, 0 when none (open / close: 0)
-  std::string actor;   //!< camera_wearer | other_person
+  FrameId frame = -1;     //!< pick / open / close: first frame of the change; place: first frame
+                          //!< at rest on the receptacle; move_by_other: the frame of the move
+  std::string type;       //!< pick | place | open | close | move_by_other
+  int object = 0;         //!< GT id
+  int receptacle = 0;     //!< GT id, 0 when none (open / close: 0)
+  std::string actor;      //!< camera_wearer | other_person
   std::string narration;  //!< empty for other_person (the wearer does not see it)
   std::string verb;
   Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  //!< place / move_by_other: new anchor
@@ -65,10 +65,10 @@ struct Script {
   std::string scenario;
   std::uint64_t seed = 0;
   ScriptTiming timing;
-  std::vector<CameraSample> camera;  //!< one per frame: the true pose
-  std::vector<SimEvent> events;      //!< sorted by frame
-  std::vector<Narration> narrations; //!< one every narration_period frames
-  std::vector<std::string> plan;     //!< human-readable ("frame 120: pick mug_2 from counter_1")
+  std::vector<CameraSample> camera;   //!< one per frame: the true pose
+  std::vector<SimEvent> events;       //!< sorted by frame
+  std::vector<Narration> narrations;  //!< one every narration_period frames
+  std::vector<std::string> plan;      //!< human-readable ("frame 120: pick mug_2 from counter_1")
   int frames() const { return int(camera.size()); }
 };
 

@@ -3,13 +3,12 @@
 // first N frames of a scenario's camera path and prints frames per second, the time per frame
 // (median, p95), the ray tests per pixel, and for comparison the cost of the oracle detections
 // and of encoding the PNGs pom_sim writes.
-#include <opencv2/imgcodecs.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <iomanip>
 #include <iostream>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
@@ -25,7 +24,8 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
-      std::cerr << "usage: pom_sim_bench [--frames N] [--width W] [--height H] [--seed S] [--scenario NAME]\n";
+      std::cerr << "usage: pom_sim_bench [--frames N] [--width W] [--height H] [--seed S] "
+                   "[--scenario NAME]\n";
       return 2;
     }
     const std::string v = argv[++i];
@@ -86,15 +86,17 @@ int main(int argc, char** argv) {
   std::sort(sorted.begin(), sorted.end());
   double total = 0;
   for (double x : ms) total += x;
-  std::cout << std::fixed << std::setprecision(2) << "pom_sim_bench: " << scenario << " seed " << seed
-            << ", " << frames << " frames at " << width << "x" << height << ", "
+  std::cout << std::fixed << std::setprecision(2) << "pom_sim_bench: " << scenario << " seed "
+            << seed << ", " << frames << " frames at " << width << "x" << height << ", "
             << scene.size() << " primitives in the scene\n"
             << "  render: " << 1000.0 * frames / total << " frames/s, median "
-            << sorted[sorted.size() / 2] << " ms, p95 " << sorted[std::size_t(0.95 * (sorted.size() - 1))]
-            << " ms, max " << sorted.back() << " ms\n"
+            << sorted[sorted.size() / 2] << " ms, p95 "
+            << sorted[std::size_t(0.95 * (sorted.size() - 1))] << " ms, max " << sorted.back()
+            << " ms\n"
             << "  " << double(prims) / frames << " primitives drawn per frame, "
             << double(tests) / (double(frames) * width * height) << " ray tests per pixel\n"
-            << "  oracle detections: " << 1000.0 * det_s / frames << " ms/frame; PNG encoding (rgb, depth, masks, level 1): "
-            << 1000.0 * png_s / frames << " ms/frame\n";
+            << "  oracle detections: " << 1000.0 * det_s / frames
+            << " ms/frame; PNG encoding (rgb, depth, masks, level 1): " << 1000.0 * png_s / frames
+            << " ms/frame\n";
   return 0;
 }

@@ -46,9 +46,11 @@ std::string sim_usage() {
   return "usage: pom_sim --scenario NAME [--seed N] [--noise none|realistic|hard] --out DIR\n"
          "               [--width W] [--height H] [--hfov DEG] [--quiet]\n"
          "       pom_sim --list\n"
-         "Renders a scripted scenario in a procedural apartment and writes DIR: a dataset in POM's\n"
+         "Renders a scripted scenario in a procedural apartment and writes DIR: a dataset in "
+         "POM's\n"
          "layout, narrations.jsonl, ground_truth.json and scenario.txt. --seed changes the\n"
-         "apartment and the placements (default: the scenario's own seed); --noise defaults to the\n"
+         "apartment and the placements (default: the scenario's own seed); --noise defaults to "
+         "the\n"
          "scenario's preset. Scenarios:\n" +
          names;
 }
@@ -104,7 +106,8 @@ SimCli parse_sim_cli(const std::vector<std::string>& args) {
       if (!value(v)) return c;
       int x = 0;
       if (!parse_int(v, a == "--width" ? 32 : 24, 4096, x)) {
-        c.error = a + ": '" + v + "' is not an integer in [" + (a == "--width" ? "32" : "24") + ", 4096]";
+        c.error =
+            a + ": '" + v + "' is not an integer in [" + (a == "--width" ? "32" : "24") + ", 4096]";
         return c;
       }
       (a == "--width" ? c.options.width : c.options.height) = x;

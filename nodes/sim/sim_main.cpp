@@ -21,8 +21,9 @@ int main(int argc, char** argv) {
   }
   if (cli.list) {
     for (const ScenarioInfo& s : scenarios()) {
-      std::cout << std::left << std::setw(24) << s.name << " seed " << std::setw(3) << s.default_seed
-                << " noise " << std::setw(10) << s.default_noise << s.summary << "\n";
+      std::cout << std::left << std::setw(24) << s.name << " seed " << std::setw(3)
+                << s.default_seed << " noise " << std::setw(10) << s.default_noise << s.summary
+                << "\n";
     }
     return 0;
   }
@@ -34,17 +35,19 @@ int main(int argc, char** argv) {
     }
     int pickable = 0;
     for (const SimObject& o : out.apartment.objects) pickable += o.kind == ObjectKind::kPickable;
-    std::cout << std::fixed << std::setprecision(1) << "pom_sim: " << out.script.scenario << " seed "
-              << out.seed << " noise " << out.noise.name << ": " << st.frames << " frames "
-              << cli.options.width << "x" << cli.options.height << ", " << out.apartment.objects.size()
-              << " objects (" << pickable << " small), " << out.script.events.size() << " events, "
-              << st.detections << " detections -> " << cli.out << "\n"
+    std::cout << std::fixed << std::setprecision(1) << "pom_sim: " << out.script.scenario
+              << " seed " << out.seed << " noise " << out.noise.name << ": " << st.frames
+              << " frames " << cli.options.width << "x" << cli.options.height << ", "
+              << out.apartment.objects.size() << " objects (" << pickable << " small), "
+              << out.script.events.size() << " events, " << st.detections << " detections -> "
+              << cli.out << "\n"
               << "pom_sim: render " << st.frames / std::max(1e-9, st.render_s) << " frames/s ("
               << 1000.0 * st.render_s / std::max(1, st.frames) << " ms/frame), detections "
               << 1000.0 * st.detect_s / std::max(1, st.frames) << " ms, noise "
               << 1000.0 * st.noise_s / std::max(1, st.frames) << " ms, ground truth "
               << 1000.0 * st.ground_truth_s / std::max(1, st.frames) << " ms, writing "
-              << 1000.0 * st.sink_s / std::max(1, st.frames) << " ms; total " << st.total_s << " s\n";
+              << 1000.0 * st.sink_s / std::max(1, st.frames) << " ms; total " << st.total_s
+              << " s\n";
   } catch (const std::invalid_argument& e) {
     std::cerr << "pom_sim: " << e.what() << "\n";
     return 2;

@@ -1,13 +1,12 @@
 #include "simulator.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "dataset_writer.hpp"
@@ -44,7 +43,8 @@ int scaled_pixels(int at_vga, int w, int h) {
 std::vector<Detection> oracle_detections_with_ids(const Render& r, const Apartment& apt,
                                                   int min_pixels, std::vector<int>& ids) {
   const int n = int(apt.objects.size()) + 1;
-  std::vector<int> count(n, 0), x0(n, r.instance.cols), y0(n, r.instance.rows), x1(n, -1), y1(n, -1);
+  std::vector<int> count(n, 0), x0(n, r.instance.cols), y0(n, r.instance.rows), x1(n, -1),
+      y1(n, -1);
   for (int v = 0; v < r.instance.rows; ++v) {
     const int* row = r.instance.ptr<int>(v);
     for (int u = 0; u < r.instance.cols; ++u) {
@@ -106,14 +106,16 @@ SimOutput simulate(const SimOptions& options, const std::function<void(const Sim
   if (!info) {
     std::string known;
     for (const ScenarioInfo& s : scenarios()) known += (known.empty() ? "" : ", ") + s.name;
-    throw std::invalid_argument("unknown scenario '" + options.scenario + "' (known: " + known + ")");
+    throw std::invalid_argument("unknown scenario '" + options.scenario + "' (known: " + known +
+                                ")");
   }
   if (options.width < 32 || options.height < 24) {
     throw std::invalid_argument("image size " + std::to_string(options.width) + "x" +
                                 std::to_string(options.height) + " is below 32x24");
   }
   if (!(options.hfov_deg > 10 && options.hfov_deg < 170)) {
-    throw std::invalid_argument("hfov " + std::to_string(options.hfov_deg) + " deg is outside (10, 170)");
+    throw std::invalid_argument("hfov " + std::to_string(options.hfov_deg) +
+                                " deg is outside (10, 170)");
   }
   const auto t_start = Clock::now();
   SimOutput out;
@@ -124,7 +126,8 @@ SimOutput simulate(const SimOptions& options, const std::function<void(const Sim
   const Apartment& apt = out.apartment;
   const Script& script = out.script;
   const World world(apt, script);
-  const Intrinsics K = Intrinsics::from_hfov(options.width, options.height, options.hfov_deg * M_PI / 180.0);
+  const Intrinsics K =
+      Intrinsics::from_hfov(options.width, options.height, options.hfov_deg * M_PI / 180.0);
   out.intrinsics = K;
   NoiseModel noise(out.noise, out.seed, script.timing.hz);
   const int min_visible = scaled_pixels(options.min_visible_pixels, K.width, K.height);
@@ -216,7 +219,7 @@ SimOutput simulate(const SimOptions& options, const std::function<void(const Sim
 
     if (sink) {
       t0 = Clock::now();
-      sink(SimFrame{in, ids, r, gt.frames.back()});
+      sink(SimFrame{in, ids, r, true_pose, gt.frames.back()});
       st.sink_s += seconds_since(t0);
     }
     ++st.frames;
@@ -251,7 +254,8 @@ SimOutput write_scenario(const SimOptions& options, const std::string& dir) {
   fs::create_directories(dir);
   std::unique_ptr<DatasetWriter> writer;
   SimOutput out = simulate(options, [&](const SimFrame& f) {
-    if (!writer) writer = std::make_unique<DatasetWriter>(dir, f.input.intrinsics, options.png_compression);
+    if (!writer)
+      writer = std::make_unique<DatasetWriter>(dir, f.input.intrinsics, options.png_compression);
     writer->write(f.input, &f.detection_ids);
   });
   if (writer) writer->close();
@@ -263,8 +267,8 @@ SimOutput write_scenario(const SimOptions& options, const std::string& dir) {
        << " Hz, " << options.width << "x" << options.height << "\n";
   plan << "# apartment: ";
   for (const Room& r : out.apartment.rooms) {
-    plan << r.name << " [" << r.min.x() << ", " << r.min.y() << "]-[" << r.max.x() << ", " << r.max.y()
-         << "]  ";
+    plan << r.name << " [" << r.min.x() << ", " << r.min.y() << "]-[" << r.max.x() << ", "
+         << r.max.y() << "]  ";
   }
   plan << "\n# objects: " << out.apartment.objects.size() << "\n";
   for (const std::string& line : out.script.plan) plan << line << "\n";

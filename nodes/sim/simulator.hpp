@@ -36,17 +36,18 @@ struct SimOptions {
   std::optional<std::uint64_t> seed;  //!< default: the scenario's seed
   std::string noise;                  //!< "" = the scenario's default preset
   int width = 640, height = 480;
-  double hfov_deg = 70.0;             //!< fx = fy = (W/2) / tan(hfov/2), the authors' convention
-  int png_compression = 1;            //!< fast PNG writing (the files are ~30 % larger than at 3)
-  int min_visible_pixels = 50;        //!< at 640x480; scaled by the image area
-  int min_detection_pixels = 100;     //!< at 640x480; scaled by the image area
+  double hfov_deg = 70.0;          //!< fx = fy = (W/2) / tan(hfov/2), the authors' convention
+  int png_compression = 1;         //!< fast PNG writing (the files are ~30 % larger than at 3)
+  int min_visible_pixels = 50;     //!< at 640x480; scaled by the image area
+  int min_detection_pixels = 100;  //!< at 640x480; scaled by the image area
 };
 
 //! One simulated frame as handed to a sink.
 struct SimFrame {
-  const FrameInput& input;               //!< what is written: noisy pose, depth and detections
-  const std::vector<int>& detection_ids; //!< GT id per detection (0 = spurious)
-  const Render& truth;                   //!< the clean render (true depth, instance ids)
+  const FrameInput& input;                //!< what is written: noisy pose, depth and detections
+  const std::vector<int>& detection_ids;  //!< GT id per detection (0 = spurious)
+  const Render& truth;                    //!< the clean render (true depth, instance ids)
+  const Pose& true_pose;                  //!< the camera pose the frame was rendered from
   const GtFrame& gt;
 };
 

@@ -52,7 +52,8 @@ class Polyline {
 }  // namespace
 
 Pose pose_from_angles(const Eigen::Vector3d& eye, double yaw, double pitch) {
-  const Vector3d f(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
+  const Vector3d f(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
+                   std::sin(pitch));
   return look_at(eye, eye + f, Vector3d::UnitZ());
 }
 
@@ -70,7 +71,8 @@ NavGrid::NavGrid(const Apartment& apt, double cell, double radius) : cell_(cell)
       bool inside = apt.room_at(c) >= 0;
       for (const Doorway& d : apt.doorways) {
         const Vector2d q = (c - d.centre).cwiseAbs();
-        const Vector2d half = d.wall_axis == 0 ? Vector2d(0.2, d.width / 2) : Vector2d(d.width / 2, 0.2);
+        const Vector2d half =
+            d.wall_axis == 0 ? Vector2d(0.2, d.width / 2) : Vector2d(d.width / 2, 0.2);
         if (q.x() <= half.x() && q.y() <= half.y()) inside = true;
       }
       free_[index(ix, iy)] = inside;
@@ -324,8 +326,8 @@ void CameraPath::walk_to(const Eigen::Vector2d& goal, const Eigen::Vector3d& loo
   std::vector<Vector2d> pts = nav_.plan(pos_, goal);
   if (pts.empty()) {
     throw std::runtime_error("camera path: no free path from (" + std::to_string(pos_.x()) + ", " +
-                             std::to_string(pos_.y()) + ") to (" + std::to_string(goal.x()) +
-                             ", " + std::to_string(goal.y()) + ")");
+                             std::to_string(pos_.y()) + ") to (" + std::to_string(goal.x()) + ", " +
+                             std::to_string(goal.y()) + ")");
   }
   if ((goal - pos_).norm() < 0.05) {
     turn_to(look_target, 0.6, target);
@@ -359,7 +361,8 @@ void CameraPath::walk_to(const Eigen::Vector2d& goal, const Eigen::Vector3d& loo
     const Vector2d ahead = path.at(std::min(L, 0.6));
     const double want = std::atan2(ahead.y() - pos_.y(), ahead.x() - pos_.x());
     if (std::abs(wrap(want - yaw_)) > 35.0 * M_PI / 180.0) {
-      turn_to(Vector3d(ahead.x(), ahead.y(), config_.eye_height + 0.6 * std::tan(config_.walk_pitch_deg * M_PI / 180)),
+      turn_to(Vector3d(ahead.x(), ahead.y(),
+                       config_.eye_height + 0.6 * std::tan(config_.walk_pitch_deg * M_PI / 180)),
               0.3, 0);
     }
   }
@@ -391,7 +394,9 @@ void CameraPath::walk_to(const Eigen::Vector2d& goal, const Eigen::Vector3d& loo
     s = std::clamp(s, 0.0, L);
     pos_ = path.at(s);
     const Vector2d ahead = path.at(std::min(L, s + 0.8));
-    double want_yaw = (ahead - pos_).norm() > 1e-3 ? std::atan2(ahead.y() - pos_.y(), ahead.x() - pos_.x()) : yaw_;
+    double want_yaw = (ahead - pos_).norm() > 1e-3
+                          ? std::atan2(ahead.y() - pos_.y(), ahead.x() - pos_.x())
+                          : yaw_;
     look_angles(look_target, ty_final, tp_final);
     const double w = smoothstep((s - (L - 1.3)) / 1.3);
     want_yaw = wrap(want_yaw + w * wrap(ty_final - want_yaw));

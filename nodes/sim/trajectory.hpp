@@ -57,13 +57,13 @@ struct CameraSample {
 };
 
 struct CameraPathConfig {
-  double hz = 15.0;            //!< frame rate
-  double eye_height = 1.5;     //!< metres
-  double walk_speed = 1.1;     //!< m/s, top speed (a brisk indoor walk)
-  double walk_accel = 1.5;     //!< m/s^2
-  double turn_rate_deg = 90;   //!< deg/s, top rate while walking
+  double hz = 15.0;                //!< frame rate
+  double eye_height = 1.5;         //!< metres
+  double walk_speed = 1.1;         //!< m/s, top speed (a brisk indoor walk)
+  double walk_accel = 1.5;         //!< m/s^2
+  double turn_rate_deg = 90;       //!< deg/s, top rate while walking
   double turn_in_place_deg = 120;  //!< deg/s, average rate of a turn in place
-  double walk_pitch_deg = -14; //!< looking slightly down while walking
+  double walk_pitch_deg = -14;     //!< looking slightly down while walking
 };
 
 class CameraPath {

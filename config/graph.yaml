@@ -1,0 +1,35 @@
+# The lossless node graph (DESIGN.md, "The data flow"): memory owner, oracle detector, lifting,
+# reid and relations as separate processes on one DDS domain. Start it with
+#   launch_scripts/launch.sh config/graph.yaml [--domain N] [--run-dir DIR]
+# then feed it: pom_replay --dataset DIR --lossless, or pom_replay RECORDING.lcm --lossless.
+# Stop with Ctrl-C or launch_scripts/stop.sh [DIR]. Keys: nodes/launch/main.cpp.
+run_dir: /tmp/pom-run            # launch.pid, pids/, logs/<node>.log, status, memory.db
+domain: 0
+vars:
+  db: ${run_dir}/memory.db       # --set db=/path/memory.db to keep another one
+common_args: [--domain, "${domain}"]
+restart_delay_s: 0.2             # a crashed node is back after this (plus its start-up)
+max_restarts: 5                  # within restart_window_s; then the node is given up
+restart_window_s: 30
+stop_timeout_s: 5
+nodes:
+  # The owner first: it reloads the database and republishes the memory (transient-local).
+  - name: memory_owner
+    executable: pom_memory_owner
+    args: [--db, "${db}"]
+    restart: true
+    start_delay_s: 0.2
+  - name: detector
+    executable: pom_detector
+    restart: true
+  - name: lifting
+    executable: pom_lifting
+    restart: true
+  # reid rebuilds its view from pom/object after a restart; the owner applies a resent update
+  # once (duplicate update ids), so a lossless replay survives a crash of it.
+  - name: reid
+    executable: pom_reid
+    restart: true
+  - name: relations
+    executable: pom_relations
+    restart: true
