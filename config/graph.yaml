@@ -33,3 +33,7 @@ nodes:
   - name: relations
     executable: pom_relations
     restart: true
+  # STATE from pom/narration (built-in verb rules).
+  - name: vlm_state
+    executable: pom_vlm_state
+    restart: true

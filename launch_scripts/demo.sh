@@ -1,15 +1,52 @@
 #!/usr/bin/env bash
-# The main command: installs what is missing, builds, renders the built-in demo scene (two
-# tables, small objects, a mug carried from one table to the other while the camera looks
-# away), runs the memory pipeline over it and prints the memory.
+# The main command: installs what is missing, builds, renders a simulated apartment scenario
+# (the camera wearer picks a mug from the counter, carries it and places it on a desk), launches
+# the node graph (memory owner, detector, lifting, reid, relations, vlm_state as separate
+# processes over DDS on loopback), replays the scenario losslessly through it, prints the memory
+# and its evaluation against the simulator's ground truth, and stops everything.
+#   POM_DEMO_SCENARIO=fridge_open_take_close ./launch_scripts/demo.sh   (another scenario)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/launch_scripts/setup.sh"
-"$root/launch_scripts/build.sh" pom_demo_scene pom_offline
+"$root/launch_scripts/build.sh" pom_sim pom_record pom_replay pom_launch pom_eval \
+  pom_memory_owner pom_detector pom_lifting pom_reid pom_relations pom_vlm_state >/dev/null
 build="${POM_BUILD_DIR:-$root/build}"
 out="${POM_DEMO_OUT:-$root/out/demo}"
-rm -rf "$out/dataset"
-"$build/nodes/sim/pom_demo_scene" --out "$out/dataset"
-"$build/nodes/offline/pom_offline" --dataset "$out/dataset" --config "$root/config/memory.yaml" \
-  --out "$out" --print
-echo "demo: the mug keeps its id after the move; ground truth in $out/dataset/ground_truth.txt"
+scenario="${POM_DEMO_SCENARIO:-move_one_object}"
+domain="${POM_DEMO_DOMAIN:-17}"
+export CYCLONEDDS_URI="file://$root/config/dds.xml"
+rm -rf "$out"
+mkdir -p "$out"
+
+echo "== 1. simulating '$scenario'"
+"$build/nodes/sim/pom_sim" --scenario "$scenario" --out "$out/dataset" --quiet
+"$build/nodes/record/pom_record" --import "$out/dataset" --out "$out/scenario.lcm" >/dev/null
+
+echo "== 2. launching the node graph on DDS domain $domain (logs in $out/run/logs)"
+"$root/launch_scripts/launch.sh" "$root/config/graph.yaml" --domain "$domain" \
+  --run-dir "$out/run" --set db="$out/memory.db" >"$out/launch.log" 2>&1 &
+launcher=$!
+trap '"$root/launch_scripts/stop.sh" "$out/run" >/dev/null 2>&1 || kill $launcher 2>/dev/null || true' EXIT
+
+echo "== 3. replaying the recording losslessly (each frame paced on its acks)"
+"$build/nodes/replay/pom_replay" "$out/scenario.lcm" --lossless --domain "$domain" \
+  --readers 3 --timeout 60
+sleep 1  # the last narration's STATE update
+"$root/launch_scripts/stop.sh" "$out/run" >/dev/null
+wait $launcher 2>/dev/null || true
+trap - EXIT
+
+echo "== 4. the memory ($out/memory.db)"
+sqlite3 -column -header "$out/memory.db" "
+  SELECT o.object_id AS id, o.category, d.state,
+         printf('%6.2f %6.2f %6.2f', (d.min_x + d.max_x) / 2, (d.min_y + d.max_y) / 2,
+                (d.min_z + d.max_z) / 2) AS centre_m,
+         CASE d.dynamic WHEN 1 THEN 'dynamic' ELSE '' END AS flag,
+         (SELECT group_concat(r.relation || ' ' || r.other_id, ', ') FROM object_relations r
+           WHERE r.object_id = o.object_id) AS related
+    FROM Objects o JOIN object_details d USING (object_id) ORDER BY o.object_id;"
+
+echo "== 5. evaluation against the ground truth"
+"$build/nodes/eval/pom_eval" --ground-truth "$out/dataset/ground_truth.json" \
+  --memory "$out/memory.db" --json "$out/scores.json"
+echo "demo: outputs in $out (memory.db, scores.json, scenario.lcm, dataset/)"

@@ -47,9 +47,8 @@ int main(int argc, char** argv) {
          << o.box_after.max.transpose() << "\n";
     }
     std::cout << "pom_demo_scene: wrote " << seq.frames.size() << " frames (" << width << "x"
-              << height << ") to " << out << "; the "
-              << seq.objects[seq.moved_instance - 1].category << " moves at frame "
-              << seq.move_frame << "\n";
+              << height << ") to " << out << "; the " << seq.objects[seq.moved_instance - 1].category
+              << " moves at frame " << seq.move_frame << "\n";
   } catch (const std::exception& e) {
     std::cerr << "pom_demo_scene: " << e.what() << "\n";
     return 1;
