@@ -37,7 +37,7 @@ struct SimOptions {
   std::string noise;                  //!< "" = the scenario's default preset
   int width = 640, height = 480;
   double hfov_deg = 70.0;          //!< fx = fy = (W/2) / tan(hfov/2), the authors' convention
-  int png_compression = 1;         //!< fast PNG writing (the files are ~30 % larger than at 3)
+  int png_compression = 1;         //!< zlib level of the PNGs: 1 = fastest (OpenCV 4 default)
   int min_visible_pixels = 50;     //!< at 640x480; scaled by the image area
   int min_detection_pixels = 100;  //!< at 640x480; scaled by the image area
 };
