@@ -35,6 +35,7 @@ split:                      # C.3, ALGORITHMS.md §6
   visual_threshold: 0.45    # C.3: Visual(crop where it should be, stored) < 0.45 => dynamic
   min_crop_pixels: 256
   revalidate: true          # ours: D objects seen again at their old place return to static
+  late_dynamic_reid: true   # ours: an object found dynamic absorbs a copy first seen after it (step 8b)
 
 static_reid:                # Algorithm 2 as coded
   iou_gate: 0.2             # IoU > 0.2, or

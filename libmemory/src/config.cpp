@@ -122,6 +122,7 @@ UpdaterConfig updater_config_from_yaml(const std::string& text, const std::strin
     s.get("visual_threshold", c.split.visual_threshold);
     s.get("min_crop_pixels", c.split.min_crop_pixels);
     s.get("revalidate", c.split.revalidate);
+    s.get("late_dynamic_reid", c.late_dynamic_reid);
     s.finish();
   }
   {

@@ -135,6 +135,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
                              e.dino_feat, config_.dynamic_reid.visual);
   };
 
+  std::vector<ObjectId> newly_dynamic;
   // Step 4 (C.3): split the memory in view into static and dynamic objects.
   const SplitConfig& sc = config_.split;
   if (config_.dynamic_mode && sc.method != "off") {
@@ -171,6 +172,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
       }
       if (dynamic) {
         edit(id).dynamic = true;
+        newly_dynamic.push_back(id);
         ++report.newly_dynamic;
       }
     }
@@ -258,6 +260,48 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
       ++report.duplicates_merged;
     }
   }
+  // Step 8b (ours, not in the paper or the code): late dynamic re-ID. An object found dynamic
+  // in this frame may already have been seen at its new place before its old place came into
+  // view (moved while the camera looked away, or carried off as it was picked up): it then
+  // exists twice, the new copy first seen after the old one was last seen. A copy that passes
+  // Algorithm 3's gate is folded into the old object, which keeps its id and takes the new
+  // place. Rare (only objects marked dynamic this frame), so the candidates are a plain scan.
+  if (config_.dynamic_mode && config_.late_dynamic_reid && !newly_dynamic.empty()) {
+    std::set<ObjectId> taken;
+    for (ObjectId x : newly_dynamic) {
+      const ObjectEntry* old = get(x);
+      if (!old || !old->dynamic || merged_into.count(x)) continue;
+      ObjectId best = -1;
+      double best_w = 0;
+      auto consider = [&](const ObjectEntry& y) {
+        if (y.id == x || y.dynamic || merged_into.count(y.id) || taken.count(y.id)) return;
+        if (y.first_seen_frame <= old->last_seen_frame) return;
+        Observation probe;
+        probe.category = y.category;
+        probe.box = y.box;
+        probe.obj_feat = y.obj_feat;
+        probe.dino_feat = y.dino_feat;
+        const auto w = dynamic_edge_weight(probe, *old, config_.dynamic_reid);
+        if (w && *w > best_w) {
+          best = y.id;
+          best_w = *w;
+        }
+      };
+      for (const auto& [id, e] : work) {
+        if (!e.dynamic) consider(e);
+      }
+      for (const auto& [id, e] : memory.entries()) {
+        if (!work.count(id) && e.first_seen_frame > old->last_seen_frame) consider(e);
+      }
+      if (best < 0) continue;
+      ObjectEntry copy = *get(best);
+      absorb_moved_copy(edit(x), copy, config_.merge);
+      merged_into[best] = x;
+      taken.insert(best);
+      ++report.dynamic_matches;
+      ++report.late_dynamic_matches;
+    }
+  }
   report.created -= int(std::count_if(merged_into.begin(), merged_into.end(),
                                       [&](const auto& kv) { return kv.first >= first_new; }));
 
@@ -267,18 +311,18 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
   u.role = Role::kReid;
   u.base_version = memory.version();
   auto placeholder = [&](ObjectId id) { return id >= first_new ? -(id - first_new + 1) : id; };
+  // Merges first, for every merged existing object (touched this frame or not).
+  for (const auto& [id, into] : merged_into) {
+    if (id >= first_new) continue;  // a new object folded into another is simply not created
+    MemoryOp op;
+    op.kind = OpKind::kMergeInto;
+    op.object_id = id;
+    op.base_revision = memory.find(id)->reid_revision;
+    op.into_id = into;
+    u.ops.push_back(std::move(op));
+  }
   for (const auto& [id, e] : work) {
-    if (merged_into.count(id)) {
-      if (id < first_new) {
-        MemoryOp op;
-        op.kind = OpKind::kMergeInto;
-        op.object_id = id;
-        op.base_revision = memory.find(id)->reid_revision;
-        op.into_id = merged_into[id];
-        u.ops.push_back(std::move(op));
-      }
-      continue;
-    }
+    if (merged_into.count(id)) continue;
     MemoryOp op;
     op.object_id = placeholder(id);
     if (id >= first_new) {

@@ -93,4 +93,26 @@ void merge_duplicate(ObjectEntry& s, const ObjectEntry& d, const MergeConfig& c)
   }
 }
 
+void absorb_moved_copy(ObjectEntry& moved, const ObjectEntry& copy, const MergeConfig& c) {
+  const double r = rate(c, MergeKind::kDynamic, moved.observation_count);
+  if (c.reset_box_on_move) {
+    moved.box = copy.box;
+    moved.box_observation_count = copy.box_observation_count;
+  } else {
+    blend_box(moved.box, copy.box, r);
+    moved.box_observation_count += copy.box_observation_count;
+  }
+  blend_into(moved.obj_feat, copy.obj_feat, r);
+  blend_into(moved.dino_feat, copy.dino_feat, r);
+  blend_into(moved.ctx_feat, copy.ctx_feat, r);
+  for (const auto& [name, votes] : copy.category_votes) moved.category_votes[name] += votes;
+  moved.update_category();
+  moved.observation_count += copy.observation_count;
+  if (copy.last_seen_frame > moved.last_seen_frame) {
+    moved.last_seen_frame = copy.last_seen_frame;
+    moved.last_seen_stamp = copy.last_seen_stamp;
+  }
+  moved.dynamic = false;
+}
+
 }  // namespace pom

@@ -52,7 +52,7 @@ bool wait_all_running(const std::string& run_dir, std::chrono::seconds timeout) 
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
     const Status s = read_status(run_dir);
-    bool ok = s.nodes.size() == 5;
+    bool ok = s.nodes.size() == 6;  // config/graph.yaml: owner, detector, lifting, reid, relations, vlm_state
     for (const auto& [n, st] : s.nodes) ok = ok && st.first == "running";
     if (ok) return true;
     std::this_thread::sleep_for(20ms);

@@ -184,3 +184,70 @@ TEST(MemoryUpdater, SameFramesGiveTheSameMemory) {
 
 }  // namespace
 }  // namespace pom
+
+namespace pom {
+namespace {
+
+// Step 8b: an object seen at its new place before its old place came into view exists twice;
+// when the old place is found empty, the copy is folded into the old object.
+TEST(MemoryUpdater, ObjectSeenAtItsNewPlaceFirstIsFoldedBackIntoItsOldId) {
+  const Intrinsics K = Intrinsics::from_hfov(320, 240, 70 * M_PI / 180);
+  const Aabb table_a{Eigen::Vector3d(1.0, -0.5, 0.0), Eigen::Vector3d(2.0, 0.5, 0.75)};
+  const Aabb mug_a{Eigen::Vector3d(1.45, -0.05, 0.75), Eigen::Vector3d(1.55, 0.05, 0.86)};
+  const Aabb mug_b{Eigen::Vector3d(1.45, 2.95, 0.75), Eigen::Vector3d(1.55, 3.05, 0.86)};
+  Memory m;
+  MemoryUpdate u;
+  u.update_id = "setup";
+  auto create = [&](ObjectId ph, const Aabb& box, FrameId first, FrameId last) {
+    MemoryOp op;
+    op.kind = OpKind::kCreate;
+    op.object_id = ph;
+    op.entry.category = "mug";
+    op.entry.category_votes["mug"] = 3;
+    op.entry.box = box;
+    op.entry.obj_feat = {"builtin_color_v1", {1, 0, 0}};
+    op.entry.dino_feat = {"builtin_texture_v1", {0, 1, 0}};
+    op.entry.observation_count = op.entry.box_observation_count = 3;
+    op.entry.first_seen_frame = first;
+    op.entry.last_seen_frame = last;
+    u.ops.push_back(op);
+  };
+  create(-1, mug_a, 0, 5);  // id 0: the mug, last seen on table A at frame 5
+  create(-2, mug_b, 8, 9);  // id 1: the same mug, first seen at its new place at frame 8
+  m.apply(u);
+  // Frame 10 looks at table A: the mug is gone.
+  auto scene = sim::room(-2, -2, 4, 5);
+  sim::SceneBox t;
+  t.box = table_a;
+  scene.push_back(t);
+  const Pose pose = sim::look_at(Eigen::Vector3d(-0.5, 0, 1.5), Eigen::Vector3d(1.5, 0, 0.8));
+  const sim::Render r = sim::render(scene, K, pose);
+  FrameInput f;
+  f.frame_id = 10;
+  f.intrinsics = K;
+  f.pose = pose;
+  f.rgb = r.rgb;
+  f.depth = r.depth;
+  UpdaterConfig config;
+  config.compute_features = false;  // the stored features decide the gate
+  MemoryUpdater updater(config);
+  const FrameReport rep = updater.process(f, m);
+  EXPECT_EQ(rep.late_dynamic_matches, 1);
+  ASSERT_EQ(m.size(), 1u);
+  const ObjectEntry& mug = m.entries().begin()->second;
+  EXPECT_EQ(mug.id, 0);  // the old id
+  EXPECT_FALSE(mug.dynamic);
+  EXPECT_EQ(mug.box, mug_b);  // at the new place
+  EXPECT_EQ(mug.observation_count, 6u);
+  // With the step off, the paper's algorithm keeps both.
+  Memory m2;
+  m2.apply(u);
+  config.late_dynamic_reid = false;
+  MemoryUpdater paper(config);
+  paper.process(f, m2);
+  EXPECT_EQ(m2.size(), 2u);
+  EXPECT_TRUE(m2.find(0)->dynamic);
+}
+
+}  // namespace
+}  // namespace pom

@@ -33,6 +33,9 @@ struct UpdaterConfig {
   //! Algorithm 4's "dynamic mode": split + dynamic re-ID. Off = static memory only.
   bool dynamic_mode = true;
   SplitConfig split;
+  //! Ours: an object found dynamic is also matched (Algorithm 3's gate) against objects first
+  //! seen after it was last seen, and such a copy is folded into it (see step 8b).
+  bool late_dynamic_reid = true;
   StaticReidConfig static_reid;
   DynamicReidConfig dynamic_reid;
   MergeConfig merge;
@@ -57,6 +60,7 @@ struct FrameReport {
   std::map<std::string, int> rejected;  //!< reason -> detections dropped
   int static_matches = 0;
   int dynamic_matches = 0;
+  int late_dynamic_matches = 0;  //!< of those, copies folded into an object found dynamic
   int created = 0;
   int duplicates_merged = 0;
   int newly_dynamic = 0;

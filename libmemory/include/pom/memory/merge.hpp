@@ -42,4 +42,10 @@ void merge_observation(ObjectEntry& entry, const Observation& obs, MergeKind kin
 void merge_duplicate(ObjectEntry& survivor, const ObjectEntry& duplicate,
                      const MergeConfig& config);
 
+//! Folds `copy`, an object created at the new place of a moved object before the move was
+//! noticed, into `moved` (the older entry): the box and its count are the copy's (where the
+//! object is now), features are averaged with the dynamic window, votes and counts summed,
+//! last seen widened, and the result is static.
+void absorb_moved_copy(ObjectEntry& moved, const ObjectEntry& copy, const MergeConfig& config);
+
 }  // namespace pom
