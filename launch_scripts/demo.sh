@@ -30,7 +30,7 @@ trap '"$root/launch_scripts/stop.sh" "$out/run" >/dev/null 2>&1 || kill $launche
 
 echo "== 3. replaying the recording losslessly (each frame paced on its acks)"
 "$build/nodes/replay/pom_replay" "$out/scenario.lcm" --lossless --domain "$domain" \
-  --readers 3 --timeout 60
+  --timeout 60
 sleep 1  # the last narration's STATE update
 "$root/launch_scripts/stop.sh" "$out/run" >/dev/null
 wait $launcher 2>/dev/null || true

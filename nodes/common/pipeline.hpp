@@ -36,6 +36,9 @@ class MemoryView {
   Reader<pom_msgs_ObjectEntry> reader_;
   Memory memory_;
   std::map<ObjectId, std::uint64_t> seen_at_;
+  //! Objects the view saw disposed (ids are never reused): an id changed at version v and
+  //! removed later counts as caught up (otherwise a merge right after a change stalls waiters).
+  std::map<ObjectId, std::uint64_t> removed_at_;
 };
 
 struct Ack {
