@@ -78,21 +78,22 @@ std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narra
   if (rule == rules().end() || n.objects.empty()) return std::nullopt;
   const std::string noun = lower(n.objects.front());
   // The object of that category seen most recently; ties go to the nearest to that camera.
-  const ObjectEntry* best = nullptr;
-  double best_dist = 0;
+  std::vector<const ObjectEntry*> latest;
   for (const auto& [id, e] : memory.entries()) {
     if (lower(e.category) != noun && singular(lower(e.category)) != singular(noun)) continue;
-    double dist = 0;
-    for (auto f = memory.frames().rbegin(); f != memory.frames().rend(); ++f) {
-      if (f->frame_id == e.last_seen_frame) {
-        dist = (e.box.center() - f->pose.t).norm();
-        break;
-      }
-    }
-    if (!best || e.last_seen_frame > best->last_seen_frame ||
-        (e.last_seen_frame == best->last_seen_frame && dist < best_dist)) {
-      best = &e;
-      best_dist = dist;
+    if (!latest.empty() && e.last_seen_frame < latest.front()->last_seen_frame) continue;
+    if (!latest.empty() && e.last_seen_frame > latest.front()->last_seen_frame) latest.clear();
+    latest.push_back(&e);
+  }
+  const ObjectEntry* best = latest.empty() ? nullptr : latest.front();
+  if (latest.size() > 1) {  // one lookup of that frame's camera, only when there is a tie
+    const FrameId frame = best->last_seen_frame;
+    const auto f = std::find_if(memory.frames().rbegin(), memory.frames().rend(),
+                                [&](const FrameRecord& r) { return r.frame_id == frame; });
+    if (f != memory.frames().rend()) {
+      best = *std::min_element(latest.begin(), latest.end(), [&](const auto* a, const auto* b) {
+        return (a->box.center() - f->pose.t).norm() < (b->box.center() - f->pose.t).norm();
+      });
     }
   }
   if (!best) return std::nullopt;

@@ -347,6 +347,15 @@ void to_msg(const FrameRecord& r, pom_msgs_FrameRecord& m) {
   }
 }
 
+void to_msg(const ApplyResult& r, pom_msgs_UpdateAck& m) {
+  auto* a = alloc_seq(m.assigned, r.assigned.size());
+  for (std::size_t i = 0; i < r.assigned.size(); ++i) a[i] = {r.assigned[i].first, r.assigned[i].second};
+  std::int64_t* c = alloc_seq(m.changed, r.changed.size());
+  for (std::size_t i = 0; i < r.changed.size(); ++i) c[i] = r.changed[i];
+  std::int64_t* d = alloc_seq(m.removed, r.removed.size());
+  for (std::size_t i = 0; i < r.removed.size(); ++i) d[i] = r.removed[i];
+}
+
 FrameRecord from_msg(const pom_msgs_FrameRecord& m) {
   FrameRecord r;
   r.frame_id = m.frame_id;

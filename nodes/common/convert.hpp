@@ -9,6 +9,7 @@
 
 #include "pom.h"
 #include "pom/memory/frame.hpp"
+#include "pom/memory/memory.hpp"
 #include "pom/memory/memory_update.hpp"
 #include "pom/memory/observation.hpp"
 
@@ -66,6 +67,9 @@ void to_msg(const ObjectEntry& e, std::uint64_t memory_version, pom_msgs_ObjectE
 ObjectEntry from_msg(const pom_msgs_ObjectEntry& m);
 
 void to_msg(const FrameRecord& r, pom_msgs_FrameRecord& m);
+
+//! The assigned, changed and removed ids of an applied batch into its ack.
+void to_msg(const ApplyResult& r, pom_msgs_UpdateAck& m);
 FrameRecord from_msg(const pom_msgs_FrameRecord& m);
 
 Pose from_msg(const pom_msgs_Pose& p);

@@ -104,17 +104,7 @@ int main(int argc, char** argv) {
                 to_msg(*prepared.frame, *rec);
                 records.write(*rec);
               }
-              auto* as = static_cast<pom_msgs_IdPair*>(dds_alloc(sizeof(pom_msgs_IdPair) * (r.assigned.size() + 1)));
-              for (std::size_t i = 0; i < r.assigned.size(); ++i) as[i] = {r.assigned[i].first, r.assigned[i].second};
-              ack->assigned = {std::uint32_t(r.assigned.size()), std::uint32_t(r.assigned.size()), as, true};
-              auto ids = [](const std::vector<ObjectId>& v, dds_sequence_int64& s) {
-                s._buffer = static_cast<std::int64_t*>(dds_alloc(sizeof(std::int64_t) * (v.size() + 1)));
-                for (std::size_t i = 0; i < v.size(); ++i) s._buffer[i] = v[i];
-                s._length = s._maximum = std::uint32_t(v.size());
-                s._release = true;
-              };
-              ids(r.changed, ack->changed);
-              ids(r.removed, ack->removed);
+              to_msg(r, *ack);  // assigned, changed and removed ids
               ack->status = 0;
             }
           }

@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "memory_compare.hpp"
 #include "pom/memory/object_store.hpp"
 #include "process_util.hpp"
 
@@ -88,37 +89,6 @@ struct Graph {
 inline std::string read_file(const std::string& path) {
   std::ifstream in(path);
   return std::string((std::istreambuf_iterator<char>(in)), {});
-}
-
-//! Object for object, field for field.
-inline void expect_same_memory(const MemorySnapshot& a, const MemorySnapshot& b) {
-  ASSERT_EQ(a.entries.size(), b.entries.size());
-  EXPECT_EQ(a.version, b.version);
-  for (std::size_t i = 0; i < a.entries.size(); ++i) {
-    const ObjectEntry& x = a.entries[i];
-    const ObjectEntry& y = b.entries[i];
-    SCOPED_TRACE("object " + std::to_string(x.id));
-    EXPECT_EQ(x.id, y.id);
-    EXPECT_EQ(x.category, y.category);
-    EXPECT_EQ(x.category_votes, y.category_votes);
-    EXPECT_EQ(x.box, y.box);
-    EXPECT_EQ(x.obj_feat, y.obj_feat);
-    EXPECT_EQ(x.dino_feat, y.dino_feat);
-    EXPECT_EQ(x.ctx_feat, y.ctx_feat);
-    EXPECT_EQ(x.state, y.state);
-    EXPECT_EQ(x.related, y.related);
-    EXPECT_EQ(x.dynamic, y.dynamic);
-    EXPECT_EQ(x.observation_count, y.observation_count);
-    EXPECT_EQ(x.revision, y.revision);
-    EXPECT_EQ(x.reid_revision, y.reid_revision);
-    EXPECT_EQ(x.last_seen_frame, y.last_seen_frame);
-  }
-  ASSERT_EQ(a.frames.size(), b.frames.size());
-  for (std::size_t i = 0; i < a.frames.size(); ++i) {
-    EXPECT_EQ(a.frames[i].frame_id, b.frames[i].frame_id);
-    EXPECT_EQ(a.frames[i].visible_ids, b.frames[i].visible_ids);
-    EXPECT_EQ(a.frames[i].observations, b.frames[i].observations);
-  }
 }
 
 }  // namespace pom::test
