@@ -19,8 +19,8 @@ rm -rf "$out"
 mkdir -p "$out"
 
 echo "== 1. simulating '$scenario'"
-"$build/nodes/sim/pom_sim" --scenario "$scenario" --out "$out/dataset" --quiet
-"$build/nodes/record/pom_record" --import "$out/dataset" --out "$out/scenario.lcm" >/dev/null
+"$build/bin/pom_sim" --scenario "$scenario" --out "$out/dataset" --quiet
+"$build/bin/pom_record" --import "$out/dataset" --out "$out/scenario.lcm" >/dev/null
 
 echo "== 2. launching the node graph on DDS domain $domain (logs in $out/run/logs)"
 "$root/launch_scripts/launch.sh" "$root/config/graph.yaml" --domain "$domain" \
@@ -29,7 +29,7 @@ launcher=$!
 trap '"$root/launch_scripts/stop.sh" "$out/run" >/dev/null 2>&1 || kill $launcher 2>/dev/null || true' EXIT
 
 echo "== 3. replaying the recording losslessly (each frame paced on its acks)"
-"$build/nodes/replay/pom_replay" "$out/scenario.lcm" --lossless --domain "$domain" \
+"$build/bin/pom_replay" "$out/scenario.lcm" --lossless --domain "$domain" \
   --timeout 60
 sleep 1  # the last narration's STATE update
 "$root/launch_scripts/stop.sh" "$out/run" >/dev/null
@@ -47,6 +47,6 @@ sqlite3 -column -header "$out/memory.db" "
     FROM Objects o JOIN object_details d USING (object_id) ORDER BY o.object_id;"
 
 echo "== 5. evaluation against the ground truth"
-"$build/nodes/eval/pom_eval" --ground-truth "$out/dataset/ground_truth.json" \
+"$build/bin/pom_eval" --ground-truth "$out/dataset/ground_truth.json" \
   --memory "$out/memory.db" --json "$out/scores.json"
 echo "demo: outputs in $out (memory.db, scores.json, scenario.lcm, dataset/)"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Starts a node graph from a launch description and supervises it (nodes/launch/main.cpp):
+# Starts a node graph from a launch description and supervises it (tools/launch/main.cpp):
 #   launch_scripts/launch.sh CONFIG [--domain N] [--run-dir DIR] [--set NAME=VALUE]...
 #   launch_scripts/launch.sh --status [RUN_DIR]
 # e.g. launch_scripts/launch.sh config/graph.yaml --domain 7. It stays in the foreground,
@@ -20,7 +20,7 @@ if [[ $# -lt 1 ]]; then
   sed -n '2,9p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//' >&2
   exit 2
 fi
-launcher="$build/nodes/launch/pom_launch"
+launcher="$build/bin/pom_launch"
 if [[ ! -x "$launcher" ]]; then
   echo "launch.sh: $launcher is not built: launch_scripts/build.sh pom_launch pom_memory_owner" \
        "pom_detector pom_lifting pom_reid pom_relations pom_replay" >&2
@@ -30,4 +30,4 @@ args=("$@")
 if [[ -n "${POM_RUN_DIR:-}" ]] && [[ " $* " != *" --run-dir "* ]]; then
   args+=(--run-dir "$POM_RUN_DIR")
 fi
-exec "$launcher" --bin-dir "$build/nodes" "${args[@]}"
+exec "$launcher" --bin-dir "$build/bin" "${args[@]}"

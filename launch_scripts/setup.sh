@@ -8,7 +8,7 @@ PACKAGES=(
   cyclonedds-dev cyclonedds-tools
   libeigen3-dev libopencv-dev libpcl-dev liblcm-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
-  nlohmann-json3-dev libcpp-httplib-dev
+  nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
 )
 
 missing=()

@@ -1,11 +1,45 @@
-# libmemory: the engine. Pure C++ (Eigen, OpenCV, PCL, SQLite, yaml-cpp); no DDS here.
-file(GLOB POM_MEMORY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(pom_memory STATIC ${POM_MEMORY_SOURCES})
-target_include_directories(pom_memory PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_compile_options(pom_memory PRIVATE -Wall -Wextra -Wno-unused-parameter)
+# libmemory: the engine (pom::memory). Pure C++ (Eigen, OpenCV, PCL, SQLite, yaml-cpp); no DDS.
+# Beside it, as their own libraries: io/ (datasets and memory files, pom::io), eval/ (ground
+# truth and metrics, pom::eval) and options/ (typed flags and YAML keys, pom::options).
+add_subdirectory(options)
+
+add_library(pom_memory STATIC
+  src/box_segmentation.cpp
+  src/camera.cpp
+  src/config.cpp
+  src/dedup.cpp
+  src/dynamic_split.cpp
+  src/feature.cpp
+  src/frame.cpp
+  src/image_encoder.cpp
+  src/lifting.cpp
+  src/matching.cpp
+  src/memory.cpp
+  src/memory_updater.cpp
+  src/merge.cpp
+  src/object_entry.cpp
+  src/object_store.cpp
+  src/outlier_filter.cpp
+  src/reid.cpp
+  src/relations.cpp
+  src/spatial.cpp
+  src/spatial_index.cpp
+  src/state_rules.cpp
+  src/up_axis.cpp
+  src/visual.cpp
+)
+add_library(pom::memory ALIAS pom_memory)
+set_target_properties(pom_memory PROPERTIES EXPORT_NAME memory)
+target_include_directories(pom_memory PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(pom_memory
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE ${PCL_LIBRARIES} yaml-cpp SQLite::SQLite3 nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE pom_warnings pom_options ${PCL_LIBRARIES} yaml-cpp SQLite::SQLite3
+          nlohmann_json::nlohmann_json Threads::Threads)
 # PCL headers stay private to the few translation units that need them.
 target_include_directories(pom_memory SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pom_memory PRIVATE ${PCL_DEFINITIONS})
+
+add_subdirectory(io)
+add_subdirectory(eval)

@@ -1,36 +1,67 @@
 include(GoogleTest)
 set(POM_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the real TUM RGB-D fixtures (tests skip when absent)")
+set(POM_BIN_DIR ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
 
-# One executable per unit-test file: tests/unit/<concept>_test.cpp.
-file(GLOB POM_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
-foreach(src ${POM_UNIT_TESTS})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE pom_memory pom_sim_core GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE
-    POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
-endforeach()
+# tests/support: what the tests share (a temporary folder, a child process that is always
+# stopped, scene fixtures rendered by a small box ray caster) and two fixture executables.
+add_library(pom_test_support STATIC support/box_scene.cpp support/demo_scene.cpp)
+target_include_directories(pom_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(pom_test_support PUBLIC pom_memory PRIVATE pom_warnings)
+target_compile_definitions(pom_test_support PUBLIC
+  POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  POM_BIN_DIR="${POM_BIN_DIR}")
 
+# pom_demo_scene --out DIR: the two-table demo scene as a dataset folder.
+add_executable(pom_demo_scene support/demo_scene_main.cpp)
+target_link_libraries(pom_demo_scene PRIVATE pom_test_support pom_io pom_options pom_warnings)
+# A publisher of known samples for the recording round-trip test.
+add_executable(pom_test_publisher support/test_publisher.cpp)
+target_link_libraries(pom_test_publisher PRIVATE pom_recording pom_warnings)
 # A lifting node written only against the IDL (swap_lifting_node_test).
 add_executable(alt_lifting integration/alt_lifting.cpp)
 target_link_libraries(alt_lifting PRIVATE pom_idl)
 
-file(GLOB POM_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cpp)
-foreach(src ${POM_INTEGRATION_TESTS})
-  get_filename_component(name ${src} NAME_WE)
+# pom_add_test(NAME SOURCE LIBS...): one gtest executable per test file.
+function(pom_add_test name src)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE pom_memory pom_sim_core GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE
-    POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    POM_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json pom_node_common SQLite::SQLite3)
-  # Integration tests run the real executables.
-  add_dependencies(${name} pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector pom_lifting
-                   pom_reid pom_relations pom_replay alt_lifting pom_record
-                   pom_test_publisher pom_launch pom_vlm_state)
+  target_link_libraries(${name} PRIVATE ${ARGN} pom_test_support pom_warnings
+                        GTest::gtest GTest::gtest_main)
+  # Test programs stay in build/tests; build/bin holds what a user runs (and the fixtures).
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+# Engine unit tests: the engine and the test support only.
+foreach(name camera_test config_test dynamic_split_test image_encoder_test lifting_test
+             matching_test memory_test memory_updater_test merge_test object_store_test
+             relations_test spatial_test state_rules_test)
+  pom_add_test(${name} unit/${name}.cpp pom_memory)
+endforeach()
+target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)
+# Needs the real TUM fixtures (read with pom::io).
+pom_add_test(box_segmentation_test unit/box_segmentation_test.cpp pom_memory pom_io)
+# pom::io, pom::eval, pom::sim.
+pom_add_test(dataset_test unit/dataset_test.cpp pom_io)
+pom_add_test(dataset_roundtrip_test unit/dataset_roundtrip_test.cpp pom_io)
+pom_add_test(ground_truth_test unit/ground_truth_test.cpp pom_evaluation)
+pom_add_test(evaluation_test unit/evaluation_test.cpp pom_evaluation pom_io)
+foreach(name sim_output_test sim_renderer_test sim_scenario_test)
+  pom_add_test(${name} unit/${name}.cpp pom_simulator pom_evaluation)
+endforeach()
+
+# Integration tests run the real executables.
+set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector
+    pom_lifting pom_reid pom_relations pom_replay alt_lifting pom_record pom_test_publisher
+    pom_launch pom_vlm_state pom_sim)
+foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
+             hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
+             launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
+             offline_cli_test owner_restart_loses_nothing_test
+             recording_round_trip_is_byte_exact_test swap_lifting_node_test)
+  pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation
+               nlohmann_json::nlohmann_json SQLite::SQLite3)
+  add_dependencies(${name} ${POM_EXECUTABLES})
 endforeach()
 
 if(POM_BUILD_BENCHMARKS)

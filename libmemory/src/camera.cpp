@@ -68,4 +68,19 @@ std::optional<PixelProjection> project(const Intrinsics& K, const Pose& pose,
   return PixelProjection{K.cx + K.fx * p.x() / p.z(), K.cy + K.fy * p.y() / p.z(), p.z()};
 }
 
+Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+             const Eigen::Vector3d& up) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  Eigen::Vector3d x = z.cross(up);
+  if (x.norm() < 1e-9) x = z.unitOrthogonal();
+  x.normalize();
+  const Eigen::Vector3d y = z.cross(x);
+  Pose p;
+  p.R.col(0) = x;
+  p.R.col(1) = y;
+  p.R.col(2) = z;
+  p.t = eye;
+  return p;
+}
+
 }  // namespace pom

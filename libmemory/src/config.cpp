@@ -7,58 +7,12 @@
 #include <sstream>
 
 #include "pom/memory/errors.hpp"
+#include "pom/options/yaml_section.hpp"
 
 namespace pom {
 namespace {
 
-// Reads the keys of one YAML map into fields, remembering which keys it knows so that the
-// rest can be reported as unknown.
-class Section {
- public:
-  Section(const YAML::Node& node, std::string path, const std::string& source)
-      : node_(node), path_(std::move(path)), source_(source) {
-    if (node_ && !node_.IsNull() && !node_.IsMap()) fail(path_.empty() ? "<root>" : path_, "must be a map");
-  }
-
-  template <typename T>
-  void get(const char* key, T& value) {
-    known_.insert(key);
-    if (!node_ || node_.IsNull()) return;
-    const YAML::Node v = node_[key];
-    if (!v) return;
-    try {
-      value = v.as<T>();
-    } catch (const YAML::Exception&) {
-      fail(name(key), "has the wrong type");
-    }
-  }
-
-  Section child(const char* key) {
-    known_.insert(key);
-    YAML::Node v;
-    if (node_ && node_.IsMap()) v = node_[key];
-    return Section(v, name(key), source_);
-  }
-
-  void finish() const {
-    if (!node_ || !node_.IsMap()) return;
-    for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
-      if (!known_.count(k)) fail(name(k.c_str()), "is not a known key");
-    }
-  }
-
-  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
-    throw InputError("config " + source_ + ": key '" + key + "' " + what);
-  }
-
- private:
-  std::string name(const char* key) const { return path_.empty() ? key : path_ + "." + key; }
-  YAML::Node node_;
-  std::string path_;
-  const std::string& source_;
-  std::set<std::string> known_;
-};
+using Section = options::YamlSection;
 
 void read_encoder(Section s, EncoderConfig& e) {
   s.get("type", e.type);
@@ -75,6 +29,8 @@ void read_encoder(Section s, EncoderConfig& e) {
 
 }  // namespace
 
+static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std::string& source);
+
 UpdaterConfig updater_config_from_yaml(const std::string& text, const std::string& source) {
   YAML::Node root;
   try {
@@ -82,6 +38,14 @@ UpdaterConfig updater_config_from_yaml(const std::string& text, const std::strin
   } catch (const YAML::Exception& e) {
     throw InputError("config " + source + ": not valid YAML: " + e.what());
   }
+  try {
+    return updater_config_from_node(root, source);
+  } catch (const options::OptionError& e) {
+    throw InputError(e.what());
+  }
+}
+
+static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std::string& source) {
   UpdaterConfig c;
   Section top(root, "", source);
   {

@@ -9,6 +9,8 @@
 #include <iostream>
 #include <mutex>
 
+#include "pom/options/install_paths.hpp"
+
 namespace pom::node {
 namespace {
 
@@ -88,7 +90,7 @@ NodeArgs parse_args(int argc, char** argv, const std::string& name, const std::s
     }
     if (a.config["mode"]) a.mode = a.config["mode"].as<std::string>();
   }
-  if (dds_config.empty()) dds_config = POM_SOURCE_DIR "/config/dds.xml";
+  if (dds_config.empty()) dds_config = options::config_path("dds.xml");
   if (!std::getenv("CYCLONEDDS_URI")) {
     setenv("CYCLONEDDS_URI", ("file://" + std::filesystem::absolute(dds_config).string()).c_str(), 1);
   }

@@ -1,2 +1,2 @@
 add_executable(pom_memory_owner main.cpp)
-target_link_libraries(pom_memory_owner PRIVATE pom_node_common)
+target_link_libraries(pom_memory_owner PRIVATE pom_node_common pom_warnings)

@@ -14,7 +14,7 @@
 
 #include "convert.hpp"
 #include "node.hpp"
-#include "pom/memory/dataset.hpp"
+#include "pom/io/dataset.hpp"
 #include "pom/memory/errors.hpp"
 #include "raw_dds.hpp"
 #include "recording.hpp"

@@ -1,2 +1,2 @@
 add_executable(pom_reid main.cpp)
-target_link_libraries(pom_reid PRIVATE pom_node_common)
+target_link_libraries(pom_reid PRIVATE pom_node_common pom_warnings)

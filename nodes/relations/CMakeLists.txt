@@ -1,2 +1,2 @@
 add_executable(pom_relations main.cpp)
-target_link_libraries(pom_relations PRIVATE pom_node_common)
+target_link_libraries(pom_relations PRIVATE pom_node_common pom_warnings)

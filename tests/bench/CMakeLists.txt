@@ -1,3 +1,5 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_update bench_update.cpp)
-target_link_libraries(bench_update PRIVATE pom_memory pom_sim_core benchmark::benchmark)
+set_target_properties(bench_update PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_update PRIVATE pom_memory pom_test_support benchmark::benchmark
+                      pom_warnings)

@@ -13,29 +13,29 @@ build="${1:-$root/build}"
 work="$(mktemp -d /tmp/pom_bench_graph.XXXXXX)"
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 export CYCLONEDDS_URI="file://$root/config/dds.xml"
-n="$build/nodes"
-"$n/sim/pom_demo_scene" --out "$work/data" >/dev/null
+n="$build/bin"
+"$n/pom_demo_scene" --out "$work/data" >/dev/null
 frames=$(grep -vc '^#' "$work/data/rgb.txt")
 
-offline=$("$n/offline/pom_offline" --dataset "$work/data" --out "$work/offline" --quiet 2>/dev/null | head -1)
+offline=$("$n/pom_offline" --dataset "$work/data" --out "$work/offline" --quiet 2>/dev/null | head -1)
 echo "offline: $offline"
 
 graph() {  # domain mode
   local d=$1 mode=$2
   rm -f "$work/own$d.db"*
-  "$n/memory_owner/pom_memory_owner" --db "$work/own$d.db" --domain "$d" 2>"$work/own$d.log" &
-  "$n/detector/pom_detector" --domain "$d" --mode "$mode" 2>/dev/null &
-  "$n/lifting/pom_lifting" --domain "$d" --mode "$mode" 2>/dev/null &
-  "$n/reid/pom_reid" --domain "$d" --mode "$mode" 2>/dev/null &
-  "$n/relations/pom_relations" --domain "$d" 2>/dev/null &
+  "$n/pom_memory_owner" --db "$work/own$d.db" --domain "$d" 2>"$work/own$d.log" &
+  "$n/pom_detector" --domain "$d" --mode "$mode" 2>/dev/null &
+  "$n/pom_lifting" --domain "$d" --mode "$mode" 2>/dev/null &
+  "$n/pom_reid" --domain "$d" --mode "$mode" 2>/dev/null &
+  "$n/pom_relations" --domain "$d" 2>/dev/null &
 }
 
 graph 61 lossless
-"$n/replay/pom_replay" --dataset "$work/data" --domain 61 --window 2 --report "$work/lossless.json" >/dev/null
+"$n/pom_replay" --dataset "$work/data" --domain 61 --window 2 --report "$work/lossless.json" >/dev/null
 echo "lossless ($frames frames): $(cat "$work/lossless.json")"
 kill $(jobs -p); wait 2>/dev/null || true
 
 graph 62 realtime
-"$n/replay/pom_replay" --dataset "$work/data" --domain 62 --rate 30 --restamp --pace-on reid \
+"$n/pom_replay" --dataset "$work/data" --domain 62 --rate 30 --restamp --pace-on reid \
   --report "$work/realtime.json" >/dev/null
 echo "realtime 30 Hz ($frames frames): $(cat "$work/realtime.json")"

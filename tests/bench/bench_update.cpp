@@ -43,14 +43,14 @@ long peak_rss_kb() {
 // A 640x480 frame looking at 20 small objects on a floor, with oracle masks.
 FrameInput make_frame() {
   const Intrinsics K = Intrinsics::from_hfov(640, 480, 70 * M_PI / 180);
-  std::vector<sim::SceneBox> scene = sim::room(-3, -3, 3, 3);
+  std::vector<test::SceneBox> scene = test::room(-3, -3, 3, 3);
   std::map<int, std::string> categories;
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> size(0.08, 0.25);
   const char* names[] = {"mug", "book", "bowl", "vase", "box"};
   for (int i = 0; i < 20; ++i) {
     const double x = 0.5 + 0.5 * (i % 5), y = -0.95 + 0.55 * (i / 5), s = size(rng);
-    sim::SceneBox b;
+    test::SceneBox b;
     b.instance = i + 1;
     b.category = names[i % 5];
     b.box = {Eigen::Vector3d(x, y, 0.0), Eigen::Vector3d(x + s, y + s, s)};
@@ -58,14 +58,14 @@ FrameInput make_frame() {
     scene.push_back(b);
     categories[b.instance] = b.category;
   }
-  const Pose pose = sim::look_at(Eigen::Vector3d(-0.9, -0.1, 1.9), Eigen::Vector3d(1.5, -0.1, 0));
-  const sim::Render r = sim::render(scene, K, pose);
+  const Pose pose = look_at(Eigen::Vector3d(-0.9, -0.1, 1.9), Eigen::Vector3d(1.5, -0.1, 0));
+  const test::Render r = test::render(scene, K, pose);
   FrameInput f;
   f.intrinsics = K;
   f.pose = pose;
   f.rgb = r.rgb;
   f.depth = r.depth;
-  f.detections = sim::oracle_detections(r, categories, 50);
+  f.detections = test::oracle_detections(r, categories, 50);
   return f;
 }
 

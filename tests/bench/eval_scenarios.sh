@@ -10,12 +10,12 @@ mkdir -p "$out"
 keys=(precision recall centre_error_m purity fragmentation id_switches duplicates dynamic_reid_rate false_dynamic relation_precision relation_recall state_accuracy where_is_success)
 printf '| scenario | noise | %s |\n' "$(IFS='|'; echo "${keys[*]}" | sed 's/|/ | /g')"
 printf '|---|---|%s\n' "$(for k in "${keys[@]}"; do printf -- '---|'; done)"
-for scenario in $("$build/nodes/sim/pom_sim" --list | awk '{print $1}'); do
+for scenario in $("$build/bin/pom_sim" --list | awk '{print $1}'); do
   for noise in none realistic; do
     d="$out/$scenario-$noise"
-    "$build/nodes/sim/pom_sim" --scenario "$scenario" --noise "$noise" --out "$d/data" --quiet >/dev/null
-    "$build/nodes/offline/pom_offline" --dataset "$d/data" --out "$d/out" --quiet >/dev/null 2>&1 || true
-    "$build/nodes/eval/pom_eval" --ground-truth "$d/data/ground_truth.json" --memory "$d/out/memory.db" \
+    "$build/bin/pom_sim" --scenario "$scenario" --noise "$noise" --out "$d/data" --quiet >/dev/null
+    "$build/bin/pom_offline" --dataset "$d/data" --out "$d/out" --quiet >/dev/null 2>&1 || true
+    "$build/bin/pom_eval" --ground-truth "$d/data/ground_truth.json" --memory "$d/out/memory.db" \
       --json "$d/scores.json" --quiet >/dev/null
     row=$(python3 - "$d/scores.json" "${keys[@]}" <<'PY' 2>/dev/null || jq -r '.' "$d/scores.json"
 import json, sys

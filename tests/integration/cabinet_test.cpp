@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "pom/memory/dataset.hpp"
+#include "pom/io/dataset.hpp"
 #include "pom/memory/memory_updater.hpp"
 #include "pom/memory/spatial.hpp"
 

@@ -10,15 +10,15 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "pom/memory/evaluation.hpp"
-#include "pom/memory/ground_truth.hpp"
-#include "pom/memory/memory_json.hpp"
+#include "pom/eval/evaluation.hpp"
+#include "pom/eval/ground_truth.hpp"
+#include "pom/io/memory_json.hpp"
 #include "pom/memory/object_store.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kEval = std::string(POM_BINARY_DIR) + "/nodes/eval/pom_eval";
+const std::string kEval = std::string(POM_BIN_DIR) + "/pom_eval";
 
 struct Dirs {
   fs::path root = fs::temp_directory_path() / ("pom_eval_cli_" + std::to_string(::getpid()));

@@ -12,7 +12,7 @@
 
 #include "memory_compare.hpp"
 #include "pom/memory/object_store.hpp"
-#include "process_util.hpp"
+#include "process.hpp"
 
 namespace pom::test {
 
@@ -42,7 +42,7 @@ struct Reference {
   std::string dataset = dir / "dataset";
   std::string offline_db = dir / "offline" + std::string("/memory.db");
   Reference() {
-    EXPECT_EQ(run_cmd(std::string(POM_BINARY_DIR) + "/nodes/sim/pom_demo_scene",
+    EXPECT_EQ(run_cmd(std::string(POM_BIN_DIR) + "/pom_demo_scene",
                       {"--out", dataset, "--width", "320", "--height", "240"}, dir / "make.log"), 0);
     EXPECT_EQ(run_cmd(bin("offline"), {"--dataset", dataset, "--out", dir / "offline", "--quiet"},
                       dir / "offline.log"), 0);

@@ -7,7 +7,7 @@
 #include "dds.hpp"
 #include "graph_fixture.hpp"
 #include "node.hpp"
-#include "pom/memory/dataset.hpp"
+#include "pom/io/dataset.hpp"
 
 namespace pom::test {
 namespace {

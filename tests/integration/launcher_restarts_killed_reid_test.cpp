@@ -89,7 +89,7 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
     Child launcher(
         exe("launch", "pom_launch"),
         {std::string(POM_SOURCE_DIR) + "/config/graph.yaml", "--run-dir", run_dir, "--domain",
-         std::to_string(domain), "--bin-dir", std::string(POM_BINARY_DIR) + "/nodes"},
+         std::to_string(domain), "--bin-dir", std::string(POM_BIN_DIR)},
         d / ("launch_" + tag + ".log"), env);
     EXPECT_TRUE(wait_all_running(run_dir, 20s)) << read_text(d / ("launch_" + tag + ".log"));
     Child replay(exe("replay", "pom_replay"),

@@ -13,7 +13,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kBin = POM_BINARY_DIR;
+const std::string kBin = POM_BIN_DIR;
 
 int run(const std::string& cmd) {
   const int rc = std::system((cmd + " >/tmp/pom_offline_cli_test.log 2>&1").c_str());
@@ -28,9 +28,9 @@ struct Dirs {
 
 TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
   Dirs d;
-  ASSERT_EQ(run(kBin + "/nodes/sim/pom_demo_scene --out " + (d.root / "data").string() +
+  ASSERT_EQ(run(kBin + "/pom_demo_scene --out " + (d.root / "data").string() +
                 " --width 320 --height 240"), 0);
-  ASSERT_EQ(run(kBin + "/nodes/offline/pom_offline --dataset " + (d.root / "data").string() +
+  ASSERT_EQ(run(kBin + "/pom_offline --dataset " + (d.root / "data").string() +
                 " --config " + POM_SOURCE_DIR + "/config/memory.yaml --out " +
                 (d.root / "out").string()), 0);
   std::ifstream in(d.root / "out" / "memory.json");
@@ -68,15 +68,15 @@ TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
 
 TEST(OfflineCli, BadArgumentsAndMissingDatasetAreClearErrors) {
   Dirs d;
-  EXPECT_EQ(run(kBin + "/nodes/offline/pom_offline --bogus"), 2);
-  EXPECT_EQ(run(kBin + "/nodes/offline/pom_offline --dataset /nonexistent --out " +
+  EXPECT_EQ(run(kBin + "/pom_offline --bogus"), 2);
+  EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --out " +
                 (d.root / "o").string()), 1);
   std::ifstream log("/tmp/pom_offline_cli_test.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});
   EXPECT_NE(text.find("/nonexistent"), std::string::npos) << text;
   fs::create_directories(d.root);
   std::ofstream(d.root / "bad.yaml") << "split: {methd: depth}\n";
-  EXPECT_EQ(run(kBin + "/nodes/offline/pom_offline --dataset /nonexistent --config " +
+  EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --config " +
                 (d.root / "bad.yaml").string() + " --out " + (d.root / "o").string()), 1);
 }
 

@@ -31,7 +31,7 @@ namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
 inline std::string exe(const std::string& folder, const std::string& name) {
-  return std::string(POM_BINARY_DIR) + "/nodes/" + folder + "/" + name;
+  return std::string(POM_BIN_DIR) + "/" + name;
 }
 
 //! A temporary folder, removed at the end.

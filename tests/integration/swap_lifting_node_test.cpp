@@ -11,7 +11,7 @@ TEST(SwapLifting, AnotherImplementationOfTheIdlDrivesThePipeline) {
   TempDir dir("swap");
   const std::string d = "24";
   Process owner(bin("memory_owner"), {"--db", dir / "owner.db", "--domain", d}, dir / "owner.log");
-  Process alt(std::string(POM_BINARY_DIR) + "/tests/alt_lifting", {d}, dir / "alt.log");
+  Process alt(std::string(POM_BIN_DIR) + "/alt_lifting", {d}, dir / "alt.log");
   Process reid(bin("reid"), {"--domain", d}, dir / "reid.log");
   Process relations(bin("relations"), {"--domain", d}, dir / "relations.log");
   Process replay(bin("replay"), {"--dataset", ref.dataset, "--domain", d, "--readers", "2", "--timeout", "20"},

@@ -15,7 +15,7 @@
 #include <random>
 #include <vector>
 
-#include "pom/memory/dataset.hpp"
+#include "pom/io/dataset.hpp"
 #include "pom/memory/errors.hpp"
 #include "pom/memory/lifting.hpp"
 #include "pom/memory/outlier_filter.hpp"

@@ -6,17 +6,18 @@
 #include <filesystem>
 
 #include "demo_scene.hpp"
-#include "pom/memory/dataset.hpp"
+#include "pom/io/dataset.hpp"
+#include "pom/io/dataset_writer.hpp"
 
 namespace pom {
 namespace {
 
 TEST(DatasetRoundTrip, WrittenSceneReadsBackFrameForFrame) {
-  const auto seq = sim::make_demo_sequence(160, 120, 20);
+  const auto seq = test::make_demo_sequence(160, 120, 20);
   const std::string dir = (std::filesystem::temp_directory_path() /
                            ("pom_roundtrip_" + std::to_string(::getpid()))).string();
   std::filesystem::remove_all(dir);
-  sim::write_dataset(dir, seq.intrinsics, seq.frames);
+  write_dataset(dir, seq.intrinsics, seq.frames);
   const Dataset ds = Dataset::open(dir);
   EXPECT_EQ(ds.layout(), "pom");
   ASSERT_EQ(ds.size(), seq.frames.size());

@@ -1,7 +1,7 @@
 // Dataset folder reader: the three layouts on tiny generated folders, the malformed inputs, and
 // the two real TUM folders under POM_SHARED_DATA_DIR (skipped when absent).
 
-#include "pom/memory/dataset.hpp"
+#include "pom/io/dataset.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
 // The metrics of evaluation.hpp on a ten-frame scene small enough to count by hand: the oracle
 // memory built from the ground truth scores perfectly, and each corruption costs exactly what the
 // definitions say.
-#include "pom/memory/evaluation.hpp"
+#include "pom/eval/evaluation.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pom/memory/errors.hpp"
-#include "pom/memory/memory_json.hpp"
+#include "pom/io/memory_json.hpp"
 #include "pom/memory/object_store.hpp"
 
 namespace pom {

@@ -1,6 +1,6 @@
 // ground_truth.json (ground_truth.hpp): a written file reads back equal, the accessors follow the
 // inclusive segments, and every malformed value is refused with the JSON path that holds it.
-#include "pom/memory/ground_truth.hpp"
+#include "pom/eval/ground_truth.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

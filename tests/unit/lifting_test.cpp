@@ -13,20 +13,20 @@ namespace {
 struct Scene {
   Intrinsics K = Intrinsics::from_hfov(640, 480, 70 * M_PI / 180);
   Aabb truth{Eigen::Vector3d(0.8, -0.2, 0.7), Eigen::Vector3d(1.1, 0.15, 0.95)};
-  Pose pose = sim::look_at(Eigen::Vector3d(0, -1.0, 1.6), Eigen::Vector3d(0.95, 0, 0.8));
-  sim::Render r;
+  Pose pose = look_at(Eigen::Vector3d(0, -1.0, 1.6), Eigen::Vector3d(0.95, 0, 0.8));
+  test::Render r;
   cv::Mat mask;
   cv::Rect box;
   Scene() {
-    auto scene = sim::room(-1, -2, 3, 2);
-    sim::SceneBox table;
+    auto scene = test::room(-1, -2, 3, 2);
+    test::SceneBox table;
     table.box = {Eigen::Vector3d(0.5, -0.6, 0.0), Eigen::Vector3d(1.5, 0.6, 0.7)};
     scene.push_back(table);
-    sim::SceneBox obj;
+    test::SceneBox obj;
     obj.instance = 7;
     obj.box = truth;
     scene.push_back(obj);
-    r = sim::render(scene, K, pose);
+    r = test::render(scene, K, pose);
     mask = r.instance == 7;
     box = cv::boundingRect(mask);
   }

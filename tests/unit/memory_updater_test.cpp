@@ -10,8 +10,8 @@ namespace pom {
 namespace {
 
 // One rendering of the demo scene shared by the tests (about a second at 320x240).
-const sim::DemoSequence& demo() {
-  static const sim::DemoSequence seq = sim::make_demo_sequence(320, 240, 60);
+const test::DemoSequence& demo() {
+  static const test::DemoSequence seq = test::make_demo_sequence(320, 240, 60);
   return seq;
 }
 
@@ -216,12 +216,12 @@ TEST(MemoryUpdater, ObjectSeenAtItsNewPlaceFirstIsFoldedBackIntoItsOldId) {
   create(-2, mug_b, 8, 9);  // id 1: the same mug, first seen at its new place at frame 8
   m.apply(u);
   // Frame 10 looks at table A: the mug is gone.
-  auto scene = sim::room(-2, -2, 4, 5);
-  sim::SceneBox t;
+  auto scene = test::room(-2, -2, 4, 5);
+  test::SceneBox t;
   t.box = table_a;
   scene.push_back(t);
-  const Pose pose = sim::look_at(Eigen::Vector3d(-0.5, 0, 1.5), Eigen::Vector3d(1.5, 0, 0.8));
-  const sim::Render r = sim::render(scene, K, pose);
+  const Pose pose = look_at(Eigen::Vector3d(-0.5, 0, 1.5), Eigen::Vector3d(1.5, 0, 0.8));
+  const test::Render r = test::render(scene, K, pose);
   FrameInput f;
   f.frame_id = 10;
   f.intrinsics = K;

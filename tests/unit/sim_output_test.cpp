@@ -10,10 +10,10 @@
 #include <set>
 #include <sstream>
 
-#include "pom/memory/dataset.hpp"
-#include "pom/memory/ground_truth.hpp"
-#include "sim_cli.hpp"
-#include "simulator.hpp"
+#include "pom/io/dataset.hpp"
+#include "pom/eval/ground_truth.hpp"
+#include "pom/sim/sim_cli.hpp"
+#include "pom/sim/simulator.hpp"
 
 namespace pom::sim {
 namespace {

@@ -7,10 +7,10 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "apartment.hpp"
+#include "pom/sim/apartment.hpp"
 #include "box_scene.hpp"
-#include "renderer.hpp"
-#include "scenario.hpp"
+#include "pom/sim/renderer.hpp"
+#include "pom/sim/scenario.hpp"
 
 namespace pom::sim {
 namespace {
@@ -203,20 +203,20 @@ TEST(SimRenderer, CullingChangesNothing) {
 }
 
 TEST(SimRenderer, BoxesRenderAsTheBoxSceneRayCaster) {
-  auto boxes = room(-2, -2, 3, 2);
-  SceneBox table;
+  auto boxes = test::room(-2, -2, 3, 2);
+  test::SceneBox table;
   table.instance = 1;
   table.box = {Eigen::Vector3d(0.5, -0.4, 0), Eigen::Vector3d(1.6, 0.4, 0.75)};
   boxes.push_back(table);
-  SceneBox mug;
+  test::SceneBox mug;
   mug.instance = 2;
   mug.box = {Eigen::Vector3d(1.0, 0, 0.75), Eigen::Vector3d(1.09, 0.09, 0.86)};
   boxes.push_back(mug);
   std::vector<Primitive> prims;
-  for (const SceneBox& b : boxes) prims.push_back(Primitive::box(b.box, b.instance, Material{}));
+  for (const test::SceneBox& b : boxes) prims.push_back(Primitive::box(b.box, b.instance, Material{}));
   const Intrinsics K = Intrinsics::from_hfov(160, 120, 70.0 * M_PI / 180.0);
   const Pose pose = look_at(Eigen::Vector3d(-0.5, -0.3, 1.5), Eigen::Vector3d(1.05, 0, 0.8));
-  const Render a = render(boxes, K, pose);
+  const test::Render a = test::render(boxes, K, pose);
   const Render b = render_primitives(prims, K, pose);
   EXPECT_EQ(cv::norm(a.instance, b.instance, cv::NORM_INF), 0.0);
   EXPECT_LT(cv::norm(a.depth, b.depth, cv::NORM_INF), 1e-5);

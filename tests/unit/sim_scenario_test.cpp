@@ -8,7 +8,7 @@
 #include <map>
 #include <set>
 
-#include "simulator.hpp"
+#include "pom/sim/simulator.hpp"
 
 namespace pom::sim {
 namespace {

@@ -65,4 +65,9 @@ inline bool in_image(const Intrinsics& K, double u, double v) {
   return u >= -0.5 && v >= -0.5 && u < K.width - 0.5 && v < K.height - 0.5;
 }
 
+//! Camera-to-world pose of a camera at `eye` looking at `target`, with world `up` (optical
+//! frame: x right, y down, z forward).
+Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+             const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ());
+
 }  // namespace pom

@@ -1,0 +1,88 @@
+#include "pom/options/option_set.hpp"
+
+#include <algorithm>
+#include <iostream>
+
+namespace pom::options {
+
+OptionSet::OptionSet(std::string program, std::string description)
+    : program_(std::move(program)), app_(std::move(description), program_) {
+  app_.get_formatter()->column_width(32);
+}
+
+std::string OptionSet::flag(const std::string& name) {
+  std::string f = name;
+  std::replace(f.begin(), f.end(), '_', '-');
+  return "--" + f;
+}
+
+CLI::Option* OptionSet::add_flag(const std::string& name, bool& value, const std::string& help) {
+  CLI::Option* o = app_.add_flag(flag(name), value, help);
+  keys_.push_back({name, o, [&value](YamlSection& s, const char* key) { s.get(key, value); }});
+  return o;
+}
+
+void OptionSet::config_file(std::string& path, std::function<void(YamlSection&)> extra) {
+  config_path_ = &path;
+  extra_ = std::move(extra);
+  app_.add_option("--config", path, "YAML file of this program's keys");
+}
+
+bool OptionSet::given(const std::string& name) const {
+  const CLI::Option* o = app_.get_option_no_throw(flag(name));
+  return o && o->count() > 0;
+}
+
+std::optional<int> OptionSet::parse(int argc, char** argv) noexcept {
+  try {
+    app_.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    std::cout << app_.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << program_ << ": " << e.what() << "\n(" << program_ << " --help lists the options)\n";
+    return 2;
+  }
+  return finish();
+}
+
+std::optional<int> OptionSet::parse(const std::vector<std::string>& args) noexcept {
+  std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them reversed
+  try {
+    app_.parse(reversed);
+  } catch (const CLI::CallForHelp& e) {
+    std::cout << app_.help();
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::cerr << program_ << ": " << e.what() << "\n";
+    return 2;
+  }
+  return finish();
+}
+
+std::optional<int> OptionSet::finish() noexcept {
+  try {
+    for (const auto& f : after_parse_) f();
+    if (config_path_ && !config_path_->empty()) {
+      yaml_ = load_yaml_file(*config_path_);
+      YamlSection root(yaml_, "", *config_path_);
+      for (const Key& k : keys_) {
+        // A flag on the command line wins: its key is accepted but not read.
+        if (k.option->count() > 0) {
+          root.has(k.name.c_str());
+        } else {
+          k.read(root, k.name.c_str());
+        }
+      }
+      if (extra_) extra_(root);
+      root.finish();
+    }
+    for (const auto& c : checks_) c();
+  } catch (const std::exception& e) {
+    std::cerr << program_ << ": " << e.what() << "\n";
+    return 2;
+  }
+  return std::nullopt;
+}
+
+}  // namespace pom::options

@@ -1,0 +1,5 @@
+# Command-line tools that do not join the DDS bus.
+add_subdirectory(offline)
+add_subdirectory(eval)
+add_subdirectory(sim)
+add_subdirectory(launch)

@@ -1,0 +1,214 @@
+// pom_offline: the whole memory pipeline (Algorithm 4) in one process over a dataset folder.
+//   pom_offline --dataset DIR [--config FILE] --out DIR [--max-frames N] [--quiet]
+// Writes DIR/memory.db (SQLite, written frame by frame) and DIR/memory.json.
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <string>
+
+#include "pom/memory/config.hpp"
+#include "pom/io/dataset.hpp"
+#include "pom/memory/errors.hpp"
+#include "pom/io/memory_json.hpp"
+#include "pom/memory/memory_updater.hpp"
+#include "pom/memory/object_store.hpp"
+#include "pom/memory/state_rules.hpp"
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: pom_offline --dataset DIR [--config FILE] --out DIR [--max-frames N] [--quiet] [--print]\n"
+    "  Runs the persistent object memory over a dataset folder (POM, TUM RGB-D or TUM keyframe\n"
+    "  layout) and writes OUT/memory.db and OUT/memory.json. Without --config the paper's\n"
+    "  values are used (config/memory.yaml lists them). --print lists the final memory.\n";
+
+struct Args {
+  std::string dataset, config, out;
+  long max_frames = -1;
+  bool quiet = false;
+  bool print = false;
+};
+
+void print_memory(const pom::Memory& memory) {
+  std::printf("%4s  %-12s %-8s %-22s %-20s %s\n", "id", "category", "state", "centre (m)",
+              "size (m)", "related objects");
+  for (const auto& [id, e] : memory.entries()) {
+    const Eigen::Vector3d c = e.box.center(), s = e.box.extent();
+    std::string rel;
+    for (const pom::RelatedObject& r : e.related) {
+      rel += (rel.empty() ? "" : ", ") + std::string(pom::to_string(r.relation)) + " " +
+             std::to_string(r.other_id);
+    }
+    char centre[64], size[64];
+    std::snprintf(centre, sizeof centre, "%6.2f %6.2f %6.2f", c.x(), c.y(), c.z());
+    std::snprintf(size, sizeof size, "%5.2f %5.2f %5.2f", s.x(), s.y(), s.z());
+    std::printf("%4lld  %-12s %-8s %-22s %-20s %s%s\n", static_cast<long long>(id),
+                e.category.c_str(), std::string(pom::to_string(e.state)).c_str(), centre, size,
+                rel.c_str(), e.dynamic ? "  [dynamic: not where last seen]" : "");
+  }
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw pom::InputError("option " + k + " needs a value");
+      return argv[++i];
+    };
+    if (k == "--dataset") {
+      a.dataset = value();
+    } else if (k == "--config") {
+      a.config = value();
+    } else if (k == "--out") {
+      a.out = value();
+    } else if (k == "--max-frames") {
+      const std::string v = value();
+      char* end = nullptr;
+      a.max_frames = std::strtol(v.c_str(), &end, 10);
+      if (*end || a.max_frames < 0) throw pom::InputError("--max-frames must be >= 0, got " + v);
+    } else if (k == "--quiet") {
+      a.quiet = true;
+    } else if (k == "--print") {
+      a.print = true;
+    } else if (k == "--help" || k == "-h") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else {
+      throw pom::InputError("unknown option " + k);
+    }
+  }
+  if (a.dataset.empty() || a.out.empty()) throw pom::InputError("--dataset and --out are required");
+  return a;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  try {
+    args = parse(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "pom_offline: " << e.what() << "\n" << kUsage;
+    return 2;
+  }
+  try {
+    namespace fs = std::filesystem;
+    const pom::UpdaterConfig config =
+        args.config.empty() ? pom::UpdaterConfig{} : pom::load_updater_config(args.config);
+    const pom::Dataset dataset = pom::Dataset::open(args.dataset);
+    fs::create_directories(args.out);
+    const fs::path db_path = fs::path(args.out) / "memory.db";
+    for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db_path.string() + suffix);
+
+    pom::Memory memory(config.index);
+    pom::ObjectStore store(db_path.string());
+    pom::MemoryUpdater updater(config);
+    const std::size_t n = args.max_frames >= 0
+                              ? std::min<std::size_t>(dataset.size(), std::size_t(args.max_frames))
+                              : dataset.size();
+    std::cerr << "pom_offline: " << dataset.layout() << " dataset " << args.dataset << ", " << n
+              << " frames, " << dataset.intrinsics().width << "x" << dataset.intrinsics().height
+              << (args.config.empty() ? ", default config" : ", config " + args.config) << "\n";
+    // Narrations (narrations.jsonl, when the folder has one) set STATE with the built-in rules
+    // after the frame they belong to, as the vlm_state node does.
+    std::multimap<long long, pom::Narration> narrations;
+    if (fs::exists(fs::path(args.dataset) / "narrations.jsonl")) {
+      std::ifstream in(fs::path(args.dataset) / "narrations.jsonl");
+      int line_no = 0;
+      for (std::string line; std::getline(in, line);) {
+        ++line_no;
+        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+        try {
+          const auto j = nlohmann::json::parse(line);
+          pom::Narration n;
+          n.frame = j.at("frame").get<long long>();
+          n.stamp = j.value("stamp_ns", 0LL);
+          n.text = j.value("text", std::string());
+          n.verb = j.value("verb", std::string());
+          n.objects = j.value("objects", std::vector<std::string>{});
+          narrations.emplace(n.frame, n);
+        } catch (const std::exception& e) {
+          throw pom::InputError("narrations.jsonl:" + std::to_string(line_no) + ": " + e.what());
+        }
+      }
+    }
+    int state_changes = 0;
+    const bool tty = isatty(STDERR_FILENO);
+    std::map<std::string, int> rejected;
+    int bad_frames = 0, detections = 0, lifted = 0, dynamic_matches = 0, duplicates = 0;
+    double update_seconds = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::size_t i = 0; i < n; ++i) {
+      pom::FrameInput frame;
+      try {
+        frame = dataset.load(i);
+        const auto t = std::chrono::steady_clock::now();
+        const pom::FrameReport r = updater.process(frame, memory, &store);
+        update_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+        detections += r.detections;
+        lifted += r.lifted;
+        dynamic_matches += r.dynamic_matches;
+        duplicates += r.duplicates_merged;
+        for (const auto& [why, count] : r.rejected) rejected[why] += count;
+        const auto range = narrations.equal_range(frame.frame_id);
+        for (auto it = range.first; it != range.second; ++it) {
+          const pom::MemoryUpdate u = pom::state_update_from_narration(it->second, memory);
+          if (u.ops.empty()) continue;
+          const pom::PreparedUpdate p = memory.prepare(u);
+          store.commit(p);
+          memory.commit(p);
+          ++state_changes;
+        }
+      } catch (const pom::InputError& e) {
+        ++bad_frames;
+        std::cerr << (tty ? "\r" : "") << "pom_offline: skipped frame " << i << ": " << e.what()
+                  << "\n";
+        continue;
+      }
+      if (!args.quiet && (tty || (i + 1) % 25 == 0 || i + 1 == n)) {
+        std::fprintf(stderr, "%sframe %zu/%zu  objects %zu  dynamic %zu  version %llu%s",
+                     tty ? "\r" : "", i + 1, n, memory.size(), memory.dynamic_ids().size(),
+                     static_cast<unsigned long long>(memory.version()), tty ? "   " : "\n");
+      }
+    }
+    if (tty && !args.quiet) std::fprintf(stderr, "\n");
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    {
+      std::ofstream json(fs::path(args.out) / "memory.json");
+      json << pom::memory_to_json(memory) << "\n";
+      if (!json) throw pom::StoreError("cannot write " + (fs::path(args.out) / "memory.json").string());
+    }
+    std::map<std::string, int> by_category;
+    for (const auto& [id, e] : memory.entries()) ++by_category[e.category];
+    std::cout << "pom_offline: " << n - bad_frames << "/" << n << " frames in " << total
+              << " s (update " << (n > std::size_t(bad_frames) ? 1000.0 * update_seconds / double(n - bad_frames) : 0.0)
+              << " ms/frame); detections " << detections << ", lifted " << lifted
+              << ", dynamic re-IDs " << dynamic_matches << ", duplicates merged " << duplicates
+              << ", state changes " << state_changes << "\n";
+    for (const auto& [why, count] : rejected) std::cout << "  dropped (" << why << "): " << count << "\n";
+    std::cout << "  memory: " << memory.size() << " objects (" << memory.dynamic_ids().size()
+              << " dynamic), version " << memory.version() << ":";
+    for (const auto& [c, k] : by_category) std::cout << " " << c << " x" << k;
+    std::cout << "\n";
+    if (args.print) {
+      std::cout << std::flush;
+      print_memory(memory);
+      std::fflush(stdout);
+    }
+    std::cout << "  wrote " << db_path.string() << " and "
+              << (fs::path(args.out) / "memory.json").string() << "\n";
+    return bad_frames == 0 ? 0 : 3;
+  } catch (const std::exception& e) {
+    std::cerr << "pom_offline: " << e.what() << "\n";
+    return 1;
+  }
+}

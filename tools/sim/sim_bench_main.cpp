@@ -1,0 +1,102 @@
+// pom_sim_bench [--frames N] [--width W] [--height H] [--seed S] [--scenario NAME]: rendering
+// speed of the apartment simulator on one core (run it under `taskset -c 0`). Renders the
+// first N frames of a scenario's camera path and prints frames per second, the time per frame
+// (median, p95), the ray tests per pixel, and for comparison the cost of the oracle detections
+// and of encoding the PNGs pom_sim writes.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <iomanip>
+#include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "pom/sim/renderer.hpp"
+#include "pom/sim/scenario.hpp"
+#include "pom/sim/simulator.hpp"
+
+int main(int argc, char** argv) {
+  using namespace pom::sim;
+  int frames = 150, width = 640, height = 480;
+  std::uint64_t seed = 11;
+  std::string scenario = "static_walkthrough";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (i + 1 >= argc) {
+      std::cerr << "usage: pom_sim_bench [--frames N] [--width W] [--height H] [--seed S] "
+                   "[--scenario NAME]\n";
+      return 2;
+    }
+    const std::string v = argv[++i];
+    if (a == "--frames") {
+      frames = std::atoi(v.c_str());
+    } else if (a == "--width") {
+      width = std::atoi(v.c_str());
+    } else if (a == "--height") {
+      height = std::atoi(v.c_str());
+    } else if (a == "--seed") {
+      seed = std::strtoull(v.c_str(), nullptr, 10);
+    } else if (a == "--scenario") {
+      scenario = v;
+    } else {
+      std::cerr << "pom_sim_bench: unknown argument " << a << "\n";
+      return 2;
+    }
+  }
+  if (frames < 1 || width < 32 || height < 24 || !find_scenario(scenario)) {
+    std::cerr << "pom_sim_bench: bad arguments\n";
+    return 2;
+  }
+  using Clock = std::chrono::steady_clock;
+  const Apartment apt = generate_apartment(seed);
+  const Script script = build_script(apt, scenario, seed);
+  const World world(apt, script);
+  const pom::Intrinsics K = pom::Intrinsics::from_hfov(width, height, 70.0 * M_PI / 180.0);
+  frames = std::min(frames, script.frames());
+  std::vector<double> ms;
+  double det_s = 0, png_s = 0;
+  long long tests = 0, prims = 0;
+  std::vector<Primitive> scene;
+  for (int f = 0; f < frames; ++f) {
+    world.primitives(f, scene);
+    RenderStats st;
+    const auto t0 = Clock::now();
+    const Render r = render_primitives(scene, K, script.camera[f].pose, {}, &st);
+    const auto t1 = Clock::now();
+    ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    tests += st.ray_tests;
+    prims += st.primitives_drawn;
+    std::vector<int> ids;
+    const auto dets = oracle_detections_with_ids(r, apt, 100 * width * height / (640 * 480), ids);
+    const auto t2 = Clock::now();
+    det_s += std::chrono::duration<double>(t2 - t1).count();
+    if (f % 10 == 0) {  // PNG cost, sampled
+      std::vector<uchar> buf;
+      const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+      cv::Mat mm;
+      r.depth.convertTo(mm, CV_16UC1, 1000.0);
+      cv::imencode(".png", r.rgb, buf, params);
+      cv::imencode(".png", mm, buf, params);
+      for (const auto& d : dets) cv::imencode(".png", d.mask, buf, params);
+      png_s += 10 * std::chrono::duration<double>(Clock::now() - t2).count();
+    }
+  }
+  std::vector<double> sorted = ms;
+  std::sort(sorted.begin(), sorted.end());
+  double total = 0;
+  for (double x : ms) total += x;
+  std::cout << std::fixed << std::setprecision(2) << "pom_sim_bench: " << scenario << " seed "
+            << seed << ", " << frames << " frames at " << width << "x" << height << ", "
+            << scene.size() << " primitives in the scene\n"
+            << "  render: " << 1000.0 * frames / total << " frames/s, median "
+            << sorted[sorted.size() / 2] << " ms, p95 "
+            << sorted[std::size_t(0.95 * (sorted.size() - 1))] << " ms, max " << sorted.back()
+            << " ms\n"
+            << "  " << double(prims) / frames << " primitives drawn per frame, "
+            << double(tests) / (double(frames) * width * height) << " ray tests per pixel\n"
+            << "  oracle detections: " << 1000.0 * det_s / frames
+            << " ms/frame; PNG encoding (rgb, depth, masks, level 1): " << 1000.0 * png_s / frames
+            << " ms/frame\n";
+  return 0;
+}
