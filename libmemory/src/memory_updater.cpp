@@ -61,8 +61,8 @@ std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport
         continue;
       }
     }
-    const LiftResult lr = lift_detection(f.depth, mask, d.box, f.intrinsics, f.pose,
-                                         config_.lifting, scratch_);
+    const LiftResult lr =
+        lift_detection(f.depth, mask, d.box, f.intrinsics, f.pose, config_.lifting, scratch_);
     if (!lr.ok()) {
       ++report.rejected[to_string(lr.status)];
       continue;
@@ -74,7 +74,8 @@ std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport
     o.box2d = d.box & image;
     o.box = lr.box;
     o.points = lr.kept_points;
-    if (features) {  // only for kept detections (the code encodes dropped ones too)
+    // Only for kept detections (the authors' implementation encodes dropped ones too).
+    if (features) {
       const cv::Mat crop = f.rgb(o.box2d);
       o.obj_feat = obj_encoder_->encode(crop);
       o.dino_feat = dino_encoder_->encode(crop);
@@ -97,30 +98,43 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, const Memor
   return compute_reid_update(f, std::move(obs), memory, &report);
 }
 
-MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
-                                                std::vector<Observation> obs,
-                                                const Memory& memory, FrameReport* report_out) {
-  validate_frame(f);
-  FrameReport local;
-  FrameReport& report = report_out ? *report_out : local;
-  report.frame_id = f.frame_id;
-  const bool have_features = config_.compute_features && !f.rgb.empty();
+namespace {
 
+// The per-frame state of compute_reid_update, handed from one step of Algorithm 4 to the next.
+struct ReidFrame {
+  ReidFrame(const FrameInput& frame, const Memory& mem, const std::vector<Observation>& o,
+            FrameReport& r, const UpdaterConfig& c, ImageEncoder* obj, ImageEncoder* dino)
+      : f(frame), memory(mem), obs(o), report(r), config(c), obj_encoder(obj), dino_encoder(dino) {}
+
+  const FrameInput& f;
+  const Memory& memory;
+  const std::vector<Observation>& obs;
+  FrameReport& report;
+  const UpdaterConfig& config;
+  ImageEncoder* obj_encoder;
+  ImageEncoder* dino_encoder;
+  bool have_features = false;
   // Working copies of every entry this frame changes; created objects get provisional ids
   // after the memory's counter (they are older-than nothing, so dedup keeps existing ones).
   std::map<ObjectId, ObjectEntry> work;
-  const ObjectId first_new = memory.next_id();
-  auto get = [&](ObjectId id) -> const ObjectEntry* {
+  ObjectId first_new = 0;
+  std::vector<ObjectId> newly_dynamic;
+  std::vector<int> pending;             // observations not matched yet
+  std::vector<ObjectId> updated;        // U of the authors' implementation
+  std::map<int, ObjectId> observed_as;  // observation -> memory id
+  std::map<ObjectId, ObjectId> merged_into;
+
+  const ObjectEntry* get(ObjectId id) const {
     const auto w = work.find(id);
     return w != work.end() ? &w->second : memory.find(id);
-  };
-  auto edit = [&](ObjectId id) -> ObjectEntry& {
+  }
+  ObjectEntry& edit(ObjectId id) {
     const auto w = work.find(id);
     if (w != work.end()) return w->second;
     return work[id] = *memory.find(id);
-  };
+  }
   // Boxes near `box`: the index holds the boxes before this frame, `work` the new ones.
-  auto neighbours = [&](const Aabb& box) {
+  std::vector<ObjectId> neighbours(const Aabb& box) const {
     std::vector<ObjectId> ids = memory.index().query_box(box);
     for (const auto& [id, e] : work) {
       if (e.box.intersects(box)) ids.push_back(id);
@@ -128,184 +142,193 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
     std::sort(ids.begin(), ids.end());
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
     return ids;
-  };
-  auto visual_of_crop = [&](const ObjectEntry& e, const cv::Rect& crop) {
-    const cv::Mat img = f.rgb(crop);
-    return visual_similarity(obj_encoder_->encode(img), dino_encoder_->encode(img), e.obj_feat,
-                             e.dino_feat, config_.dynamic_reid.visual);
-  };
-
-  std::vector<ObjectId> newly_dynamic;
-  // Step 4 (C.3): split the memory in view into static and dynamic objects.
-  const SplitConfig& sc = config_.split;
-  if (config_.dynamic_mode && sc.method != "off") {
-    const bool visual_ok = have_features;
-    for (ObjectId id : memory.index().query_frustum(f.intrinsics, f.pose, sc.min_depth,
-                                                    sc.max_depth)) {
-      const ObjectEntry& e = *memory.find(id);
-      if (e.dynamic) {
-        // Re-validation of D: the old place is in view and shows the object again.
-        if (!sc.revalidate) continue;
-        const auto centre = project(f.intrinsics, f.pose, e.box.center(), sc.min_depth);
-        if (!centre || !in_image(f.intrinsics, centre->u, centre->v)) continue;
-        const DepthEvidence ev = depth_evidence(e.box, f.depth, f.intrinsics, f.pose, sc);
-        if (ev.valid == 0 || 2 * ev.on_surface <= ev.valid) continue;
-        if (visual_ok && !e.obj_feat.empty()) {
-          const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc);
-          if (!crop || visual_of_crop(e, *crop) < sc.visual_threshold) continue;
-        }
-        edit(id).dynamic = false;
-        ++report.revalidated;
-        continue;
-      }
-      bool dynamic = false;
-      if (sc.method == "depth" || sc.method == "depth_and_visual") {
-        dynamic = depth_test(e.box, f.depth, f.intrinsics, f.pose, sc) == SplitVerdict::kDynamic;
-      }
-      if ((sc.method == "visual" || (sc.method == "depth_and_visual" && dynamic)) && visual_ok &&
-          !e.obj_feat.empty()) {
-        // The paper's test: the crop where the object should be no longer looks like it.
-        // With depth_and_visual, a testable crop that still looks like the object vetoes depth.
-        if (const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc)) {
-          dynamic = visual_of_crop(e, *crop) < sc.visual_threshold;
-        }
-      }
-      if (dynamic) {
-        edit(id).dynamic = true;
-        newly_dynamic.push_back(id);
-        ++report.newly_dynamic;
-      }
-    }
   }
-
-  std::vector<int> pending(obs.size());
-  for (int i = 0; i < int(obs.size()); ++i) pending[i] = i;
-  std::vector<ObjectId> updated;                 // U of the code
-  std::map<int, ObjectId> observed_as;           // observation -> memory id
-  auto take = [&](const std::vector<ReidMatch>& matches) {
+  double visual_of_crop(const ObjectEntry& e, const cv::Rect& crop) const {
+    const cv::Mat img = f.rgb(crop);
+    return visual_similarity(obj_encoder->encode(img), dino_encoder->encode(img), e.obj_feat,
+                             e.dino_feat, config.dynamic_reid.visual);
+  }
+  // Drops the observations of `matches` from `pending`.
+  void take(const std::vector<ReidMatch>& matches) {
     std::set<int> done;
     for (const ReidMatch& m : matches) done.insert(m.observation);
-    pending.erase(std::remove_if(pending.begin(), pending.end(),
-                                 [&](int o) { return done.count(o) != 0; }),
-                  pending.end());
-  };
-
-  // Step 5 (Alg. 2): static re-ID against the static objects near each observation.
-  {
-    std::vector<ObjectId> ids;
-    for (int o : pending) {
-      for (ObjectId id : neighbours(obs[o].box)) ids.push_back(id);
-    }
-    std::sort(ids.begin(), ids.end());
-    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-    std::vector<const ObjectEntry*> candidates;
-    for (ObjectId id : ids) {
-      const ObjectEntry* e = get(id);
-      if (e && !e->dynamic) candidates.push_back(e);
-    }
-    const auto matches = static_reid(obs, pending, candidates, config_.static_reid);
-    for (const ReidMatch& m : matches) {
-      merge_observation(edit(m.object), obs[m.observation], MergeKind::kStatic, config_.merge,
-                        f.frame_id, f.stamp);
-      updated.push_back(m.object);
-      observed_as[m.observation] = m.object;
-    }
-    report.static_matches = int(matches.size());
-    take(matches);
+    pending.erase(
+        std::remove_if(pending.begin(), pending.end(), [&](int o) { return done.count(o) != 0; }),
+        pending.end());
   }
+};
 
-  // Step 6 (Alg. 3): dynamic re-ID of the rest against the whole dynamic list D.
-  if (config_.dynamic_mode && !pending.empty()) {
-    std::set<ObjectId> dyn(memory.dynamic_ids().begin(), memory.dynamic_ids().end());
-    for (const auto& [id, e] : work) {
-      if (e.dynamic) {
-        dyn.insert(id);
-      } else {
-        dyn.erase(id);
+// Step 4 (C.3): split the memory in view into static and dynamic objects.
+void split_memory(ReidFrame& s) {
+  const FrameInput& f = s.f;
+  const SplitConfig& sc = s.config.split;
+  if (!(s.config.dynamic_mode && sc.method != "off")) return;
+  const bool visual_ok = s.have_features;
+  for (ObjectId id :
+       s.memory.index().query_frustum(f.intrinsics, f.pose, sc.min_depth, sc.max_depth)) {
+    const ObjectEntry& e = *s.memory.find(id);
+    if (e.dynamic) {
+      // Re-validation of D: the old place is in view and shows the object again.
+      if (!sc.revalidate) continue;
+      const auto centre = project(f.intrinsics, f.pose, e.box.center(), sc.min_depth);
+      if (!centre || !in_image(f.intrinsics, centre->u, centre->v)) continue;
+      const DepthEvidence ev = depth_evidence(e.box, f.depth, f.intrinsics, f.pose, sc);
+      if (ev.valid == 0 || 2 * ev.on_surface <= ev.valid) continue;
+      if (visual_ok && !e.obj_feat.empty()) {
+        const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc);
+        if (!crop || s.visual_of_crop(e, *crop) < sc.visual_threshold) continue;
+      }
+      s.edit(id).dynamic = false;
+      ++s.report.revalidated;
+      continue;
+    }
+    bool dynamic = false;
+    if (sc.method == "depth" || sc.method == "depth_and_visual") {
+      dynamic = depth_test(e.box, f.depth, f.intrinsics, f.pose, sc) == SplitVerdict::kDynamic;
+    }
+    if ((sc.method == "visual" || (sc.method == "depth_and_visual" && dynamic)) && visual_ok &&
+        !e.obj_feat.empty()) {
+      // The paper's test: the crop where the object should be no longer looks like it.
+      // With depth_and_visual, a testable crop that still looks like the object vetoes depth.
+      if (const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc)) {
+        dynamic = s.visual_of_crop(e, *crop) < sc.visual_threshold;
       }
     }
-    std::vector<const ObjectEntry*> candidates;
-    for (ObjectId id : dyn) candidates.push_back(get(id));
-    const auto matches = dynamic_reid(obs, pending, candidates, config_.dynamic_reid);
-    for (const ReidMatch& m : matches) {
-      merge_observation(edit(m.object), obs[m.observation], MergeKind::kDynamic, config_.merge,
-                        f.frame_id, f.stamp);
-      updated.push_back(m.object);  // unlike the code, moved objects are deduplicated too
-      observed_as[m.observation] = m.object;
+    if (dynamic) {
+      s.edit(id).dynamic = true;
+      s.newly_dynamic.push_back(id);
+      ++s.report.newly_dynamic;
     }
-    report.dynamic_matches = int(matches.size());
-    take(matches);
   }
+}
 
-  // Step 7: every remaining observation is a new object.
-  ObjectId next = first_new;
-  for (int o : pending) {
-    ObjectEntry e = entry_from_observation(obs[o], f.frame_id, f.stamp);
+// Step 5 (Alg. 2): static re-ID against the static objects near each observation.
+void reid_static(ReidFrame& s) {
+  std::vector<ObjectId> ids;
+  for (int o : s.pending) {
+    for (ObjectId id : s.neighbours(s.obs[o].box)) ids.push_back(id);
+  }
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  std::vector<const ObjectEntry*> candidates;
+  for (ObjectId id : ids) {
+    const ObjectEntry* e = s.get(id);
+    if (e && !e->dynamic) candidates.push_back(e);
+  }
+  const auto matches = static_reid(s.obs, s.pending, candidates, s.config.static_reid);
+  for (const ReidMatch& m : matches) {
+    merge_observation(s.edit(m.object), s.obs[m.observation], MergeKind::kStatic, s.config.merge,
+                      s.f.frame_id, s.f.stamp);
+    s.updated.push_back(m.object);
+    s.observed_as[m.observation] = m.object;
+  }
+  s.report.static_matches = int(matches.size());
+  s.take(matches);
+}
+
+// Step 6 (Alg. 3): dynamic re-ID of the rest against the whole dynamic list D.
+void reid_dynamic(ReidFrame& s) {
+  if (!(s.config.dynamic_mode && !s.pending.empty())) return;
+  std::set<ObjectId> dyn(s.memory.dynamic_ids().begin(), s.memory.dynamic_ids().end());
+  for (const auto& [id, e] : s.work) {
+    if (e.dynamic) {
+      dyn.insert(id);
+    } else {
+      dyn.erase(id);
+    }
+  }
+  std::vector<const ObjectEntry*> candidates;
+  for (ObjectId id : dyn) candidates.push_back(s.get(id));
+  const auto matches = dynamic_reid(s.obs, s.pending, candidates, s.config.dynamic_reid);
+  for (const ReidMatch& m : matches) {
+    merge_observation(s.edit(m.object), s.obs[m.observation], MergeKind::kDynamic, s.config.merge,
+                      s.f.frame_id, s.f.stamp);
+    // Unlike the authors' implementation, moved objects are deduplicated too.
+    s.updated.push_back(m.object);
+    s.observed_as[m.observation] = m.object;
+  }
+  s.report.dynamic_matches = int(matches.size());
+  s.take(matches);
+}
+
+// Step 7: every remaining observation is a new object.
+void create_new_objects(ReidFrame& s) {
+  ObjectId next = s.first_new;
+  for (int o : s.pending) {
+    ObjectEntry e = entry_from_observation(s.obs[o], s.f.frame_id, s.f.stamp);
     e.id = next;
-    work[next] = std::move(e);
-    updated.push_back(next);
-    observed_as[o] = next;
+    s.work[next] = std::move(e);
+    s.updated.push_back(next);
+    s.observed_as[o] = next;
     ++next;
   }
-  report.created = int(pending.size());
+  s.report.created = int(s.pending.size());
+}
 
-  // Step 8: duplicate removal over U; the oldest (smallest id) survives and absorbs the rest.
-  std::map<ObjectId, ObjectId> merged_into;
-  for (const auto& group :
-       find_duplicate_groups(updated, get, neighbours, config_.dedup)) {
+// Step 8: duplicate removal over U; the oldest (smallest id) survives and absorbs the rest.
+void remove_duplicates(ReidFrame& s) {
+  auto get = [&](ObjectId id) { return s.get(id); };
+  auto neighbours = [&](const Aabb& box) { return s.neighbours(box); };
+  for (const auto& group : find_duplicate_groups(s.updated, get, neighbours, s.config.dedup)) {
     const ObjectId survivor = group.front();
     for (std::size_t k = 1; k < group.size(); ++k) {
-      merge_duplicate(edit(survivor), *get(group[k]), config_.merge);
-      merged_into[group[k]] = survivor;
-      ++report.duplicates_merged;
+      merge_duplicate(s.edit(survivor), *s.get(group[k]), s.config.merge);
+      s.merged_into[group[k]] = survivor;
+      ++s.report.duplicates_merged;
     }
   }
-  // Step 8b (ours, not in the paper or the code): late dynamic re-ID. An object found dynamic
-  // in this frame may already have been seen at its new place before its old place came into
-  // view (moved while the camera looked away, or carried off as it was picked up): it then
-  // exists twice, the new copy first seen after the old one was last seen. A copy that passes
-  // Algorithm 3's gate is folded into the old object, which keeps its id and takes the new
-  // place. Rare (only objects marked dynamic this frame), so the candidates are a plain scan.
-  if (config_.dynamic_mode && config_.late_dynamic_reid && !newly_dynamic.empty()) {
-    std::set<ObjectId> taken;
-    for (ObjectId x : newly_dynamic) {
-      const ObjectEntry* old = get(x);
-      if (!old || !old->dynamic || merged_into.count(x)) continue;
-      ObjectId best = -1;
-      double best_w = 0;
-      auto consider = [&](const ObjectEntry& y) {
-        if (y.id == x || y.dynamic || merged_into.count(y.id) || taken.count(y.id)) return;
-        if (y.first_seen_frame <= old->last_seen_frame) return;
-        Observation probe;
-        probe.category = y.category;
-        probe.box = y.box;
-        probe.obj_feat = y.obj_feat;
-        probe.dino_feat = y.dino_feat;
-        const auto w = dynamic_edge_weight(probe, *old, config_.dynamic_reid);
-        if (w && *w > best_w) {
-          best = y.id;
-          best_w = *w;
-        }
-      };
-      for (const auto& [id, e] : work) {
-        if (!e.dynamic) consider(e);
-      }
-      for (const auto& [id, e] : memory.entries()) {
-        if (!work.count(id) && e.first_seen_frame > old->last_seen_frame) consider(e);
-      }
-      if (best < 0) continue;
-      ObjectEntry copy = *get(best);
-      absorb_moved_copy(edit(x), copy, config_.merge);
-      merged_into[best] = x;
-      taken.insert(best);
-      ++report.dynamic_matches;
-      ++report.late_dynamic_matches;
-    }
-  }
-  report.created -= int(std::count_if(merged_into.begin(), merged_into.end(),
-                                      [&](const auto& kv) { return kv.first >= first_new; }));
+}
 
-  // Step 9: the batch.
+// Step 8b (ours, not in the paper or the authors' implementation): late dynamic re-ID. An object
+// found dynamic in this frame may already have been seen at its new place before its old place
+// came into view (moved while the camera looked away, or carried off as it was picked up): it
+// then exists twice, the new copy first seen after the old one was last seen. A copy that passes
+// Algorithm 3's gate is folded into the old object, which keeps its id and takes the new place.
+// Rare (only objects marked dynamic this frame), so the candidates are a plain scan.
+void late_dynamic_reid(ReidFrame& s) {
+  if (!(s.config.dynamic_mode && s.config.late_dynamic_reid && !s.newly_dynamic.empty())) return;
+  std::set<ObjectId> taken;
+  for (ObjectId x : s.newly_dynamic) {
+    const ObjectEntry* old = s.get(x);
+    if (!old || !old->dynamic || s.merged_into.count(x)) continue;
+    ObjectId best = -1;
+    double best_w = 0;
+    auto consider = [&](const ObjectEntry& y) {
+      if (y.id == x || y.dynamic || s.merged_into.count(y.id) || taken.count(y.id)) return;
+      if (y.first_seen_frame <= old->last_seen_frame) return;
+      Observation probe;
+      probe.category = y.category;
+      probe.box = y.box;
+      probe.obj_feat = y.obj_feat;
+      probe.dino_feat = y.dino_feat;
+      const auto w = dynamic_edge_weight(probe, *old, s.config.dynamic_reid);
+      if (w && *w > best_w) {
+        best = y.id;
+        best_w = *w;
+      }
+    };
+    for (const auto& [id, e] : s.work) {
+      if (!e.dynamic) consider(e);
+    }
+    for (const auto& [id, e] : s.memory.entries()) {
+      if (!s.work.count(id) && e.first_seen_frame > old->last_seen_frame) consider(e);
+    }
+    if (best < 0) continue;
+    ObjectEntry copy = *s.get(best);
+    absorb_moved_copy(s.edit(x), copy, s.config.merge);
+    s.merged_into[best] = x;
+    taken.insert(best);
+    ++s.report.dynamic_matches;
+    ++s.report.late_dynamic_matches;
+  }
+}
+
+// Step 9: the batch.
+MemoryUpdate build_batch(ReidFrame& s) {
+  const FrameInput& f = s.f;
+  const Memory& memory = s.memory;
+  const ObjectId first_new = s.first_new;
+  std::map<ObjectId, ObjectId>& merged_into = s.merged_into;
   MemoryUpdate u;
   u.update_id = "reid/" + std::to_string(f.frame_id) + "/" + std::to_string(f.stamp);
   u.role = Role::kReid;
@@ -321,7 +344,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
     op.into_id = into;
     u.ops.push_back(std::move(op));
   }
-  for (const auto& [id, e] : work) {
+  for (const auto& [id, e] : s.work) {
     if (merged_into.count(id)) continue;
     MemoryOp op;
     op.object_id = placeholder(id);
@@ -346,21 +369,56 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f,
     }
     u.ops.push_back(std::move(op));
   }
+  return u;
+}
+
+// The frame record of the batch: pose, frame feature and what each observation became.
+FrameRecord frame_record(ReidFrame& s, const Feature& ctx_feat) {
+  const ObjectId first_new = s.first_new;
+  std::map<ObjectId, ObjectId>& merged_into = s.merged_into;
+  auto placeholder = [&](ObjectId id) { return id >= first_new ? -(id - first_new + 1) : id; };
   FrameRecord rec;
-  rec.frame_id = f.frame_id;
-  rec.stamp = f.stamp;
-  rec.pose = f.pose;
-  rec.ctx_feat = !obs.empty() ? obs.front().ctx_feat : frame_feature(f.rgb);
-  for (const auto& [o, id] : observed_as) {
+  rec.frame_id = s.f.frame_id;
+  rec.stamp = s.f.stamp;
+  rec.pose = s.f.pose;
+  rec.ctx_feat = ctx_feat;
+  for (const auto& [o, id] : s.observed_as) {
     ObjectId seen = id;
     while (merged_into.count(seen)) seen = merged_into[seen];
     rec.visible_ids.push_back(placeholder(seen));
-    rec.observations.push_back({obs[o].detection, placeholder(seen)});
+    rec.observations.push_back({s.obs[o].detection, placeholder(seen)});
   }
   std::sort(rec.visible_ids.begin(), rec.visible_ids.end());
   rec.visible_ids.erase(std::unique(rec.visible_ids.begin(), rec.visible_ids.end()),
                         rec.visible_ids.end());
-  u.frame = std::move(rec);
+  return rec;
+}
+
+}  // namespace
+
+MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, std::vector<Observation> obs,
+                                                const Memory& memory, FrameReport* report_out) {
+  validate_frame(f);
+  FrameReport local;
+  FrameReport& report = report_out ? *report_out : local;
+  report.frame_id = f.frame_id;
+  ReidFrame s(f, memory, obs, report, config_, obj_encoder_.get(), dino_encoder_.get());
+  s.have_features = config_.compute_features && !f.rgb.empty();
+  s.first_new = memory.next_id();
+  s.pending.resize(obs.size());
+  for (int i = 0; i < int(obs.size()); ++i) s.pending[i] = i;
+
+  split_memory(s);
+  reid_static(s);
+  reid_dynamic(s);
+  create_new_objects(s);
+  remove_duplicates(s);
+  late_dynamic_reid(s);
+  // New objects folded into another one are not created after all.
+  report.created -= int(std::count_if(s.merged_into.begin(), s.merged_into.end(),
+                                      [&](const auto& kv) { return kv.first >= s.first_new; }));
+  MemoryUpdate u = build_batch(s);
+  u.frame = frame_record(s, !obs.empty() ? obs.front().ctx_feat : frame_feature(f.rgb));
   return u;
 }
 
@@ -410,8 +468,8 @@ FrameReport MemoryUpdater::process(const FrameInput& frame, Memory& memory, Obje
   if (config_.relations_enabled) {
     std::vector<ObjectId> changed = applied.changed;
     const MemoryUpdate rel = compute_relation_update(
-        memory, changed, "relations/" + std::to_string(frame.frame_id) + "/" +
-                             std::to_string(frame.stamp));
+        memory, changed,
+        "relations/" + std::to_string(frame.frame_id) + "/" + std::to_string(frame.stamp));
     if (!rel.ops.empty()) {
       const PreparedUpdate rp = memory.prepare(rel);
       if (store) store->commit(rp);
