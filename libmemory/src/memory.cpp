@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <string>
+#include <utility>
 
 #include "pom/memory/errors.hpp"
 
@@ -9,9 +10,12 @@ namespace pom {
 
 std::string_view to_string(Role r) {
   switch (r) {
-    case Role::kReid: return "reid";
-    case Role::kRelations: return "relations";
-    case Role::kState: return "state";
+    case Role::kReid:
+      return "reid";
+    case Role::kRelations:
+      return "relations";
+    case Role::kState:
+      return "state";
   }
   return "?";
 }
@@ -25,22 +29,32 @@ Role role_from_string(std::string_view s) {
 
 std::string_view to_string(OpKind k) {
   switch (k) {
-    case OpKind::kCreate: return "create";
-    case OpKind::kUpdate: return "update";
-    case OpKind::kSetDynamic: return "set_dynamic";
-    case OpKind::kMergeInto: return "merge_into";
-    case OpKind::kRemove: return "remove";
-    case OpKind::kSetRelations: return "set_relations";
-    case OpKind::kSetState: return "set_state";
+    case OpKind::kCreate:
+      return "create";
+    case OpKind::kUpdate:
+      return "update";
+    case OpKind::kSetDynamic:
+      return "set_dynamic";
+    case OpKind::kMergeInto:
+      return "merge_into";
+    case OpKind::kRemove:
+      return "remove";
+    case OpKind::kSetRelations:
+      return "set_relations";
+    case OpKind::kSetState:
+      return "set_state";
   }
   return "?";
 }
 
 Role owner_of(OpKind k) {
   switch (k) {
-    case OpKind::kSetRelations: return Role::kRelations;
-    case OpKind::kSetState: return Role::kState;
-    default: return Role::kReid;
+    case OpKind::kSetRelations:
+      return Role::kRelations;
+    case OpKind::kSetState:
+      return Role::kState;
+    default:
+      return Role::kReid;
   }
 }
 
@@ -92,6 +106,268 @@ bool Memory::was_applied(const std::string& update_id) const {
   return applied_.count(update_id) != 0;
 }
 
+namespace {
+
+// The working state of Memory::prepare while it walks a batch: the touched entries with their
+// final values and what the batch removes, merges and creates.
+struct Batch {
+  Batch(const std::map<ObjectId, ObjectEntry>& entries_in, std::string who_in, ObjectId next_in)
+      : entries(entries_in), who(std::move(who_in)), next(next_in) {}
+
+  const std::map<ObjectId, ObjectEntry>& entries;  // the memory before the batch
+  const std::string who;                           // "update 'id' (role)", for messages
+  std::map<ObjectId, ObjectEntry> work;            // touched entries, final values
+  std::set<ObjectId> removed;
+  std::map<ObjectId, ObjectId> placeholder;  // placeholder -> new id
+  std::map<ObjectId, ObjectId> survivor_of;  // removed -> survivor
+  std::set<ObjectId> reid_touched;           // objects whose reid-owned fields this batch sets
+  ObjectId next;
+
+  ObjectId resolve(ObjectId id) const {
+    if (id >= 0) return id;
+    const auto it = placeholder.find(id);
+    return it == placeholder.end() ? ObjectId(-1) : it->second;
+  }
+  ObjectEntry* live(ObjectId id) {
+    if (id < 0 || removed.count(id)) return nullptr;
+    auto w = work.find(id);
+    if (w != work.end()) return &w->second;
+    const auto e = entries.find(id);
+    if (e == entries.end()) return nullptr;
+    return &(work[id] = e->second);
+  }
+  // Existence without taking a working copy (a copy would bump the revision).
+  bool exists(ObjectId id) const {
+    return id >= 0 && !removed.count(id) && (work.count(id) || entries.count(id));
+  }
+};
+
+// Only reid records frames, and each frame once.
+void check_frame_header(const MemoryUpdate& update, const std::string& who,
+                        const std::set<FrameId>& frame_ids) {
+  if (update.frame && update.role != Role::kReid) {
+    throw UpdateRejected(who + ": only reid may record frames");
+  }
+  if (update.frame && frame_ids.count(update.frame->frame_id)) {
+    throw UpdateRejected(who + ": frame " + std::to_string(update.frame->frame_id) +
+                         " is already recorded");
+  }
+}
+
+void apply_create(Batch& b, const MemoryOp& op, const std::string& where) {
+  if (op.object_id >= 0) throw UpdateRejected(where + ": a create needs a placeholder id < 0");
+  if (b.placeholder.count(op.object_id)) throw UpdateRejected(where + ": placeholder reused");
+  check_reid_fields(op.entry, where);
+  const ObjectId id = b.next++;
+  b.placeholder[op.object_id] = id;
+  ObjectEntry e;
+  assign_reid_fields(e, op.entry);
+  e.id = id;
+  e.revision = 0;
+  b.work[id] = std::move(e);
+  b.reid_touched.insert(id);
+}
+
+// A reid op on an existing object must have been computed against its current reid revision.
+void check_revision(const Batch& b, const MemoryOp& op, ObjectId id, const std::string& where) {
+  const auto existing = b.entries.find(id);
+  if (existing != b.entries.end() && op.object_id >= 0 &&
+      op.base_revision != existing->second.reid_revision) {
+    throw UpdateRejected(where + ": stale, computed against reid revision " +
+                         std::to_string(op.base_revision) + " but the object is at " +
+                         std::to_string(existing->second.reid_revision));
+  }
+}
+
+void apply_update(ObjectEntry& target, const MemoryOp& op, const std::string& where) {
+  check_reid_fields(op.entry, where);
+  check_same_model(target.obj_feat, op.entry.obj_feat, "obj_feat", where);
+  check_same_model(target.dino_feat, op.entry.dino_feat, "dino_feat", where);
+  check_same_model(target.ctx_feat, op.entry.ctx_feat, "ctx_feat", where);
+  assign_reid_fields(target, op.entry);
+}
+
+void apply_merge_into(Batch& b, const MemoryOp& op, ObjectId id, const std::string& where) {
+  const ObjectId into = b.resolve(op.into_id);
+  if (into == id) throw UpdateRejected(where + ": cannot merge an object into itself");
+  if (!b.exists(into)) {
+    throw UpdateRejected(where + ": merge target " + std::to_string(op.into_id) +
+                         " does not exist");
+  }
+  b.removed.insert(id);
+  b.survivor_of[id] = into;
+}
+
+void apply_set_relations(const Batch& b, ObjectEntry& target, const MemoryOp& op, ObjectId id,
+                         const std::string& where) {
+  std::vector<RelatedObject> rel;
+  for (const RelatedObject& r : op.relations) {
+    const ObjectId other = b.resolve(r.other_id);
+    if (other == id) throw UpdateRejected(where + ": an object cannot relate to itself");
+    if (!b.exists(other)) {
+      throw UpdateRejected(where + ": related object " + std::to_string(r.other_id) +
+                           " does not exist");
+    }
+    rel.push_back({r.relation, other});
+  }
+  std::sort(rel.begin(), rel.end());
+  rel.erase(std::unique(rel.begin(), rel.end()), rel.end());
+  target.related = std::move(rel);
+}
+
+// Op `i` of the batch: the role check, then the op on the working copies.
+void apply_op(Batch& b, Role role, const MemoryOp& op, std::size_t i) {
+  const std::string where = b.who + " op " + std::to_string(i) + " (" +
+                            std::string(to_string(op.kind)) + " " + std::to_string(op.object_id) +
+                            ")";
+  if (owner_of(op.kind) != role) {
+    throw UpdateRejected(where + ": the field belongs to role " +
+                         std::string(to_string(owner_of(op.kind))));
+  }
+  if (op.kind == OpKind::kCreate) {
+    apply_create(b, op, where);
+    return;
+  }
+  const ObjectId id = b.resolve(op.object_id);
+  ObjectEntry* target = b.live(id);
+  if (target == nullptr) {
+    throw UpdateRejected(where + ": no such object (removed or never created)");
+  }
+  const bool reid_op = owner_of(op.kind) == Role::kReid;
+  if (reid_op) check_revision(b, op, id, where);
+  if (reid_op) b.reid_touched.insert(id);
+  switch (op.kind) {
+    case OpKind::kUpdate:
+      apply_update(*target, op, where);
+      break;
+    case OpKind::kSetDynamic:
+      target->dynamic = op.dynamic;
+      break;
+    case OpKind::kMergeInto:
+      apply_merge_into(b, op, id, where);
+      break;
+    case OpKind::kRemove:
+      b.removed.insert(id);
+      break;
+    case OpKind::kSetRelations:
+      apply_set_relations(b, *target, op, id, where);
+      break;
+    case OpKind::kSetState:
+      target->state = op.state;
+      break;
+    case OpKind::kCreate:
+      break;
+  }
+}
+
+// Chains of merges (a -> b, b -> c) end at a live survivor.
+void resolve_merge_chains(Batch& b) {
+  for (auto& [from, to] : b.survivor_of) {
+    for (int hops = 0; b.removed.count(to) && b.survivor_of.count(to) && hops < 1000; ++hops) {
+      to = b.survivor_of[to];
+    }
+    if (b.removed.count(to)) to = -1;
+  }
+}
+
+// Nothing may keep pointing at a removed object.
+void drop_relations_to_removed(Batch& b,
+                               const std::map<ObjectId, std::set<ObjectId>>& referenced_by) {
+  if (b.removed.empty()) return;
+  std::set<ObjectId> holders;
+  for (ObjectId r : b.removed) {
+    const auto by = referenced_by.find(r);
+    if (by != referenced_by.end()) holders.insert(by->second.begin(), by->second.end());
+  }
+  for (auto& [id, e] : b.work) holders.insert(id);
+  auto gone = [&](const RelatedObject& ro) { return b.removed.count(ro.other_id) != 0; };
+  for (ObjectId h : holders) {
+    if (!b.exists(h)) continue;
+    const auto w = b.work.find(h);
+    const ObjectEntry& current = w != b.work.end() ? w->second : b.entries.at(h);
+    if (!std::any_of(current.related.begin(), current.related.end(), gone)) continue;
+    ObjectEntry* e = b.live(h);
+    e->related.erase(std::remove_if(e->related.begin(), e->related.end(), gone), e->related.end());
+  }
+}
+
+// The final entries (revisions bumped), removals, merges and assigned ids of the batch.
+void collect_results(Batch& b, PreparedUpdate& out) {
+  for (auto& [id, e] : b.work) {
+    if (b.removed.count(id)) continue;
+    const auto existing = b.entries.find(id);
+    e.revision = (existing == b.entries.end() ? 0 : existing->second.revision) + 1;
+    if (b.reid_touched.count(id)) e.reid_revision = e.revision;
+    out.upserts.push_back(std::move(e));
+  }
+  for (ObjectId r : b.removed) {
+    if (b.entries.count(r)) out.removals.push_back(r);  // created and removed in one batch: gone
+    const auto s = b.survivor_of.find(r);
+    if (s != b.survivor_of.end() && s->second >= 0 && b.entries.count(r)) {
+      out.merged_into.emplace_back(r, s->second);
+    }
+  }
+  for (const auto& [ph, id] : b.placeholder) out.assigned.emplace_back(ph, id);
+  std::sort(out.assigned.begin(), out.assigned.end(),
+            [](const auto& x, const auto& y) { return x.second < y.second; });
+}
+
+// The batch's frame record with placeholders resolved and removed ids re-pointed at their
+// survivors.
+FrameRecord frame_record(const Batch& b, const FrameRecord& record) {
+  const std::string& who = b.who;
+  FrameRecord f = record;
+  if (!f.pose.t.allFinite() || !f.pose.R.allFinite()) {
+    throw InputError(who + ": frame record pose is not finite");
+  }
+  check_finite(f.ctx_feat, (who + ": frame ctx_feat").c_str());
+  std::vector<ObjectId> visible;
+  for (ObjectId v : f.visible_ids) {
+    ObjectId id = b.resolve(v);
+    if (id < 0) {
+      throw UpdateRejected(who + ": frame lists unknown placeholder " + std::to_string(v));
+    }
+    if (b.removed.count(id)) {
+      const auto s = b.survivor_of.find(id);
+      if (s == b.survivor_of.end() || s->second < 0) continue;
+      id = s->second;
+    }
+    if (!b.work.count(id) && !b.entries.count(id)) {
+      throw UpdateRejected(who + ": frame lists unknown object " + std::to_string(id));
+    }
+    visible.push_back(id);
+  }
+  std::sort(visible.begin(), visible.end());
+  visible.erase(std::unique(visible.begin(), visible.end()), visible.end());
+  f.visible_ids = std::move(visible);
+  std::vector<FrameObservation> seen;
+  for (FrameObservation o : f.observations) {
+    ObjectId id = b.resolve(o.object_id);
+    if (id < 0) {
+      throw UpdateRejected(who + ": frame observation names unknown placeholder " +
+                           std::to_string(o.object_id));
+    }
+    if (b.removed.count(id)) {
+      const auto s = b.survivor_of.find(id);
+      if (s == b.survivor_of.end() || s->second < 0) continue;
+      id = s->second;
+    }
+    seen.push_back({o.detection, id});
+  }
+  std::sort(seen.begin(), seen.end(),
+            [](const auto& x, const auto& y) { return x.detection < y.detection; });
+  for (std::size_t k = 1; k < seen.size(); ++k) {
+    if (seen[k].detection == seen[k - 1].detection) {
+      throw UpdateRejected(who + ": detection " + std::to_string(seen[k].detection) +
+                           " is observed twice");
+    }
+  }
+  f.observations = std::move(seen);
+  return f;
+}
+
+}  // namespace
+
 PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   PreparedUpdate out;
   out.update_id = update.update_id;
@@ -103,223 +379,17 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     out.next_id = next_id_;
     return out;
   }
-  const std::string who = "update '" + update.update_id + "' (" +
-                          std::string(to_string(update.role)) + ")";
-  if (update.frame && update.role != Role::kReid) {
-    throw UpdateRejected(who + ": only reid may record frames");
-  }
-  if (update.frame && frame_ids_.count(update.frame->frame_id)) {
-    throw UpdateRejected(who + ": frame " + std::to_string(update.frame->frame_id) +
-                         " is already recorded");
-  }
-
-  std::map<ObjectId, ObjectEntry> work;  // touched entries, final values
-  std::set<ObjectId> removed;
-  std::map<ObjectId, ObjectId> placeholder;  // placeholder -> new id
-  std::map<ObjectId, ObjectId> survivor_of;  // removed -> survivor
-  std::set<ObjectId> reid_touched;           // objects whose reid-owned fields this batch sets
-  ObjectId next = next_id_;
-
-  auto resolve = [&](ObjectId id) {
-    if (id >= 0) return id;
-    const auto it = placeholder.find(id);
-    return it == placeholder.end() ? ObjectId(-1) : it->second;
-  };
-  auto live = [&](ObjectId id) -> ObjectEntry* {
-    if (id < 0 || removed.count(id)) return nullptr;
-    auto w = work.find(id);
-    if (w != work.end()) return &w->second;
-    const auto e = entries_.find(id);
-    if (e == entries_.end()) return nullptr;
-    return &(work[id] = e->second);
-  };
-  // Existence without taking a working copy (a copy would bump the revision).
-  auto exists = [&](ObjectId id) {
-    return id >= 0 && !removed.count(id) && (work.count(id) || entries_.count(id));
-  };
-
-  for (std::size_t i = 0; i < update.ops.size(); ++i) {
-    const MemoryOp& op = update.ops[i];
-    const std::string where = who + " op " + std::to_string(i) + " (" +
-                              std::string(to_string(op.kind)) + " " +
-                              std::to_string(op.object_id) + ")";
-    if (owner_of(op.kind) != update.role) {
-      throw UpdateRejected(where + ": the field belongs to role " +
-                           std::string(to_string(owner_of(op.kind))));
-    }
-    if (op.kind == OpKind::kCreate) {
-      if (op.object_id >= 0) throw UpdateRejected(where + ": a create needs a placeholder id < 0");
-      if (placeholder.count(op.object_id)) throw UpdateRejected(where + ": placeholder reused");
-      check_reid_fields(op.entry, where);
-      const ObjectId id = next++;
-      placeholder[op.object_id] = id;
-      ObjectEntry e;
-      assign_reid_fields(e, op.entry);
-      e.id = id;
-      e.revision = 0;
-      work[id] = std::move(e);
-      reid_touched.insert(id);
-      continue;
-    }
-    const ObjectId id = resolve(op.object_id);
-    ObjectEntry* target = live(id);
-    if (target == nullptr) {
-      throw UpdateRejected(where + ": no such object (removed or never created)");
-    }
-    const auto existing = entries_.find(id);
-    const bool reid_op = owner_of(op.kind) == Role::kReid;
-    if (reid_op && existing != entries_.end() && op.object_id >= 0 &&
-        op.base_revision != existing->second.reid_revision) {
-      throw UpdateRejected(where + ": stale, computed against reid revision " +
-                           std::to_string(op.base_revision) + " but the object is at " +
-                           std::to_string(existing->second.reid_revision));
-    }
-    if (reid_op) reid_touched.insert(id);
-    switch (op.kind) {
-      case OpKind::kUpdate:
-        check_reid_fields(op.entry, where);
-        check_same_model(target->obj_feat, op.entry.obj_feat, "obj_feat", where);
-        check_same_model(target->dino_feat, op.entry.dino_feat, "dino_feat", where);
-        check_same_model(target->ctx_feat, op.entry.ctx_feat, "ctx_feat", where);
-        assign_reid_fields(*target, op.entry);
-        break;
-      case OpKind::kSetDynamic:
-        target->dynamic = op.dynamic;
-        break;
-      case OpKind::kMergeInto: {
-        const ObjectId into = resolve(op.into_id);
-        if (into == id) throw UpdateRejected(where + ": cannot merge an object into itself");
-        if (!exists(into)) {
-          throw UpdateRejected(where + ": merge target " + std::to_string(op.into_id) +
-                               " does not exist");
-        }
-        removed.insert(id);
-        survivor_of[id] = into;
-        break;
-      }
-      case OpKind::kRemove:
-        removed.insert(id);
-        break;
-      case OpKind::kSetRelations: {
-        std::vector<RelatedObject> rel;
-        for (const RelatedObject& r : op.relations) {
-          const ObjectId other = resolve(r.other_id);
-          if (other == id) throw UpdateRejected(where + ": an object cannot relate to itself");
-          if (!exists(other)) {
-            throw UpdateRejected(where + ": related object " + std::to_string(r.other_id) +
-                                 " does not exist");
-          }
-          rel.push_back({r.relation, other});
-        }
-        std::sort(rel.begin(), rel.end());
-        rel.erase(std::unique(rel.begin(), rel.end()), rel.end());
-        target->related = std::move(rel);
-        break;
-      }
-      case OpKind::kSetState:
-        target->state = op.state;
-        break;
-      case OpKind::kCreate:
-        break;
-    }
-  }
-
-  // Chains of merges (a -> b, b -> c) end at a live survivor.
-  for (auto& [from, to] : survivor_of) {
-    for (int hops = 0; removed.count(to) && survivor_of.count(to) && hops < 1000; ++hops) {
-      to = survivor_of[to];
-    }
-    if (removed.count(to)) to = -1;
-  }
-  // Nothing may keep pointing at a removed object.
-  if (!removed.empty()) {
-    std::set<ObjectId> holders;
-    for (ObjectId r : removed) {
-      const auto by = referenced_by_.find(r);
-      if (by != referenced_by_.end()) holders.insert(by->second.begin(), by->second.end());
-    }
-    for (auto& [id, e] : work) holders.insert(id);
-    auto gone = [&](const RelatedObject& ro) { return removed.count(ro.other_id) != 0; };
-    for (ObjectId h : holders) {
-      if (!exists(h)) continue;
-      const auto w = work.find(h);
-      const ObjectEntry& current = w != work.end() ? w->second : entries_.at(h);
-      if (!std::any_of(current.related.begin(), current.related.end(), gone)) continue;
-      ObjectEntry* e = live(h);
-      e->related.erase(std::remove_if(e->related.begin(), e->related.end(), gone),
-                       e->related.end());
-    }
-  }
-
-  for (auto& [id, e] : work) {
-    if (removed.count(id)) continue;
-    const auto existing = entries_.find(id);
-    e.revision = (existing == entries_.end() ? 0 : existing->second.revision) + 1;
-    if (reid_touched.count(id)) e.reid_revision = e.revision;
-    out.upserts.push_back(std::move(e));
-  }
-  for (ObjectId r : removed) {
-    if (entries_.count(r)) out.removals.push_back(r);  // created and removed in one batch: gone
-    const auto s = survivor_of.find(r);
-    if (s != survivor_of.end() && s->second >= 0 && entries_.count(r)) {
-      out.merged_into.emplace_back(r, s->second);
-    }
-  }
-  for (const auto& [ph, id] : placeholder) out.assigned.emplace_back(ph, id);
-  std::sort(out.assigned.begin(), out.assigned.end(),
-            [](const auto& a, const auto& b) { return a.second < b.second; });
-
-  if (update.frame) {
-    FrameRecord f = *update.frame;
-    if (!f.pose.t.allFinite() || !f.pose.R.allFinite()) {
-      throw InputError(who + ": frame record pose is not finite");
-    }
-    check_finite(f.ctx_feat, (who + ": frame ctx_feat").c_str());
-    std::vector<ObjectId> visible;
-    for (ObjectId v : f.visible_ids) {
-      ObjectId id = resolve(v);
-      if (id < 0) throw UpdateRejected(who + ": frame lists unknown placeholder " + std::to_string(v));
-      if (removed.count(id)) {
-        const auto s = survivor_of.find(id);
-        if (s == survivor_of.end() || s->second < 0) continue;
-        id = s->second;
-      }
-      if (!work.count(id) && !entries_.count(id)) {
-        throw UpdateRejected(who + ": frame lists unknown object " + std::to_string(id));
-      }
-      visible.push_back(id);
-    }
-    std::sort(visible.begin(), visible.end());
-    visible.erase(std::unique(visible.begin(), visible.end()), visible.end());
-    f.visible_ids = std::move(visible);
-    std::vector<FrameObservation> seen;
-    for (FrameObservation o : f.observations) {
-      ObjectId id = resolve(o.object_id);
-      if (id < 0) {
-        throw UpdateRejected(who + ": frame observation names unknown placeholder " +
-                             std::to_string(o.object_id));
-      }
-      if (removed.count(id)) {
-        const auto s = survivor_of.find(id);
-        if (s == survivor_of.end() || s->second < 0) continue;
-        id = s->second;
-      }
-      seen.push_back({o.detection, id});
-    }
-    std::sort(seen.begin(), seen.end(), [](const auto& a, const auto& b) {
-      return a.detection < b.detection;
-    });
-    for (std::size_t k = 1; k < seen.size(); ++k) {
-      if (seen[k].detection == seen[k - 1].detection) {
-        throw UpdateRejected(who + ": detection " + std::to_string(seen[k].detection) +
-                             " is observed twice");
-      }
-    }
-    f.observations = std::move(seen);
-    out.frame = std::move(f);
-  }
+  Batch b(entries_,
+          "update '" + update.update_id + "' (" + std::string(to_string(update.role)) + ")",
+          next_id_);
+  check_frame_header(update, b.who, frame_ids_);
+  for (std::size_t i = 0; i < update.ops.size(); ++i) apply_op(b, update.role, update.ops[i], i);
+  resolve_merge_chains(b);
+  drop_relations_to_removed(b, referenced_by_);
+  collect_results(b, out);
+  if (update.frame) out.frame = frame_record(b, *update.frame);
   out.new_version = version_ + 1;
-  out.next_id = next;
+  out.next_id = b.next;
   return out;
 }
 
@@ -354,9 +424,10 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
         touched = true;
       }
       if (!touched) continue;
-      f.observations.erase(std::remove_if(f.observations.begin(), f.observations.end(),
-                                          [](const FrameObservation& o) { return o.object_id < 0; }),
-                           f.observations.end());
+      f.observations.erase(
+          std::remove_if(f.observations.begin(), f.observations.end(),
+                         [](const FrameObservation& o) { return o.object_id < 0; }),
+          f.observations.end());
       auto& ids = f.visible_ids;
       ids.erase(std::remove(ids.begin(), ids.end(), ObjectId(-1)), ids.end());
       std::sort(ids.begin(), ids.end());
