@@ -20,11 +20,15 @@ add_library(pom_memory STATIC
   src/object_entry.cpp
   src/object_store.cpp
   src/outlier_filter.cpp
+  src/query_guard.cpp
   src/reid.cpp
   src/relations.cpp
   src/spatial.cpp
   src/spatial_index.cpp
   src/state_rules.cpp
+  src/statement_cache.cpp
+  src/store_codec.cpp
+  src/store_schema.cpp
   src/up_axis.cpp
   src/visual.cpp
 )

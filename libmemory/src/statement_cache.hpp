@@ -1,0 +1,99 @@
+#pragma once
+// Private to the object store: prepared-statement handles and the statements commit() and
+// save() run, prepared once per store (commit() runs every frame).
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pom/memory/object_store.hpp"
+
+namespace pom {
+namespace store {
+
+struct StmtDeleter {
+  void operator()(sqlite3_stmt* s) const { sqlite3_finalize(s); }
+};
+using Stmt = std::unique_ptr<sqlite3_stmt, StmtDeleter>;
+
+//! "object store 'PATH': ", the start of every message of the store.
+std::string prefix(const std::string& path);
+//! Prepares `sql` on `db`; throws StoreError naming the SQL and SQLite's message.
+Stmt prepare(sqlite3* db, const std::string& path, const char* sql);
+//! Runs `sql` (one or more statements) on `db`; throws StoreError naming it.
+void exec(sqlite3* db, const std::string& path, const char* sql);
+
+}  // namespace store
+
+struct ObjectStore::Statements {
+  using Stmt = store::Stmt;
+
+  sqlite3* db;
+  const std::string& path;
+  std::string context;              // e.g. "commit of update 'u7'", for messages
+  std::vector<unsigned char> blob;  // reused encoding buffer
+
+  Stmt begin, commit, rollback;
+  Stmt upsert_object, upsert_details;
+  Stmt delete_votes, insert_vote;
+  Stmt delete_features, insert_feature;
+  Stmt delete_relations, insert_relation;
+  Stmt repoint_frames, delete_object_frames, delete_object;
+  Stmt insert_frame, insert_object_frame;
+  Stmt insert_observation, repoint_observations, delete_object_observations;
+  Stmt insert_applied, set_meta;
+
+  Statements(sqlite3* d, const std::string& p);
+
+  static constexpr ObjectId kNoId = std::numeric_limits<ObjectId>::min();
+
+  [[noreturn]] void fail(const char* what, ObjectId id, const std::string& msg) const;
+  void check_bind(int rc, const char* what, ObjectId id) const;
+  void bind(sqlite3_stmt* s, int i, std::int64_t v, const char* what, ObjectId id) const;
+  void bind(sqlite3_stmt* s, int i, double v, const char* what, ObjectId id) const;
+  // The text must outlive the step (SQLITE_STATIC): every caller steps right after binding.
+  void bind(sqlite3_stmt* s, int i, std::string_view v, const char* what, ObjectId id) const;
+  void bind_floats(sqlite3_stmt* s, int i, const std::vector<float>& v, const char* what,
+                   ObjectId id);
+  void run(sqlite3_stmt* s, const char* what, ObjectId id = kNoId) const;
+
+  // Rows of an entry and of a frame record (store_codec.cpp).
+  void write_entry(const ObjectEntry& e);
+  void write_frame(const FrameRecord& f);
+
+  void remove_object(ObjectId id);
+  void repoint(ObjectId removed, ObjectId survivor);
+  void write_meta(std::uint64_t version, ObjectId next_id);
+  void record_update(const std::string& update_id, std::uint64_t version);
+
+  // BEGIN IMMEDIATE ... COMMIT, rolled back when left without commit() (an exception).
+  class Transaction {
+   public:
+    explicit Transaction(Statements& s) : s_(s) { s_.run(s_.begin.get(), "BEGIN IMMEDIATE"); }
+    ~Transaction() {
+      if (done_) return;
+      // Some errors (SQLITE_FULL, IOERR, ...) already rolled back; ROLLBACK would then fail.
+      if (!sqlite3_get_autocommit(s_.db)) {
+        sqlite3_step(s_.rollback.get());
+        sqlite3_reset(s_.rollback.get());
+      }
+    }
+    Transaction(const Transaction&) = delete;
+    Transaction& operator=(const Transaction&) = delete;
+    void commit() {
+      s_.run(s_.commit.get(), "COMMIT");
+      done_ = true;
+    }
+
+   private:
+    Statements& s_;
+    bool done_ = false;
+  };
+};
+
+}  // namespace pom

@@ -1,0 +1,42 @@
+#pragma once
+// Private to the object store: how entries, features and frame records become rows and come
+// back (float32 blobs, text columns, the row layout of load()'s queries).
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pom/memory/memory.hpp"
+
+namespace pom {
+namespace store {
+
+//! The feature slots of object_features, in the order obj_feat, dino_feat, ctx_feat.
+constexpr const char* kSlotNames[3] = {"obj", "dino", "ctx"};
+
+//! Little-endian float32, whatever the host order, so files move between machines.
+void encode_floats(const std::vector<float>& v, std::vector<unsigned char>& out);
+//! The `dim` float32 values of a blob of `bytes` bytes; throws StoreError (naming `where`) when
+//! the sizes disagree.
+std::vector<float> decode_floats(const void* data, int bytes, std::int64_t dim,
+                                 const std::string& where);
+//! Column `i` of the current row as text ("" for NULL).
+std::string column_string(sqlite3_stmt* s, int i);
+//! The shortest of %.15g / %.17g that reads back as the same double.
+std::string real_text(double v);
+
+//! The columns of load()'s Objects ⋈ object_details query, in this order.
+extern const char* const kEntrySelectSql;
+//! An entry from a row of kEntrySelectSql (without votes, features and relations).
+ObjectEntry read_entry_row(sqlite3_stmt* s, const std::string& where);
+//! The feature of `e` for a slot name of object_features; nullptr for an unknown slot.
+Feature* feature_slot(ObjectEntry& e, const std::string& slot);
+//! The columns of load()'s frames query, in this order.
+extern const char* const kFrameSelectSql;
+//! A frame record from a row of kFrameSelectSql (without visible ids and observations).
+FrameRecord read_frame_row(sqlite3_stmt* s, const std::string& where);
+
+}  // namespace store
+}  // namespace pom
