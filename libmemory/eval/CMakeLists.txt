@@ -1,5 +1,6 @@
 # pom::eval: ground truth, the evaluation metrics and reading memory files to score them.
-add_library(pom_evaluation STATIC src/ground_truth.cpp src/evaluation.cpp)
+add_library(pom_evaluation STATIC src/evaluation.cpp src/ground_truth.cpp src/memory_file.cpp
+            src/report.cpp)
 add_library(pom::eval ALIAS pom_evaluation)
 set_target_properties(pom_evaluation PROPERTIES EXPORT_NAME eval)
 target_include_directories(pom_evaluation PUBLIC

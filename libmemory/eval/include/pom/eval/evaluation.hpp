@@ -1,5 +1,5 @@
 #pragma once
-// Scores a memory against the ground truth of a simulated sequence (issue 3, ALGORITHMS.md §12):
+// Scores a memory against the ground truth of a simulated sequence (issue 3):
 // pure functions of a GroundTruth and a MemorySnapshot. pom_eval is a thin wrapper.
 //
 // Notation. T is the evaluation frame (EvaluationConfig::at_frame, by default the last GT frame).
