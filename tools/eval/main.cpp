@@ -6,23 +6,15 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 
-#include "pom/memory/errors.hpp"
 #include "pom/eval/evaluation.hpp"
 #include "pom/eval/ground_truth.hpp"
+#include "pom/memory/errors.hpp"
+#include "pom/options/option_set.hpp"
 
 namespace {
-
-constexpr const char* kUsage =
-    "usage: pom_eval --ground-truth FILE --memory DB_OR_JSON [--json OUT] [--at-frame N]\n"
-    "                [--iou X] [--any-category] [--move-threshold M] [--radius M]\n"
-    "                [--per-object] [--quiet]\n"
-    "  Scores a memory (POM SQLite file, or pom_offline's memory.json, which lacks the\n"
-    "  per-frame observations the identity metrics need) against ground_truth.json and prints\n"
-    "  a table; --json writes every figure. Defaults: --iou 0.25 (a match also needs the same\n"
-    "  category unless --any-category), --move-threshold 0.3 m, --radius 0.5 m, evaluated at\n"
-    "  the last GT frame. Exit codes: 0 scored, 1 bad ground truth or memory, 2 bad arguments.\n";
 
 struct Args {
   std::string ground_truth, memory, json;
@@ -33,71 +25,80 @@ struct Args {
 double parse_double(const std::string& k, const std::string& v) {
   char* end = nullptr;
   const double d = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end) throw pom::InputError(k + " needs a number, got '" + v + "'");
+  if (v.empty() || *end) throw pom::options::OptionError(k + " needs a number, got '" + v + "'");
   return d;
 }
 
-Args parse(int argc, char** argv) {
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw pom::InputError("option " + k + " needs a value");
-      return argv[++i];
-    };
-    if (k == "--ground-truth") {
-      a.ground_truth = value();
-    } else if (k == "--memory") {
-      a.memory = value();
-    } else if (k == "--json") {
-      a.json = value();
-    } else if (k == "--at-frame") {
-      const std::string v = value();
+// The command line; nullopt: run, else the exit code (0 after --help, 2 after a bad argument).
+std::optional<int> parse(int argc, char** argv, Args& a) {
+  pom::options::OptionSet opts(
+      "pom_eval",
+      "Scores a memory (POM SQLite file, or pom_offline's memory.json, which lacks the\n"
+      "per-frame observations the identity metrics need) against ground_truth.json and prints\n"
+      "a table; --json writes every figure. A match needs an IoU of --iou and the same\n"
+      "category unless --any-category; evaluated at the last GT frame unless --at-frame.\n"
+      "Exit codes: 0 scored, 1 bad ground truth or memory, 2 bad arguments.");
+  opts.app().option_defaults()->multi_option_policy(
+      CLI::MultiOptionPolicy::TakeLast);  // as before: the last one wins
+  // Numbers are read as text and converted as before (base 10, the whole text).
+  std::string at_frame, iou, move_threshold, radius;
+  bool any_category = false;
+  opts.add_cli_only("ground_truth", a.ground_truth, "ground_truth.json of the sequence (required)")
+      ->type_name("FILE");
+  opts.add_cli_only("memory", a.memory, "memory.db or memory.json (required)")
+      ->type_name("DB_OR_JSON");
+  opts.add_cli_only("json", a.json, "write every figure to this JSON file")->type_name("OUT");
+  opts.add_cli_only("at_frame", at_frame, "evaluation frame (default: the last GT frame)")
+      ->type_name("N");
+  opts.add_cli_only("iou", iou, "minimum 3D IoU of a match, in (0, 1]")
+      ->type_name("X")
+      ->default_str("0.25");
+  opts.add_flag("any_category", any_category, "a match need not have the same category");
+  opts.add_cli_only("move_threshold", move_threshold, "displacement that makes a move, m")
+      ->type_name("M")
+      ->default_str("0.3");
+  opts.add_cli_only("radius", radius, "\"where is X\" success radius, m")
+      ->type_name("M")
+      ->default_str("0.5");
+  opts.add_flag("per_object", a.per_object, "list every GT object in the table");
+  opts.add_flag("quiet", a.quiet, "no table on stdout");
+  opts.plain_messages([](const std::string& arg) { return "unknown option " + arg; });
+  opts.check([&] {
+    using pom::options::OptionError;
+    if (opts.given("at_frame")) {
       char* end = nullptr;
-      a.config.at_frame = std::strtoll(v.c_str(), &end, 10);
-      if (v.empty() || *end || a.config.at_frame < 0) {
-        throw pom::InputError("--at-frame must be a frame number >= 0, got '" + v + "'");
+      a.config.at_frame = std::strtoll(at_frame.c_str(), &end, 10);
+      if (at_frame.empty() || *end || a.config.at_frame < 0) {
+        throw OptionError("--at-frame must be a frame number >= 0, got '" + at_frame + "'");
       }
-    } else if (k == "--iou") {
-      a.config.match_iou = parse_double(k, value());
-      if (!(a.config.match_iou > 0 && a.config.match_iou <= 1)) {
-        throw pom::InputError("--iou must be in (0, 1]");
-      }
-    } else if (k == "--any-category") {
-      a.config.match_same_category = false;
-    } else if (k == "--move-threshold") {
-      a.config.move_threshold_m = parse_double(k, value());
-      if (!(a.config.move_threshold_m > 0)) throw pom::InputError("--move-threshold must be > 0");
-    } else if (k == "--radius") {
-      a.config.where_is_radius_m = parse_double(k, value());
-      if (!(a.config.where_is_radius_m > 0)) throw pom::InputError("--radius must be > 0");
-    } else if (k == "--per-object") {
-      a.per_object = true;
-    } else if (k == "--quiet") {
-      a.quiet = true;
-    } else if (k == "--help" || k == "-h") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else {
-      throw pom::InputError("unknown option " + k);
     }
-  }
-  if (a.ground_truth.empty() || a.memory.empty()) {
-    throw pom::InputError("--ground-truth and --memory are required");
-  }
-  return a;
+    if (opts.given("iou")) {
+      a.config.match_iou = parse_double("--iou", iou);
+      if (!(a.config.match_iou > 0 && a.config.match_iou <= 1)) {
+        throw OptionError("--iou must be in (0, 1]");
+      }
+    }
+    if (any_category) a.config.match_same_category = false;
+    if (opts.given("move_threshold")) {
+      a.config.move_threshold_m = parse_double("--move-threshold", move_threshold);
+      if (!(a.config.move_threshold_m > 0)) throw OptionError("--move-threshold must be > 0");
+    }
+    if (opts.given("radius")) {
+      a.config.where_is_radius_m = parse_double("--radius", radius);
+      if (!(a.config.where_is_radius_m > 0)) throw OptionError("--radius must be > 0");
+    }
+    if (a.ground_truth.empty() || a.memory.empty()) {
+      throw OptionError("--ground-truth and --memory are required");
+    }
+  });
+  return opts.parse(argc, argv);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Args args;
-  try {
-    args = parse(argc, argv);
-  } catch (const std::exception& e) {
-    std::cerr << "pom_eval: " << e.what() << "\n" << kUsage;
-    return 2;
-  }
+  if (const std::optional<int> code = parse(argc, argv, args)) return *code;
   try {
     const pom::GroundTruth gt = pom::read_ground_truth(args.ground_truth);
     const pom::LoadedMemory memory = pom::load_memory(args.memory);

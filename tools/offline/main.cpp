@@ -6,29 +6,25 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
-#include "pom/memory/config.hpp"
 #include "pom/io/dataset.hpp"
-#include "pom/memory/errors.hpp"
 #include "pom/io/memory_json.hpp"
+#include "pom/memory/config.hpp"
+#include "pom/memory/errors.hpp"
 #include "pom/memory/memory_updater.hpp"
 #include "pom/memory/object_store.hpp"
 #include "pom/memory/state_rules.hpp"
-
-#include <nlohmann/json.hpp>
+#include "pom/options/option_set.hpp"
 
 namespace {
-
-constexpr const char* kUsage =
-    "usage: pom_offline --dataset DIR [--config FILE] --out DIR [--max-frames N] [--quiet] [--print]\n"
-    "  Runs the persistent object memory over a dataset folder (POM, TUM RGB-D or TUM keyframe\n"
-    "  layout) and writes OUT/memory.db and OUT/memory.json. Without --config the paper's\n"
-    "  values are used (config/memory.yaml lists them). --print lists the final memory.\n";
 
 struct Args {
   std::string dataset, config, out;
@@ -56,50 +52,45 @@ void print_memory(const pom::Memory& memory) {
   }
 }
 
-Args parse(int argc, char** argv) {
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw pom::InputError("option " + k + " needs a value");
-      return argv[++i];
-    };
-    if (k == "--dataset") {
-      a.dataset = value();
-    } else if (k == "--config") {
-      a.config = value();
-    } else if (k == "--out") {
-      a.out = value();
-    } else if (k == "--max-frames") {
-      const std::string v = value();
+// The command line; nullopt: run, else the exit code (0 after --help, 2 after a bad argument).
+std::optional<int> parse(int argc, char** argv, Args& a) {
+  pom::options::OptionSet opts(
+      "pom_offline",
+      "Runs the persistent object memory over a dataset folder (POM, TUM RGB-D or TUM keyframe\n"
+      "layout) and writes OUT/memory.db and OUT/memory.json. Without --config the paper's\n"
+      "values are used (config/memory.yaml lists them). --print lists the final memory.");
+  opts.app().option_defaults()->multi_option_policy(
+      CLI::MultiOptionPolicy::TakeLast);  // as before: the last one wins
+  std::string max_frames;
+  opts.add_cli_only("dataset", a.dataset, "dataset folder (required)")->type_name("DIR");
+  opts.add_cli_only("config", a.config, "engine config (config/memory.yaml's keys)")
+      ->type_name("FILE");
+  opts.add_cli_only("out", a.out, "output folder (required)")->type_name("DIR");
+  opts.add_cli_only("max_frames", max_frames, "process only the first N frames (default: all)")
+      ->type_name("N");
+  opts.add_flag("quiet", a.quiet, "no progress lines");
+  opts.add_flag("print", a.print, "list the final memory");
+  opts.plain_messages([](const std::string& arg) { return "unknown option " + arg; });
+  opts.check([&] {
+    if (opts.given("max_frames")) {
       char* end = nullptr;
-      a.max_frames = std::strtol(v.c_str(), &end, 10);
-      if (*end || a.max_frames < 0) throw pom::InputError("--max-frames must be >= 0, got " + v);
-    } else if (k == "--quiet") {
-      a.quiet = true;
-    } else if (k == "--print") {
-      a.print = true;
-    } else if (k == "--help" || k == "-h") {
-      std::cout << kUsage;
-      std::exit(0);
-    } else {
-      throw pom::InputError("unknown option " + k);
+      a.max_frames = std::strtol(max_frames.c_str(), &end, 10);
+      if (*end || a.max_frames < 0) {
+        throw pom::options::OptionError("--max-frames must be >= 0, got " + max_frames);
+      }
     }
-  }
-  if (a.dataset.empty() || a.out.empty()) throw pom::InputError("--dataset and --out are required");
-  return a;
+    if (a.dataset.empty() || a.out.empty()) {
+      throw pom::options::OptionError("--dataset and --out are required");
+    }
+  });
+  return opts.parse(argc, argv);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Args args;
-  try {
-    args = parse(argc, argv);
-  } catch (const std::exception& e) {
-    std::cerr << "pom_offline: " << e.what() << "\n" << kUsage;
-    return 2;
-  }
+  if (const std::optional<int> code = parse(argc, argv, args)) return *code;
   try {
     namespace fs = std::filesystem;
     const pom::UpdaterConfig config =
@@ -153,7 +144,8 @@ int main(int argc, char** argv) {
         frame = dataset.load(i);
         const auto t = std::chrono::steady_clock::now();
         const pom::FrameReport r = updater.process(frame, memory, &store);
-        update_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+        update_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
         detections += r.detections;
         lifted += r.lifted;
         dynamic_matches += r.dynamic_matches;
@@ -181,20 +173,25 @@ int main(int argc, char** argv) {
       }
     }
     if (tty && !args.quiet) std::fprintf(stderr, "\n");
-    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double total =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     {
       std::ofstream json(fs::path(args.out) / "memory.json");
       json << pom::memory_to_json(memory) << "\n";
-      if (!json) throw pom::StoreError("cannot write " + (fs::path(args.out) / "memory.json").string());
+      if (!json)
+        throw pom::StoreError("cannot write " + (fs::path(args.out) / "memory.json").string());
     }
     std::map<std::string, int> by_category;
     for (const auto& [id, e] : memory.entries()) ++by_category[e.category];
     std::cout << "pom_offline: " << n - bad_frames << "/" << n << " frames in " << total
-              << " s (update " << (n > std::size_t(bad_frames) ? 1000.0 * update_seconds / double(n - bad_frames) : 0.0)
+              << " s (update "
+              << (n > std::size_t(bad_frames) ? 1000.0 * update_seconds / double(n - bad_frames)
+                                              : 0.0)
               << " ms/frame); detections " << detections << ", lifted " << lifted
               << ", dynamic re-IDs " << dynamic_matches << ", duplicates merged " << duplicates
               << ", state changes " << state_changes << "\n";
-    for (const auto& [why, count] : rejected) std::cout << "  dropped (" << why << "): " << count << "\n";
+    for (const auto& [why, count] : rejected)
+      std::cout << "  dropped (" << why << "): " << count << "\n";
     std::cout << "  memory: " << memory.size() << " objects (" << memory.dynamic_ids().size()
               << " dynamic), version " << memory.version() << ":";
     for (const auto& [c, k] : by_category) std::cout << " " << c << " x" << k;

@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   using namespace pom::sim;
   const SimCli cli = parse_sim_cli(std::vector<std::string>(argv + 1, argv + argc));
   if (!cli.error.empty()) {
-    std::cerr << "pom_sim: " << cli.error << "\n" << sim_usage();
+    std::cerr << "pom_sim: " << cli.error << "\n(pom_sim --help lists the options)\n";
     return 2;
   }
   if (cli.help) {

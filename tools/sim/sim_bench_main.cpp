@@ -9,9 +9,11 @@
 #include <iomanip>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "pom/options/option_set.hpp"
 #include "pom/sim/renderer.hpp"
 #include "pom/sim/scenario.hpp"
 #include "pom/sim/simulator.hpp"
@@ -21,33 +23,26 @@ int main(int argc, char** argv) {
   int frames = 150, width = 640, height = 480;
   std::uint64_t seed = 11;
   std::string scenario = "static_walkthrough";
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (i + 1 >= argc) {
-      std::cerr << "usage: pom_sim_bench [--frames N] [--width W] [--height H] [--seed S] "
-                   "[--scenario NAME]\n";
-      return 2;
-    }
-    const std::string v = argv[++i];
-    if (a == "--frames") {
-      frames = std::atoi(v.c_str());
-    } else if (a == "--width") {
-      width = std::atoi(v.c_str());
-    } else if (a == "--height") {
-      height = std::atoi(v.c_str());
-    } else if (a == "--seed") {
-      seed = std::strtoull(v.c_str(), nullptr, 10);
-    } else if (a == "--scenario") {
-      scenario = v;
-    } else {
-      std::cerr << "pom_sim_bench: unknown argument " << a << "\n";
-      return 2;
-    }
-  }
-  if (frames < 1 || width < 32 || height < 24 || !find_scenario(scenario)) {
-    std::cerr << "pom_sim_bench: bad arguments\n";
-    return 2;
-  }
+  pom::options::OptionSet opts("pom_sim_bench",
+                               "Rendering speed of the apartment simulator on one core (run it "
+                               "under taskset -c 0).");
+  opts.app().option_defaults()->multi_option_policy(
+      CLI::MultiOptionPolicy::TakeLast);  // as before: the last one wins
+  opts.add_cli_only("frames", frames, "frames of the camera path to render (>= 1)");
+  opts.add_cli_only("width", width, "image width, pixels (>= 32)");
+  opts.add_cli_only("height", height, "image height, pixels (>= 24)");
+  opts.add_cli_only("seed", seed, "apartment seed");
+  opts.add_cli_only("scenario", scenario, "scripted scenario");
+  opts.plain_messages([](const std::string& arg) { return "unknown argument " + arg; });
+  opts.check([&] {
+    using pom::options::OptionError;
+    if (frames < 1) throw OptionError("--frames must be >= 1");
+    if (width < 32) throw OptionError("--width must be >= 32");
+    if (height < 24) throw OptionError("--height must be >= 24");
+    if (!find_scenario(scenario))
+      throw OptionError("--scenario: unknown scenario '" + scenario + "'");
+  });
+  if (const std::optional<int> code = opts.parse(argc, argv)) return *code;
   using Clock = std::chrono::steady_clock;
   const Apartment apt = generate_apartment(seed);
   const Script script = build_script(apt, scenario, seed);

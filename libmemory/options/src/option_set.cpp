@@ -6,7 +6,10 @@
 namespace pom::options {
 
 OptionSet::OptionSet(std::string program, std::string description)
-    : program_(std::move(program)), app_(std::move(description), program_) {
+    : program_(std::move(program)),
+      app_(std::move(description), program_),
+      out_(&std::cout),
+      err_(&std::cerr) {
   app_.get_formatter()->column_width(32);
 }
 
@@ -34,30 +37,48 @@ bool OptionSet::given(const std::string& name) const {
 }
 
 std::optional<int> OptionSet::parse(int argc, char** argv) noexcept {
+  error_.clear();
   try {
     app_.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    std::cout << app_.help();
+    *out_ << app_.help();
     return 0;
   } catch (const CLI::ParseError& e) {
-    std::cerr << program_ << ": " << e.what() << "\n(" << program_ << " --help lists the options)\n";
-    return 2;
+    return refused(e, true);
   }
   return finish();
 }
 
 std::optional<int> OptionSet::parse(const std::vector<std::string>& args) noexcept {
   std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them reversed
+  error_.clear();
   try {
     app_.parse(reversed);
   } catch (const CLI::CallForHelp& e) {
-    std::cout << app_.help();
+    *out_ << app_.help();
     return 0;
   } catch (const CLI::ParseError& e) {
-    std::cerr << program_ << ": " << e.what() << "\n";
-    return 2;
+    return refused(e, false);
   }
   return finish();
+}
+
+std::optional<int> OptionSet::refused(const CLI::ParseError& e, bool hint) noexcept {
+  error_ = e.what();
+  if (unknown_) {
+    const std::string what = e.what();
+    if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr) {
+      const std::vector<std::string> extras = app_.remaining();
+      if (!extras.empty()) error_ = unknown_(extras.front());
+    } else if (dynamic_cast<const CLI::ArgumentMismatch*>(&e) != nullptr && what.size() > 8 &&
+               what.compare(what.size() - 8, 8, " missing") == 0 &&
+               what.find(": ") != std::string::npos) {
+      error_ = what.substr(0, what.find(": ")) + " needs a value";
+    }
+  }
+  *err_ << program_ << ": " << error_ << "\n";
+  if (hint) *err_ << "(" << program_ << " --help lists the options)\n";
+  return 2;
 }
 
 std::optional<int> OptionSet::finish() noexcept {
@@ -79,7 +100,8 @@ std::optional<int> OptionSet::finish() noexcept {
     }
     for (const auto& c : checks_) c();
   } catch (const std::exception& e) {
-    std::cerr << program_ << ": " << e.what() << "\n";
+    error_ = e.what();
+    *err_ << program_ << ": " << error_ << "\n";
     return 2;
   }
   return std::nullopt;

@@ -11,6 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <functional>
+#include <iosfwd>
 #include <memory>
 #include <optional>
 #include <string>
@@ -89,6 +90,21 @@ class OptionSet {
   //! The same with an argument list (without the program name); for tests.
   std::optional<int> parse(const std::vector<std::string>& args) noexcept;
 
+  //! Where parse() writes the help text and its messages (std::cout and std::cerr unless set);
+  //! a parser inside a library sends them to strings and reports error() itself.
+  void set_streams(std::ostream& out, std::ostream& err) {
+    out_ = &out;
+    err_ = &err;
+  }
+  //! The message of the last refused parse, without the program name ("" when none).
+  const std::string& error() const { return error_; }
+  //! Words an argument nobody declared as `unknown(arg)` (e.g. "unknown option --x") instead of
+  //! CLI11's "The following argument was not expected: --x", and a flag given without its value
+  //! as "--out needs a value" instead of "--out: 1 required TEXT missing".
+  void plain_messages(std::function<std::string(const std::string&)> unknown) {
+    unknown_ = std::move(unknown);
+  }
+
   //! The config file's content (null when there is none).
   const YAML::Node& yaml() const { return yaml_; }
   const std::string& program() const { return program_; }
@@ -108,6 +124,7 @@ class OptionSet {
     return CLI::detail::is_istreamable<T>::value && CLI::detail::is_ostreamable<T>::value;
   }
   std::optional<int> finish() noexcept;
+  std::optional<int> refused(const CLI::ParseError& e, bool hint) noexcept;
 
   std::string program_;
   CLI::App app_;
@@ -117,6 +134,10 @@ class OptionSet {
   std::string* config_path_ = nullptr;
   std::function<void(YamlSection&)> extra_;
   YAML::Node yaml_;
+  std::ostream* out_;
+  std::ostream* err_;
+  std::string error_;
+  std::function<std::string(const std::string&)> unknown_;
 };
 
 }  // namespace pom::options
