@@ -49,6 +49,7 @@ pom_add_test(evaluation_test unit/evaluation_test.cpp pom_evaluation pom_io)
 foreach(name sim_output_test sim_renderer_test sim_scenario_test)
   pom_add_test(${name} unit/${name}.cpp pom_simulator pom_evaluation)
 endforeach()
+pom_add_test(launch_file_test unit/launch_file_test.cpp pom_launch_file)
 
 # Integration tests run the real executables.
 set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector
