@@ -44,7 +44,6 @@ find_package(CycloneDDS REQUIRED)
 add_library(pom_warnings INTERFACE)
 target_compile_options(pom_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter
                        $<$<BOOL:${POM_WERROR}>:-Werror>)
-install(TARGETS pom_warnings EXPORT pomTargets)
 
 add_subdirectory(libmemory)
 add_subdirectory(idl)

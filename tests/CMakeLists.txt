@@ -68,3 +68,9 @@ endforeach()
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# The build installs as a package that an outside project can use.
+add_test(NAME package_consumer_test
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer_test.sh ${CMAKE_BINARY_DIR}
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(package_consumer_test PROPERTIES TIMEOUT 600)

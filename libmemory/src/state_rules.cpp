@@ -102,7 +102,7 @@ std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narra
 
 MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory) {
   MemoryUpdate u;
-  u.update_id = "state/" + std::to_string(n.frame) + "/" + std::to_string(n.stamp);
+  u.update_id = make_update_id(Role::kState, n.frame, n.stamp);
   u.role = Role::kState;
   u.base_version = memory.version();
   const auto change = state_from_narration(n, memory);

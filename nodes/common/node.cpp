@@ -30,6 +30,8 @@ void install_stop_handlers() {
 
 bool stop_requested() { return g_stop.load(); }
 
+void request_stop() { g_stop = true; }
+
 void log(const std::string& node, const std::string& message) {
   static std::mutex m;
   std::lock_guard<std::mutex> lock(m);
@@ -42,65 +44,34 @@ std::int64_t now_ns() {
       .count();
 }
 
-NodeArgs parse_args(int argc, char** argv, const std::string& name, const std::string& usage) {
-  NodeArgs a;
-  a.name = name;
-  std::string dds_config;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "pom_" << name << ": " << k << " needs a value\n" << usage;
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (k == "--config") {
-      a.config_path = value();
-    } else if (k == "--domain") {
-      const std::string v = value();
-      char* end = nullptr;
-      const long d = std::strtol(v.c_str(), &end, 10);
-      if (*end || d < 0 || d > 232) {
-        std::cerr << "pom_" << name << ": --domain must be 0..232, got " << v << "\n";
-        std::exit(2);
-      }
-      a.domain = int(d);
-    } else if (k == "--dds-config") {
-      dds_config = value();
-    } else if (k == "--mode") {
-      a.mode = value();
-      if (a.mode != "lossless" && a.mode != "realtime") {
-        std::cerr << "pom_" << name << ": --mode must be lossless or realtime\n";
-        std::exit(2);
-      }
-    } else if (k == "--help" || k == "-h") {
-      std::cout << usage;
-      std::exit(0);
-    } else {
-      a.rest.push_back(k);
-    }
-  }
-  if (!a.config_path.empty()) {
-    try {
-      a.config = YAML::LoadFile(a.config_path);
-    } catch (const std::exception& e) {
-      std::cerr << "pom_" << name << ": config " << a.config_path << ": " << e.what() << "\n";
-      std::exit(2);
-    }
-    if (a.config["mode"]) a.mode = a.config["mode"].as<std::string>();
-  }
-  if (dds_config.empty()) dds_config = options::config_path("dds.xml");
-  if (!std::getenv("CYCLONEDDS_URI")) {
-    setenv("CYCLONEDDS_URI", ("file://" + std::filesystem::absolute(dds_config).string()).c_str(), 1);
-  }
-  return a;
+double since_ms(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-Health::Health(const Participant& p, std::string node)
-    : node_(std::move(node)),
-      topic_(p, &pom_msgs_Health_desc, topics::kHealth, QosProfile::kHealth),
-      writer_(p, topic_) {}
+std::string NodeOptions::resolve(const std::string& path) const {
+  std::filesystem::path p = path;
+  if (p.is_relative() && !config_path.empty()) {
+    p = std::filesystem::path(config_path).parent_path() / p;
+  }
+  return p.string();
+}
+
+void declare_common(options::OptionSet& set, NodeOptions& o) {
+  set.config_file(o.config_path);
+  set.add_cli_only("domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  set.add_cli_only("dds_config", o.dds_config, "Cyclone DDS XML (default: config/dds.xml)");
+  set.add_enum("mode", o.mode, {{"lossless", Mode::kLossless}, {"realtime", Mode::kRealtime}},
+               "lossless: every frame in order; realtime: the newest frame, drops counted");
+}
+
+void use_dds_config(const NodeOptions& o) {
+  if (std::getenv("CYCLONEDDS_URI")) return;
+  const std::string xml = o.dds_config.empty() ? options::config_path("dds.xml") : o.dds_config;
+  setenv("CYCLONEDDS_URI", ("file://" + std::filesystem::absolute(xml).string()).c_str(), 1);
+}
+
+Health::Health(const Participant& p, const Topic& topic, std::string node)
+    : node_(std::move(node)), writer_(p, topic) {}
 
 void Health::processed(double latency_ms) {
   ++processed_;

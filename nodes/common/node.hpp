@@ -1,5 +1,5 @@
 #pragma once
-// What every POM node shares: command line (--config, --domain, --dds-config), its YAML config,
+// What every POM node shares: the common options (--config, --domain, --dds-config, --mode),
 // SIGINT/SIGTERM stop, logging, and the Health heartbeat with latency percentiles.
 
 #include <yaml-cpp/yaml.h>
@@ -14,46 +14,45 @@
 
 #include "dds.hpp"
 #include "pom.h"
+#include "pom/options/option_set.hpp"
+#include "topic_registry.hpp"
 
 namespace pom::node {
 
-struct NodeArgs {
+enum class Mode { kLossless, kRealtime };
+
+//! The options every node takes: --config FILE (its YAML), --domain N, --dds-config FILE and
+//! --mode lossless|realtime (also the YAML key `mode`; the flag wins).
+struct NodeOptions {
   std::string name;         //!< e.g. "reid"
   std::string config_path;  //!< YAML of this node ("" = defaults)
-  YAML::Node config;        //!< its content (a map, maybe empty)
-  int domain = 0;
-  std::string mode = "lossless";  //!< lossless | realtime
-  std::vector<std::string> rest;  //!< arguments the node parses itself
+  int domain = 0;           //!< DDS domain id, 0..232
+  std::string dds_config;   //!< Cyclone XML; "" = the installed config/dds.xml
+  Mode mode = Mode::kLossless;
+
+  bool realtime() const { return mode == Mode::kRealtime; }
+  //! A path named in the node's YAML: relative paths are taken from the YAML's folder.
+  std::string resolve(const std::string& path) const;
 };
 
-//! Parses the common options; points CYCLONEDDS_URI at --dds-config (default: the repository's
-//! config/dds.xml) unless the environment already sets it. Exits 2 with a message on a bad
-//! option. `usage` is printed for --help.
-NodeArgs parse_args(int argc, char** argv, const std::string& name, const std::string& usage);
+//! Declares the common options on `set` (the node then adds its own).
+void declare_common(options::OptionSet& set, NodeOptions& o);
+//! Points CYCLONEDDS_URI at o.dds_config (default: the installed config/dds.xml) unless the
+//! environment already sets it.
+void use_dds_config(const NodeOptions& o);
 
 //! SIGINT / SIGTERM set the stop flag (and wake `ws` when given).
 void install_stop_handlers();
 bool stop_requested();
+//! Ends the node's loop as a signal would (a node that has finished its job).
+void request_stop();
 
 void log(const std::string& node, const std::string& message);
-
-//! Topic names of the graph (README, "Topics").
-namespace topics {
-constexpr const char* kFrame = "pom/frame";
-constexpr const char* kDetections = "pom/detections";
-constexpr const char* kObservations = "pom/observations";
-constexpr const char* kNarration = "pom/narration";
-constexpr const char* kMemoryUpdate = "pom/memory_update";
-constexpr const char* kUpdateAck = "pom/update_ack";
-constexpr const char* kObject = "pom/object";
-constexpr const char* kFrameRecord = "pom/frame_record";
-constexpr const char* kHealth = "pom/health";
-}  // namespace topics
 
 //! Counts and latencies of a node, published once a second on pom/health.
 class Health {
  public:
-  Health(const Participant& p, std::string node);
+  Health(const Participant& p, const Topic& topic, std::string node);
   void processed(double latency_ms);
   void dropped(std::uint64_t n = 1) { dropped_ += n; }
   void rejected(const std::string& why);
@@ -66,7 +65,6 @@ class Health {
 
  private:
   std::string node_;
-  Topic topic_;
   Writer<pom_msgs_Health> writer_;
   std::uint64_t processed_ = 0, dropped_ = 0, rejected_ = 0, version_ = 0;
   std::string last_error_;
@@ -74,6 +72,8 @@ class Health {
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
-std::int64_t now_ns();  //!< CLOCK_REALTIME in ns (frame stamps are wall-clock in realtime mode)
+std::int64_t now_ns();
+//! Milliseconds since `t0` (steady clock), for Health::processed.
+double since_ms(std::chrono::steady_clock::time_point t0);  //!< CLOCK_REALTIME in ns (frame stamps are wall-clock in realtime mode)
 
 }  // namespace pom::node

@@ -1,21 +1,17 @@
 #include "pipeline.hpp"
 
-#include <filesystem>
 
 #include "pom/memory/config.hpp"
 
 namespace pom::node {
 
-UpdaterConfig engine_config(const NodeArgs& args) {
-  if (!args.config || !args.config["engine"]) return UpdaterConfig{};
-  std::filesystem::path p = args.config["engine"].as<std::string>();
-  if (p.is_relative() && !args.config_path.empty()) {
-    p = std::filesystem::path(args.config_path).parent_path() / p;
-  }
-  return load_updater_config(p.string());
+UpdaterConfig engine_config(const NodeOptions& node, const std::string& engine) {
+  if (engine.empty()) return UpdaterConfig{};
+  return load_updater_config(node.resolve(engine));
 }
 
-MemoryView::MemoryView(const Participant& p, const Topic& object_topic) : reader_(p, object_topic) {}
+MemoryView::MemoryView(NodeContext& ctx)
+    : reader_(ctx.reader<pom_msgs_ObjectEntry>(topics::kObject)) {}
 
 int MemoryView::poll() {
   int n = 0;
@@ -51,20 +47,6 @@ bool MemoryView::caught_up(std::uint64_t v, const std::vector<ObjectId>& changed
     if (memory_.find(id)) return false;
   }
   return true;
-}
-
-Ack from_msg(const pom_msgs_UpdateAck& m) {
-  Ack a;
-  a.update_id = str(m.update_id);
-  a.role = Role(m.role <= 2 ? m.role : 0);
-  a.frame_id = m.frame_id;
-  a.stamp = m.stamp_ns;
-  a.status = m.status;
-  a.reason = str(m.reason);
-  a.version = m.memory_version;
-  a.changed.assign(m.changed._buffer, m.changed._buffer + m.changed._length);
-  a.removed.assign(m.removed._buffer, m.removed._buffer + m.removed._length);
-  return a;
 }
 
 }  // namespace pom::node

@@ -1,6 +1,6 @@
 #pragma once
-// Pieces the pipeline nodes share: the engine config named by a node's YAML, a replicated view
-// of the memory fed by pom/object, and waiting on acks (reid reads its own writes).
+// Pieces the pipeline nodes share: the engine config named by a node's YAML and a replicated
+// view of the memory fed by pom/object (reid and relations read their own writes through it).
 
 #include <map>
 #include <optional>
@@ -10,19 +10,21 @@
 #include "convert.hpp"
 #include "dds.hpp"
 #include "node.hpp"
+#include "runner.hpp"
 #include "pom/memory/memory.hpp"
 #include "pom/memory/memory_updater.hpp"
 
 namespace pom::node {
 
-//! The engine configuration: the file named by the node YAML's `engine:` key (relative to the
-//! YAML's folder), else the built-in defaults.
-UpdaterConfig engine_config(const NodeArgs& args);
+//! The engine configuration in file `engine` (relative to the node's YAML folder; "" = the
+//! built-in defaults).
+UpdaterConfig engine_config(const NodeOptions& node, const std::string& engine);
 
 //! A node's view of the owner's memory.
 class MemoryView {
  public:
-  MemoryView(const Participant& p, const Topic& object_topic);
+  //! Reads pom/object through `ctx` (its data wakes the node's loop).
+  explicit MemoryView(NodeContext& ctx);
   //! Applies every pending sample of pom/object. Returns the number taken.
   int poll();
   const Memory& memory() const { return memory_; }
@@ -40,17 +42,5 @@ class MemoryView {
   //! removed later counts as caught up (otherwise a merge right after a change stalls waiters).
   std::map<ObjectId, std::uint64_t> removed_at_;
 };
-
-struct Ack {
-  std::string update_id;
-  Role role = Role::kReid;
-  FrameId frame_id = -1;
-  StampNs stamp = 0;
-  int status = 0;  //!< 0 applied, 1 duplicate, 2 rejected
-  std::string reason;
-  std::uint64_t version = 0;
-  std::vector<ObjectId> changed, removed;
-};
-Ack from_msg(const pom_msgs_UpdateAck& m);
 
 }  // namespace pom::node

@@ -9,6 +9,20 @@
 
 namespace pom::node {
 
+#define POM_MESSAGE(T) \
+  template <>      \
+  const dds_topic_descriptor_t* descriptor_of<T>() { return &T##_desc; }
+POM_MESSAGE(pom_msgs_Frame)
+POM_MESSAGE(pom_msgs_Detections)
+POM_MESSAGE(pom_msgs_Observations)
+POM_MESSAGE(pom_msgs_Narration)
+POM_MESSAGE(pom_msgs_MemoryUpdate)
+POM_MESSAGE(pom_msgs_UpdateAck)
+POM_MESSAGE(pom_msgs_ObjectEntry)
+POM_MESSAGE(pom_msgs_FrameRecord)
+POM_MESSAGE(pom_msgs_Health)
+#undef POM_MESSAGE
+
 std::string TopicInfo::type_hash() const {
   if (!(descriptor->m_flagset & DDS_TOPIC_XTYPES_METADATA) || !descriptor->type_information.data)
     return "";
@@ -22,7 +36,7 @@ std::string TopicInfo::type_hash() const {
 }
 
 const std::vector<TopicInfo>& topic_registry() {
-  // Keep in step with the nodes' mains and the README's topic table.
+  // docs/topics.md explains each row.
   static const std::vector<TopicInfo> table = {
       {topics::kFrame, &pom_msgs_Frame_desc, QosProfile::kStream, "sensor source (replay, sim)",
        "detector, lifting, reid", false},
@@ -86,6 +100,13 @@ const char* to_string(QosProfile p) {
       return "health";
   }
   return "?";
+}
+
+Topic make_topic(const Participant& p, const char* name, bool realtime) {
+  const TopicInfo& info = find_topic(name);
+  QosProfile qos = info.qos;
+  if (realtime && qos == QosProfile::kStream) qos = QosProfile::kLatest;
+  return Topic(p, info.descriptor, name, qos);
 }
 
 }  // namespace pom::node

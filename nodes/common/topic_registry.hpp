@@ -1,8 +1,8 @@
 #pragma once
 // The topics of the node graph in one table: name, IDL type (its idlc descriptor), the QoS
-// profile the graph uses for it, producers and consumers. Generic tools (pom_record,
-// pom_replay of a recording) look topics up here instead of hard-coding types; nodes keep using
-// topics:: names and the profiles written in their mains, which must agree with this table.
+// profile the graph uses for it, producers and consumers (docs/topics.md). Nodes make their
+// topics from it by name (NodeContext::topic), generic tools (pom_record, pom_replay of a
+// recording) look types up in it.
 
 #include <string>
 #include <vector>
@@ -12,8 +12,25 @@
 
 namespace pom::node {
 
+//! Topic names of the graph.
+namespace topics {
+constexpr const char* kFrame = "pom/frame";
+constexpr const char* kDetections = "pom/detections";
+constexpr const char* kObservations = "pom/observations";
+constexpr const char* kNarration = "pom/narration";
+constexpr const char* kMemoryUpdate = "pom/memory_update";
+constexpr const char* kUpdateAck = "pom/update_ack";
+constexpr const char* kObject = "pom/object";
+constexpr const char* kFrameRecord = "pom/frame_record";
+constexpr const char* kHealth = "pom/health";
+}  // namespace topics
+
+//! The idlc descriptor of message type T (specialised for every message of idl/pom.idl).
+template <typename T>
+const dds_topic_descriptor_t* descriptor_of();
+
 struct TopicInfo {
-  const char* name;                          //!< e.g. "pom/frame" (topics:: in node.hpp)
+  const char* name;                          //!< e.g. "pom/frame" (topics::kFrame)
   const dds_topic_descriptor_t* descriptor;  //!< idlc's, e.g. &pom_msgs_Frame_desc
   QosProfile qos;                            //!< the profile of the lossless graph
   const char* producers;                     //!< documentation only
@@ -36,6 +53,10 @@ const TopicInfo& find_topic(const std::string& name);
 //! Parses "pom/frame,pom/narration" (or "all") into registry entries, in the order given,
 //! without duplicates. Throws InputError naming an unknown topic.
 std::vector<const TopicInfo*> parse_topic_list(const std::string& list);
+
+//! Topic `name` of the registry on `p` with its profile; with `realtime`, a stream keeps only
+//! the newest samples (QosProfile::kLatest). Throws InputError for an unknown name.
+Topic make_topic(const Participant& p, const char* name, bool realtime = false);
 
 //! The profile's name as the configs spell it ("stream", "state", ...).
 const char* to_string(QosProfile p);

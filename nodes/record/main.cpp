@@ -38,16 +38,6 @@ constexpr const char* kUsage =
     "\"objects\": [\"mug\"]}).\n"
     "  Replay with pom_replay FILE.\n";
 
-double number(const std::string& key, const std::string& v) {
-  try {
-    std::size_t used = 0;
-    const double d = std::stod(v, &used);
-    if (used == v.size()) return d;
-  } catch (const std::exception&) {
-  }
-  throw InputError(key + " needs a number, got '" + v + "'");
-}
-
 std::int64_t wall_us() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -70,7 +60,7 @@ std::string summary(const RecordingWriter& w) {
 }
 
 // --------------------------------------------------------------------------------------------
-int record(const NodeArgs& args, const std::string& topic_list, const std::string& out_path,
+int record(const NodeOptions& args, const std::string& topic_list, const std::string& out_path,
            double duration_s) {
   const std::vector<const TopicInfo*> topics = parse_topic_list(topic_list);
   Participant p(args.domain);
@@ -176,7 +166,7 @@ std::vector<NarrationLine> read_narrations(const std::string& path, std::size_t 
   return out;
 }
 
-int import(const NodeArgs& args, const std::string& dir, const std::string& out_path,
+int import(const NodeOptions& args, const std::string& dir, const std::string& out_path,
            std::string narrations_path, long max_frames) {
   namespace fs = std::filesystem;
   const Dataset ds = Dataset::open(dir);
@@ -247,41 +237,34 @@ int import(const NodeArgs& args, const std::string& dir, const std::string& out_
 }  // namespace
 
 int main(int argc, char** argv) {
-  NodeArgs args = parse_args(argc, argv, "record", kUsage);
+  NodeOptions args;
+  args.name = "record";
   std::string topic_list, out_path, import_dir, narrations;
   double duration_s = 0;
   long max_frames = -1;
-  try {
-    for (std::size_t i = 0; i < args.rest.size(); ++i) {
-      const std::string& k = args.rest[i];
-      auto value = [&]() -> std::string {
-        if (i + 1 >= args.rest.size()) throw InputError(k + " needs a value");
-        return args.rest[++i];
-      };
-      if (k == "--topics")
-        topic_list = value();
-      else if (k == "--out")
-        out_path = value();
-      else if (k == "--duration")
-        duration_s = number(k, value());
-      else if (k == "--import")
-        import_dir = value();
-      else if (k == "--narrations")
-        narrations = value();
-      else if (k == "--max-frames")
-        max_frames = long(number(k, value()));
-      else
-        throw InputError("unknown argument " + k);
+  options::OptionSet set("pom_record", kUsage);
+  declare_common(set, args);
+  set.add_cli_only("topics", topic_list, "topics to record (T1,T2,... or all)");
+  set.add_cli_only("out", out_path, "the recording to write")->required();
+  set.add_cli_only("duration", duration_s, "stop after S seconds (0: on SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  set.add_cli_only("import", import_dir, "a dataset folder to turn into a recording");
+  set.add_cli_only("narrations", narrations, "narrations.jsonl of the imported dataset");
+  set.add_cli_only("max_frames", max_frames, "import at most N frames (-1: all)");
+  set.check([&] {
+    if (import_dir.empty() == topic_list.empty()) {
+      throw options::OptionError("give either --topics or --import");
     }
-    if (out_path.empty()) throw InputError("--out is required");
-    if (import_dir.empty() == topic_list.empty())
-      throw InputError("give either --topics or --import");
-    if (duration_s < 0) throw InputError("--duration must be >= 0");
-    if (!topic_list.empty()) parse_topic_list(topic_list);  // unknown names are usage errors
-  } catch (const std::exception& e) {
-    std::cerr << "pom_record: " << e.what() << "\n" << kUsage;
-    return 2;
-  }
+    if (!topic_list.empty()) {
+      try {
+        parse_topic_list(topic_list);  // unknown names are usage errors
+      } catch (const std::exception& e) {
+        throw options::OptionError(std::string("--topics: ") + e.what());
+      }
+    }
+  });
+  if (const auto code = set.parse(argc, argv)) return *code;
+  use_dds_config(args);
   install_stop_handlers();
   try {
     if (!import_dir.empty()) return import(args, import_dir, out_path, narrations, max_frames);

@@ -42,59 +42,53 @@ double percentile(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  NodeArgs args = parse_args(argc, argv, "replay", std::string(kUsage) + kRecordingReplayUsage);
   // Without --dataset the argument is a recording (pom_record's LCM event log).
-  if (std::find(args.rest.begin(), args.rest.end(), "--dataset") == args.rest.end()) {
-    return replay_recording(args);
-  }
+  const bool dataset_mode = std::any_of(argv + 1, argv + argc, [](const char* a) {
+    return std::string(a) == "--dataset" || std::string(a).rfind("--dataset=", 0) == 0;
+  });
+  if (!dataset_mode) return replay_recording(argc, argv);
+  NodeOptions args;
+  args.name = "replay";
   std::string dataset, report_path, pace = "relations";
   double rate = 0, timeout_s = 30;
   long window = 1, max_frames = -1;
   bool loop = false, restamp = false;
-  int readers_arg = -1;
-  try {
-    for (std::size_t i = 0; i < args.rest.size(); ++i) {
-      const std::string& k = args.rest[i];
-      auto value = [&]() -> std::string {
-        if (i + 1 >= args.rest.size()) throw InputError(k + " needs a value");
-        return args.rest[++i];
-      };
-      if (k == "--dataset") dataset = value();
-      else if (k == "--lossless") rate = 0;
-      else if (k == "--rate") rate = std::stod(value());
-      else if (k == "--pace-on") pace = value();
-      else if (k == "--window") window = std::stol(value());
-      else if (k == "--max-frames") max_frames = std::stol(value());
-      else if (k == "--loop") loop = true;
-      else if (k == "--restamp") restamp = true;
-      else if (k == "--report") report_path = value();
-      else if (k == "--timeout") timeout_s = std::stod(value());
-      else if (k == "--readers") readers_arg = std::stoi(value());
-      else throw InputError("unknown argument " + k);
-    }
-    if (dataset.empty()) throw InputError("--dataset is required");
-    if (pace != "reid" && pace != "relations") throw InputError("--pace-on must be reid or relations");
-    if (window < 1 || rate < 0) throw InputError("--window must be >= 1 and --rate >= 0");
-  } catch (const std::exception& e) {
-    std::cerr << "pom_replay: " << e.what() << "\n" << kUsage;
-    return 2;
-  }
+  int readers_arg = 3;
+  options::OptionSet set("pom_replay", kUsage);
+  declare_common(set, args);
+  set.add_cli_only("dataset", dataset, "the dataset folder")->required();
+  set.add_cli_only("rate", rate, "publish at HZ without waiting (0: lossless)")
+      ->check(CLI::NonNegativeNumber);
+  set.app().add_flag_callback("--lossless", [&rate] { rate = 0; }, "wait for each frame's ack");
+  set.add_cli_only("pace_on", pace, "the role whose acks pace a lossless replay")
+      ->check(CLI::IsMember({"reid", "relations"}));
+  set.add_cli_only("window", window, "frames in flight in a lossless replay")
+      ->check(CLI::PositiveNumber);
+  set.add_cli_only("max_frames", max_frames, "publish at most N frames (-1: all)");
+  set.add_flag("loop", loop, "start over at the end");
+  set.add_flag("restamp", restamp, "stamp frames with the wall clock at publication");
+  set.add_cli_only("report", report_path, "write the figures as JSON to FILE");
+  set.add_cli_only("timeout", timeout_s, "seconds to wait for readers and for an ack")
+      ->check(CLI::PositiveNumber);
+  set.add("readers", readers_arg, "readers of pom/frame to wait for before the first frame")
+      ->check(CLI::NonNegativeNumber);
+  if (const auto code = set.parse(argc, argv)) return *code;
+  use_dds_config(args);
   install_stop_handlers();
   try {
     const Dataset ds = Dataset::open(dataset);
     const std::size_t n = max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
     Participant p(args.domain);
     const bool lossless = rate == 0;
-    Topic t_frame(p, &pom_msgs_Frame_desc, topics::kFrame, lossless ? QosProfile::kStream : QosProfile::kLatest);
-    Topic t_ack(p, &pom_msgs_UpdateAck_desc, topics::kUpdateAck, QosProfile::kEvents);
+    Topic t_frame = make_topic(p, topics::kFrame, !lossless);
+    Topic t_ack = make_topic(p, topics::kUpdateAck);
     Writer<pom_msgs_Frame> frames(p, t_frame);
     Reader<pom_msgs_UpdateAck> acks(p, t_ack);
     WaitSet ws(p);
     ws.attach(acks.get());
     const Role pace_role = pace == "reid" ? Role::kReid : Role::kRelations;
     // Wait for the pipeline's readers of pom/frame (detector or lifting, and reid).
-    const int readers = readers_arg >= 0 ? readers_arg
-                        : args.config["readers"] ? args.config["readers"].as<int>() : 3;
+    const int readers = readers_arg;
     if (!frames.wait_for_readers(readers, std::chrono::seconds(int(timeout_s)))) {
       log("replay", "only " + std::to_string(frames.matched()) + " of " + std::to_string(readers) +
                         " readers of pom/frame after " + std::to_string(timeout_s) + " s; going on");
@@ -114,7 +108,7 @@ int main(int argc, char** argv) {
         latency_ms.push_back(double(now_ns() - (restamp ? m.stamp_ns : it->second)) / 1e6);
         sent_at.erase(it);
         ++acked;
-        if (m.status == 2) ++rejected;
+        if (m.status == pom_msgs_ACK_REJECTED) ++rejected;
         final_version = std::max(final_version, m.memory_version);
         last_progress = std::chrono::steady_clock::now();
       });

@@ -29,59 +29,34 @@ struct Options {
   bool loop = false, check_only = false;
 };
 
-double number(const std::string& key, const std::string& v) {
-  try {
-    std::size_t used = 0;
-    const double d = std::stod(v, &used);
-    if (used == v.size()) return d;
-  } catch (const std::exception&) {
-  }
-  throw InputError(key + " needs a number, got '" + v + "'");
-}
-
-Options parse(const std::vector<std::string>& rest) {
-  Options o;
-  for (std::size_t i = 0; i < rest.size(); ++i) {
-    const std::string& k = rest[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= rest.size()) throw InputError(k + " needs a value");
-      return rest[++i];
-    };
-    if (k == "--rate")
-      o.rate = number(k, value());
-    else if (k == "--lossless")
-      o.rate = 0;
-    else if (k == "--loop")
-      o.loop = true;
-    else if (k == "--topics")
-      o.topic_filter = value();
-    else if (k == "--pace-on")
-      o.pace = value();
-    else if (k == "--window")
-      o.window = long(number(k, value()));
-    else if (k == "--readers")
-      o.readers = int(number(k, value()));
-    else if (k == "--timeout")
-      o.timeout_s = number(k, value());
-    else if (k == "--resend-after")
-      o.resend_after_s = number(k, value());
-    else if (k == "--report")
-      o.report_path = value();
-    else if (k == "--check")
-      o.check_only = true;
-    else if (!k.empty() && k[0] != '-' && o.file.empty())
-      o.file = k;
-    else
-      throw InputError("unknown argument " + k);
-  }
-  if (o.file.empty()) throw InputError("a recording FILE (or --dataset DIR) is required");
-  if (o.pace != "reid" && o.pace != "relations")
-    throw InputError("--pace-on must be reid or relations");
-  if (o.window < 1 || o.rate < 0 || o.timeout_s <= 0 || o.resend_after_s < 0) {
-    throw InputError("--window must be >= 1, --rate >= 0, --timeout > 0, --resend-after >= 0");
-  }
-  if (!o.topic_filter.empty()) parse_topic_list(o.topic_filter);
-  return o;
+//! Declares the recording replay's options on `set` (kRecordingReplayUsage explains them).
+void declare(options::OptionSet& set, Options& o) {
+  set.add_positional("file", o.file, "the recording (pom_record's LCM event log)")->required();
+  set.add_cli_only("rate", o.rate, "recorded pace scaled by R (0: lossless)")
+      ->check(CLI::NonNegativeNumber);
+  set.app().add_flag_callback("--lossless", [&o] { o.rate = 0; }, "as fast as acked (default)");
+  set.add_flag("loop", o.loop, "start over at the end");
+  set.add_cli_only("topics", o.topic_filter, "publish only these topics of the file");
+  set.add_cli_only("pace_on", o.pace, "the role whose acks pace a lossless replay")
+      ->check(CLI::IsMember({"reid", "relations"}));
+  set.add_cli_only("window", o.window, "frames in flight in a lossless replay")
+      ->check(CLI::PositiveNumber);
+  set.add_cli_only("readers", o.readers, "matched readers to wait for on every topic");
+  set.add_cli_only("timeout", o.timeout_s, "seconds to wait for readers and for an ack")
+      ->check(CLI::PositiveNumber);
+  set.add_cli_only("resend_after", o.resend_after_s, "republish an unacked frame after S (0: never)")
+      ->check(CLI::NonNegativeNumber);
+  set.add_cli_only("report", o.report_path, "write the figures as JSON to FILE");
+  set.add_flag("check", o.check_only, "read and validate the file, publish nothing");
+  set.check([&o] {
+    if (!o.topic_filter.empty()) {
+      try {
+        parse_topic_list(o.topic_filter);
+      } catch (const std::exception& e) {
+        throw options::OptionError(std::string("--topics: ") + e.what());
+      }
+    }
+  });
 }
 
 double percentile(std::vector<double> v, double p) {
@@ -125,14 +100,15 @@ int check(RecordingReader& rec, const std::function<RawWriter&(const TopicInfo&)
 
 }  // namespace
 
-int replay_recording(const NodeArgs& args) {
+int replay_recording(int argc, char** argv) {
+  NodeOptions args;
+  args.name = "replay";
   Options o;
-  try {
-    o = parse(args.rest);
-  } catch (const std::exception& e) {
-    std::cerr << "pom_replay: " << e.what() << "\n" << kRecordingReplayUsage;
-    return 2;
-  }
+  options::OptionSet set("pom_replay", kRecordingReplayUsage);
+  declare_common(set, args);
+  declare(set, o);
+  if (const auto code = set.parse(argc, argv)) return *code;
+  use_dds_config(args);
   install_stop_handlers();
   try {
     RecordingReader rec(o.file);
@@ -165,7 +141,7 @@ int replay_recording(const NodeArgs& args) {
 
     const bool lossless = o.rate == 0;
     const TopicInfo& frame_topic = find_topic(topics::kFrame);
-    Topic t_ack(p, &pom_msgs_UpdateAck_desc, topics::kUpdateAck, QosProfile::kEvents);
+    Topic t_ack = make_topic(p, topics::kUpdateAck);
     Reader<pom_msgs_UpdateAck> acks(p, t_ack);
     WaitSet ws(p);
     ws.attach(acks.get());
@@ -214,7 +190,7 @@ int replay_recording(const NodeArgs& args) {
                 .count());
         outstanding.erase(it);
         ++acked;
-        if (m.status == 2) ++rejected;
+        if (m.status == pom_msgs_ACK_REJECTED) ++rejected;
         final_version = std::max(final_version, m.memory_version);
         last_progress = Clock::now();
       });

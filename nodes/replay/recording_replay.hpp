@@ -20,7 +20,7 @@ constexpr const char* kRecordingReplayUsage =
     "  (the same bytes: frame ids repeat). --check reads and validates the whole file and\n"
     "  publishes nothing. Exit: 0 done, 2 usage, 3 frames left unacked, 4 bad recording.\n";
 
-//! Runs the recording replay on `args.rest` (FILE and the options above).
-int replay_recording(const NodeArgs& args);
+//! Runs the recording replay: parses argv (FILE and the options above) and publishes.
+int replay_recording(int argc, char** argv);
 
 }  // namespace pom::node

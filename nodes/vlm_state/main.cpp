@@ -2,69 +2,71 @@
 // the narration's verb sets the STATE of the object it names (state_rules.hpp). The VLM
 // backend (an OpenAI-compatible endpoint) is not implemented yet.
 
-#include <iostream>
-
 #include "convert.hpp"
-#include "node.hpp"
+#include "owner_client.hpp"
 #include "pipeline.hpp"
 #include "pom/memory/state_rules.hpp"
+#include "runner.hpp"
 
-using namespace pom;
-using namespace pom::node;
+namespace pom::node {
+
+class VlmState : public Node {
+ public:
+  enum class Backend { kRules };
+  struct Options {
+    Backend backend = Backend::kRules;
+    int resend_ms = 1500;
+  };
+  static void declare(options::OptionSet& set, Options& o) {
+    set.add_enum("backend", o.backend, {{"rules", Backend::kRules}},
+                 "how STATE is decided (rules: built-in verb rules)");
+    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)")
+        ->check(CLI::Range(1, 3600000));
+  }
+
+  VlmState(NodeContext& ctx, const Options& o)
+      : ctx_(ctx),
+        narrations_(ctx.reader<pom_msgs_Narration>(topics::kNarration)),
+        owner_(ctx, std::chrono::milliseconds(o.resend_ms)),
+        view_(ctx) {}
+
+  void spin_once() override {
+    view_.poll();
+    owner_.poll();
+    owner_.resend_if_due();
+    narrations_.take([&](const pom_msgs_Narration& m, const dds_sample_info_t&) { narrate(m); });
+  }
+
+ private:
+  void narrate(const pom_msgs_Narration& m) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Narration n;
+    n.frame = m.frame_id;
+    n.stamp = m.stamp_ns;
+    n.text = str(m.text);
+    n.verb = str(m.verb);
+    for (std::uint32_t i = 0; i < m.objects._length; ++i) {
+      n.objects.push_back(str(m.objects._buffer[i]));
+    }
+    MemoryUpdate u = state_update_from_narration(n, view_.memory());
+    if (u.ops.empty()) {
+      ctx_.log("no state change for \"" + n.text + "\"");
+    } else {
+      owner_.send(std::move(u), n.frame, n.stamp);
+    }
+    ctx_.health().processed(since_ms(t0));
+  }
+
+  NodeContext& ctx_;
+  Reader<pom_msgs_Narration> narrations_;
+  OwnerClient owner_;
+  MemoryView view_;
+};
+
+}  // namespace pom::node
 
 int main(int argc, char** argv) {
-  const char* usage =
-      "usage: pom_vlm_state [--domain N] [--config FILE]\n"
-      "  Sets STATE (open, close, in hand, normal) from pom/narration with built-in verb rules.\n";
-  NodeArgs args = parse_args(argc, argv, "vlm_state", usage);
-  if (!args.rest.empty()) {
-    std::cerr << "pom_vlm_state: unknown argument " << args.rest[0] << "\n" << usage;
-    return 2;
-  }
-  const std::string backend = args.config["backend"] ? args.config["backend"].as<std::string>() : "rules";
-  if (backend != "rules") {
-    std::cerr << "pom_vlm_state: backend '" << backend << "' is not available (only 'rules')\n";
-    return 2;
-  }
-  install_stop_handlers();
-  try {
-    Participant p(args.domain);
-    Topic t_narr(p, &pom_msgs_Narration_desc, topics::kNarration, QosProfile::kEvents);
-    Topic t_update(p, &pom_msgs_MemoryUpdate_desc, topics::kMemoryUpdate, QosProfile::kEvents);
-    Topic t_object(p, &pom_msgs_ObjectEntry_desc, topics::kObject, QosProfile::kState);
-    Reader<pom_msgs_Narration> narrations(p, t_narr);
-    Writer<pom_msgs_MemoryUpdate> updates(p, t_update);
-    MemoryView view(p, t_object);
-    Health health(p, "vlm_state");
-    WaitSet ws(p);
-    ws.attach(narrations.get());
-    ws.attach(view.reader());
-    while (!stop_requested()) {
-      ws.wait(std::chrono::milliseconds(200));
-      health.tick();
-      view.poll();
-      narrations.take([&](const pom_msgs_Narration& m, const dds_sample_info_t&) {
-        const auto t0 = std::chrono::steady_clock::now();
-        Narration n;
-        n.frame = m.frame_id;
-        n.stamp = m.stamp_ns;
-        n.text = str(m.text);
-        n.verb = str(m.verb);
-        for (std::uint32_t i = 0; i < m.objects._length; ++i) n.objects.push_back(str(m.objects._buffer[i]));
-        const MemoryUpdate u = state_update_from_narration(n, view.memory());
-        if (u.ops.empty()) {
-          log("vlm_state", "no state change for \"" + n.text + "\"");
-        } else {
-          Msg<pom_msgs_MemoryUpdate> msg(&pom_msgs_MemoryUpdate_desc);
-          to_msg(u, n.frame, n.stamp, *msg);
-          updates.write(*msg);
-        }
-        health.processed(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      });
-    }
-  } catch (const std::exception& e) {
-    log("vlm_state", std::string("fatal: ") + e.what());
-    return 1;
-  }
-  return 0;
+  return pom::node::run_node<pom::node::VlmState>(
+      argc, argv, "vlm_state",
+      "Sets STATE (open, close, in hand, normal) from pom/narration with built-in verb rules.");
 }

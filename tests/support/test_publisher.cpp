@@ -108,24 +108,16 @@ void make_object(pom_msgs_ObjectEntry& e, std::int64_t id, std::uint64_t revisio
 }  // namespace
 
 int main(int argc, char** argv) {
-  const char* usage = "usage: pom_test_publisher --originals FILE [--readers N] [--domain N]\n";
-  NodeArgs args = parse_args(argc, argv, "test_publisher", usage);
+  NodeOptions args;
+  args.name = "test_publisher";
   std::string originals;
   int readers = 1;
-  for (std::size_t i = 0; i < args.rest.size(); ++i) {
-    if (args.rest[i] == "--originals" && i + 1 < args.rest.size())
-      originals = args.rest[++i];
-    else if (args.rest[i] == "--readers" && i + 1 < args.rest.size())
-      readers = std::stoi(args.rest[++i]);
-    else {
-      std::cerr << usage;
-      return 2;
-    }
-  }
-  if (originals.empty()) {
-    std::cerr << usage;
-    return 2;
-  }
+  options::OptionSet set("pom_test_publisher", "Publishes known samples (recording tests).");
+  declare_common(set, args);
+  set.add_cli_only("originals", originals, "where to write what was published")->required();
+  set.add_cli_only("readers", readers, "matched readers to wait for");
+  if (const auto code = set.parse(argc, argv)) return *code;
+  use_dds_config(args);
   try {
     Participant p(args.domain);
     const TopicInfo& tf = find_topic(topics::kFrame);

@@ -10,6 +10,9 @@ OptionSet::OptionSet(std::string program, std::string description)
       app_(std::move(description), program_),
       out_(&std::cout),
       err_(&std::cerr) {
+  // A flag given twice: the last one counts (as with most Unix tools); repeatable options
+  // (vectors) say TakeAll themselves.
+  app_.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   app_.get_formatter()->column_width(32);
 }
 

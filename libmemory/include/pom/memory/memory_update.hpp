@@ -1,6 +1,6 @@
 #pragma once
 // Memory operations: the plain-data changes that the update algorithms propose and the memory
-// owner applies (DESIGN.md, "Consistency"). The same structures travel over DDS later.
+// owner applies (docs/protocol.md). The same structures travel over DDS as pom_msgs::MemoryUpdate.
 
 #include <cstdint>
 #include <optional>
@@ -74,5 +74,16 @@ struct MemoryUpdate {
   std::vector<MemoryOp> ops;
   std::optional<FrameRecord> frame;  //!< reid only
 };
+
+//! The idempotency key of an update, stored by the store with every applied batch: a resent
+//! update with the same id is applied once. One format for every writer:
+//! "<role>/<frame id>/<frame stamp>[/<suffix>]" (e.g. "reid/12/1700000000", "reid/5/0/rejected").
+inline std::string make_update_id(Role role, FrameId frame, StampNs stamp,
+                                  std::string_view suffix = {}) {
+  std::string id = std::string(to_string(role)) + "/" + std::to_string(frame) + "/" +
+                   std::to_string(stamp);
+  if (!suffix.empty()) (id += "/") += suffix;
+  return id;
+}
 
 }  // namespace pom

@@ -35,6 +35,23 @@ class OptionSet {
     return o;
   }
 
+  //! An option with no default (unset unless the flag or the key is given).
+  template <typename T>
+  CLI::Option* add(const std::string& name, std::optional<T>& value, const std::string& help) {
+    auto given = std::make_shared<T>();
+    CLI::Option* o = app_.add_option(flag(name), *given, help);
+    after_parse_.push_back([given, &value, o] {
+      if (o->count() > 0) value = *given;
+    });
+    keys_.push_back({name, o, [&value](YamlSection& s, const char* key) {
+                       if (!s.has(key)) return;
+                       T v{};
+                       s.get(key, v);
+                       value = v;
+                     }});
+    return o;
+  }
+
   //! A string flag / key that must be one of `names`; stored as the enum.
   template <typename E>
   CLI::Option* add_enum(const std::string& name, E& value,

@@ -1,0 +1,79 @@
+#pragma once
+// A writer's side of the protocol with the memory owner (docs/protocol.md): updates go out one
+// at a time in the order given; each waits for its ack; an update without an ack after
+// `resend_after` is written again (the owner may have restarted; update ids make a resend
+// harmless), and so is one the owner could not store (ACK_STORE_FAILED). A writer that reads
+// its own writes waits for settled(view) before it computes the next update.
+
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dds.hpp"
+#include "pom/memory/memory_update.hpp"
+#include "pom.h"
+
+namespace pom::node {
+
+class NodeContext;
+class MemoryView;
+
+//! What the owner did with an update (the IDL's AckStatus).
+enum class AckStatus : std::uint8_t { kApplied, kDuplicate, kRejected, kStoreFailed };
+const char* to_string(AckStatus s);
+
+struct Ack {
+  std::string update_id;
+  Role role = Role::kReid;
+  FrameId frame_id = -1;
+  StampNs stamp = 0;
+  AckStatus status = AckStatus::kApplied;
+  std::string reason;
+  std::uint64_t version = 0;
+  std::vector<ObjectId> changed, removed;
+  //! Applied now or before.
+  bool applied() const { return status == AckStatus::kApplied || status == AckStatus::kDuplicate; }
+};
+Ack from_msg(const pom_msgs_UpdateAck& m);
+
+class OwnerClient {
+ public:
+  //! Makes the writer of pom/memory_update and the reader of pom/update_ack on `ctx`.
+  OwnerClient(NodeContext& ctx, std::chrono::milliseconds resend_after);
+
+  //! Queues `u` (for frame `frame` with stamp `stamp`); written now when nothing is in flight.
+  void send(MemoryUpdate u, FrameId frame, StampNs stamp);
+  //! Takes the acks that arrived. The ack of the update in flight completes it (a rejection is
+  //! counted in Health and logged; a store failure keeps it in flight, to be resent) and the
+  //! next queued update is written. Every ack, ours or not, is passed to `observer` if given.
+  void poll(const std::function<void(const Ack&)>& observer = {});
+  //! Writes the update in flight again when its ack is overdue.
+  void resend_if_due();
+
+  bool in_flight() const { return !queue_.empty(); }
+  //! The ack of the last completed update (none before the first).
+  const std::optional<Ack>& last_ack() const { return last_ack_; }
+  //! Nothing in flight, and `view` holds what the last acked update changed.
+  bool settled(const MemoryView& view) const;
+
+ private:
+  struct Pending {
+    MemoryUpdate update;
+    FrameId frame = -1;
+    StampNs stamp = 0;
+  };
+  void write_head();
+
+  NodeContext& ctx_;
+  std::chrono::milliseconds resend_after_;
+  Writer<pom_msgs_MemoryUpdate> writer_;
+  Reader<pom_msgs_UpdateAck> acks_;
+  std::deque<Pending> queue_;  //!< front: in flight
+  std::chrono::steady_clock::time_point sent_at_;
+  std::optional<Ack> last_ack_;
+};
+
+}  // namespace pom::node
