@@ -1,8 +1,8 @@
-# The lossless node graph (DESIGN.md, "The data flow"): memory owner, oracle detector, lifting,
-# reid and relations as separate processes on one DDS domain. Start it with
+# The lossless node graph (docs/architecture.md, The node graph): memory owner, oracle detector,
+# lifting, reid and relations as separate processes on one DDS domain. Start it with
 #   launch_scripts/launch.sh config/graph.yaml [--domain N] [--run-dir DIR]
 # then feed it: pom_replay --dataset DIR --lossless, or pom_replay RECORDING.lcm --lossless.
-# Stop with Ctrl-C or launch_scripts/stop.sh [DIR]. Keys: nodes/launch/main.cpp.
+# Stop with Ctrl-C or launch_scripts/stop.sh [DIR]. Keys: tools/launch/launch_file.hpp.
 run_dir: /tmp/pom-run            # launch.pid, pids/, logs/<node>.log, status, memory.db
 domain: 0
 vars:

@@ -1,11 +1,14 @@
 # POM engine configuration: every threshold and window of the memory update (Algorithm 4).
-# Values are the paper's (or the authors' code's, where the paper gives none); each key names
-# the appendix section it comes from. Unknown keys are an error. Units: metres, pixels.
+# Values are the paper's (or the authors' implementation's, where the paper gives none); each
+# key names the appendix section it comes from (docs/algorithms.md follows those sections).
+# Unknown keys are an error. Units: metres, pixels.
 
-lifting:                    # Appendix B, ALGORITHMS.md §2
-  border_fraction: 0.06     # code: drop boxes with x1 <= 0.06 W, y1 <= 0.06 H, x2 >= 0.94 W, y2 >= 0.94 H
+lifting:                    # Appendix B (docs/algorithms.md, B)
+  border_fraction: 0.06     # the authors' implementation: drop boxes with x1 <= 0.06 W,
+                            #   y1 <= 0.06 H, x2 >= 0.94 W or y2 >= 0.94 H
   trim_fraction: 0.1        # B: drop the nearest and farthest 10 % of points along the camera ray
-  min_points: 10            # code (implicit): fewer valid points drops the detection
+  min_points: 10            # the authors' implementation (implicit): fewer valid points
+                            #   drops the detection
   min_depth: 0.05           # depth readings outside [min_depth, max_depth] are holes (sensor range)
   max_depth: 20.0
   outlier_removal: false    # ours: PCL statistical outlier removal before the trim
@@ -25,10 +28,12 @@ segmentation:               # B: built-in stand-in for SAM-2 when a detection ha
 dynamic_mode: true          # Algorithm 4: split + dynamic re-ID (false = static memory)
 up_axis: z                  # world up: z (default), y (habitat), with an optional sign: -y
 
-split:                      # C.3, ALGORITHMS.md §6
-  method: depth             # depth (code's test, fixed) | visual (paper) | depth_and_visual | off
-  depth_tolerance: 0.05     # ours: margin for depth noise (the code has none)
-  depth_samples: 9          # 1 = box centre only (code); 9 = centre + 8 half-way points
+split:                      # C.3 (docs/algorithms.md, C.3)
+  method: depth             # depth (the authors' implementation's test, fixed) | visual (paper)
+                            #   | depth_and_visual | off
+  depth_tolerance: 0.05     # ours: margin for depth noise (the authors' implementation has none)
+  depth_samples: 9          # 1 = box centre only (the authors' implementation);
+                            #   9 = centre + 8 half-way points
   see_through_fraction: 0.5 # dynamic when this share of valid samples sees past the object
   min_depth: 0.1            # ours: an object must be in front of the camera to be tested
   max_depth: 8.0            # objects farther away are not tested
@@ -37,12 +42,12 @@ split:                      # C.3, ALGORITHMS.md §6
   revalidate: true          # ours: D objects seen again at their old place return to static
   late_dynamic_reid: true   # ours: an object found dynamic absorbs a copy first seen after it (step 8b)
 
-static_reid:                # Algorithm 2 as coded
+static_reid:                # Algorithm 2 as in the authors' implementation
   iou_gate: 0.2             # IoU > 0.2, or
   ios_gate: 0.2             # MaxIoS > 0.2 with the same category
 
 dynamic_reid:               # Algorithm 3
-  visual_gate: 0.45         # Visual >= 0.45 (code: non-strict)
+  visual_gate: 0.45         # Visual >= 0.45 (the authors' implementation: non-strict)
   volsim_gate: 0.7          # VolSim >= 0.7
   require_known_category: true  # ours: the object was detected with this category before
 
@@ -53,18 +58,19 @@ visual:                     # C.1: Visual = 0.15 sigmoid(20 (cos_clip - 0.925)) 
   clip_sigmoid_slope: 20.0
 
 merge:                      # C: moving averages
-  averaging: window         # window (paper: windows 10 / 2) | fixed (code: rates 0.2 / 1.0)
+  averaging: window         # window (paper: windows 10 / 2) | fixed (the authors'
+                            #   implementation: rates 0.2 / 1.0)
   static_window: 10
   dynamic_window: 2
   static_rate: 0.2
   dynamic_rate: 1.0
   reset_box_on_move: true   # ours: after a dynamic re-ID the box restarts at the new place
 
-dedup:                      # duplicate removal (union-find as coded)
+dedup:                      # duplicate removal (union-find, as in the authors' implementation)
   iou_gate: 0.2
   ios_gate: 0.2
 
-relations:                  # A / ALGORITHMS.md §8
+relations:                  # A (docs/algorithms.md, Relations)
   enabled: true
   contact_tolerance: 0.05   # |bottom of A - top of B| <= 5 cm
 

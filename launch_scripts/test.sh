@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, configures, builds and runs every test (ctest).
-# Tests that need ../shared/data skip with a message when it is absent.
+# Tests that need the real TUM fixtures (CMake variable POM_SHARED_DATA_DIR) skip with a
+# message when they are absent.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/launch_scripts/setup.sh"

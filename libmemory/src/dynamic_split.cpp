@@ -87,8 +87,8 @@ DepthEvidence depth_evidence(const Aabb& box, const cv::Mat& depth, const Intrin
 
 SplitVerdict depth_test(const Aabb& box, const cv::Mat& depth, const Intrinsics& K,
                         const Pose& pose, const SplitConfig& config) {
-  // The code projects with |z| and never checks z > 0, so an object behind the camera can be
-  // marked dynamic; here it is not testable.
+  // The authors' implementation projects with |z| and never checks z > 0, so an object behind
+  // the camera can be marked dynamic; here it is not testable.
   const auto centre = project(K, pose, box.center(), config.min_depth);
   if (!centre || centre->depth > config.max_depth || !in_image(K, centre->u, centre->v)) {
     return SplitVerdict::kNotTestable;

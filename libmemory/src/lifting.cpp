@@ -21,7 +21,8 @@ const char* to_string(LiftStatus s) {
 
 bool touches_border(const cv::Rect& box, int width, int height, double f) {
   if (f <= 0) return false;
-  // The code's corners x1, y1, x2, y2 come from centre/size, so x2 = x1 + w (exclusive end).
+  // The authors' implementation's corners x1, y1, x2, y2 come from centre/size, so
+  // x2 = x1 + w (exclusive end).
   const double x1 = box.x, y1 = box.y, x2 = box.x + box.width, y2 = box.y + box.height;
   return y1 <= f * height || x1 <= f * width || y2 >= (1 - f) * height || x2 >= (1 - f) * width;
 }

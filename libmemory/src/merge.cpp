@@ -62,7 +62,8 @@ void merge_observation(ObjectEntry& e, const Observation& obs, MergeKind kind,
   blend_into(e.dino_feat, obs.dino_feat, r_feat);
   blend_into(e.ctx_feat, obs.ctx_feat, r_feat);
   ++e.category_votes[obs.category];
-  e.update_category();  // majority, not the last observation (the code overwrites)
+  // Majority, not the last observation (the authors' implementation overwrites).
+  e.update_category();
   ++e.observation_count;
   if (kind == MergeKind::kDynamic) e.dynamic = false;
   e.last_seen_frame = std::max(e.last_seen_frame, frame);

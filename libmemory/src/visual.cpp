@@ -18,7 +18,8 @@ double visual_similarity(const Feature& obj_a, const Feature& dino_a, const Feat
     score += config.clip_weight * clip_score(cosine(obj_a, obj_b), config);
   }
   if (!dino_a.empty() && !dino_b.empty()) {
-    score += config.dino_weight * cosine(dino_a, dino_b);  // raw cosine, no sigmoid (code)
+    // Raw cosine, no sigmoid (the authors' implementation).
+    score += config.dino_weight * cosine(dino_a, dino_b);
   }
   return score;
 }

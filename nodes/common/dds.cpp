@@ -33,7 +33,8 @@ QosPtr make_qos(QosProfile p) {
     case QosProfile::kState:
       dds_qset_durability(q.get(), DDS_DURABILITY_TRANSIENT_LOCAL);
       dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, 1);
-      // Late joiners get durability_service history depth samples per key (BUILD_NOTES.md).
+      // Late joiners get durability_service history depth samples per key
+      // (docs/architecture.md, Build).
       dds_qset_durability_service(q.get(), 0, DDS_HISTORY_KEEP_LAST, 1, DDS_LENGTH_UNLIMITED,
                                   DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
       // A stopping owner must not tell every view that all objects are gone: only explicit

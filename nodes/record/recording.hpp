@@ -1,5 +1,5 @@
 #pragma once
-// POM recordings: timestamped DDS samples in an LCM event log (DESIGN.md, "Recordings").
+// POM recordings: timestamped DDS samples in an LCM event log (overview: nodes/record/README.md).
 //
 // Format (version 1). A standard LCM event log (lcm_eventlog_*: big-endian event headers with
 // the 0xEDA1DA01 sync word, an event number counting from 0 and a timestamp in microseconds

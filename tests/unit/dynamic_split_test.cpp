@@ -60,7 +60,8 @@ TEST(DynamicSplit, OccludedObjectStaysStatic) {
 
 TEST(DynamicSplit, ObjectBehindTheCameraIsNotMarkedDynamic) {
   // Turn around: the mug is 1.5 m behind the camera. The authors' |z| projection puts its
-  // mirror image inside the frame, where the sensor sees the far wall: "dynamic" in the code.
+  // mirror image inside the frame, where the sensor sees the far wall: "dynamic" in the
+  // authors' implementation.
   const Pose away = look_at(Eigen::Vector3d(-0.5, 0, 1.5), Eigen::Vector3d(-2.05, 0, 2.2));
   const auto r = test::render(scene(true), K, away);
   const Eigen::Vector3d pc = away.to_camera(kMug.center());
@@ -79,9 +80,9 @@ TEST(DynamicSplit, OutOfViewAndHolesAreNotTestable) {
 }
 
 TEST(DynamicSplit, SeeThroughCentreDoesNotFlipAnObjectWithLegs) {
-  // A stool: a thick seat on four legs. Its box centre is empty space, so the code's
-  // single-sample test sees the wall through it and calls it dynamic; the 9-sample test sees
-  // the seat.
+  // A stool: a thick seat on four legs. Its box centre is empty space, so the authors'
+  // implementation's single-sample test sees the wall through it and calls it dynamic; the
+  // 9-sample test sees the seat.
   auto s = test::room(-2, -2, 3, 2);
   const Aabb stool{Eigen::Vector3d(1.0, -0.25, 0.0), Eigen::Vector3d(1.5, 0.25, 0.8)};
   test::SceneBox seat;

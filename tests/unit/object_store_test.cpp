@@ -1,4 +1,4 @@
-// ObjectStore: the SQLite persistence of the memory (DESIGN.md "Consistency", ALGORITHMS.md §10).
+// ObjectStore: the SQLite persistence of the memory (docs/protocol.md; docs/algorithms.md, F).
 
 #include "pom/memory/object_store.hpp"
 

@@ -1,7 +1,7 @@
 #pragma once
 // Pinhole camera and camera-to-world pose. Camera frame: x right, y down, z forward (optical).
-// Pixel (col u, row v) has its centre at integer coordinates, as in the authors' code
-// (ALGORITHMS.md §1): u = cx + fx x / z, v = cy + fy y / z.
+// Pixel (col u, row v) has its centre at integer coordinates, as in the authors' implementation
+// (docs/algorithms.md, A): u = cx + fx x / z, v = cy + fy y / z.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>

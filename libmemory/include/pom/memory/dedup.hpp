@@ -1,5 +1,6 @@
 #pragma once
-// Duplicate removal after each frame (ALGORITHMS.md §5, union-find as coded).
+// Duplicate removal after each frame (docs/algorithms.md, C.4; union-find, as in the authors'
+// implementation).
 
 #include <functional>
 #include <vector>
@@ -9,7 +10,7 @@
 namespace pom {
 
 struct DedupConfig {
-  double iou_gate = 0.2;  //!< code: IoU > 0.2, or
+  double iou_gate = 0.2;  //!< authors' implementation: IoU > 0.2, or
   double ios_gate = 0.2;  //!< MaxIoS > 0.2 with the same category
 };
 

@@ -1,6 +1,7 @@
 #pragma once
 // Splitting the memory into static and dynamic objects for the current frame (Appendix C.3,
-// ALGORITHMS.md §6), with the depth test of the authors' code fixed and the paper's visual test.
+// docs/algorithms.md, C.3), with the depth test of the authors' implementation fixed and the
+// paper's visual test.
 
 #include <optional>
 #include <string>
@@ -14,13 +15,15 @@
 namespace pom {
 
 struct SplitConfig {
-  //! "depth": the code's depth test, fixed; "visual": the paper's test (crop where the object
-  //! should be vs. stored feature); "depth_and_visual": dynamic only when both agree; "off".
+  //! "depth": the authors' implementation's depth test, fixed; "visual": the paper's test (crop
+  //! where the object should be vs. stored feature); "depth_and_visual": dynamic only when both
+  //! agree; "off".
   std::string method = "depth";
-  double depth_tolerance = 0.05;  //!< metres of margin for depth noise (the code has none)
-  //! Depth samples per object: 1 = the box centre only (the code); 9 = the centre and the eight
-  //! points half-way to the corners, so that one see-through pixel (a chair's legs, a hole in
-  //! the depth) does not flip an object.
+  //! Metres of margin for depth noise (the authors' implementation has none).
+  double depth_tolerance = 0.05;
+  //! Depth samples per object: 1 = the box centre only (the authors' implementation); 9 = the
+  //! centre and the eight points half-way to the corners, so that one see-through pixel (a
+  //! chair's legs, a hole in the depth) does not flip an object.
   int depth_samples = 9;
   //! Dynamic when at least this share of the valid samples see past the object and none sees
   //! its surface.

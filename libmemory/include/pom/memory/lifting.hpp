@@ -1,5 +1,5 @@
 #pragma once
-// 2D→3D lifting (Appendix B; ALGORITHMS.md §2): mask ∩ valid depth → world points → drop the
+// 2D→3D lifting (Appendix B; docs/algorithms.md, B): mask ∩ valid depth → world points → drop the
 // nearest and farthest 10 % along the mean camera ray → axis-aligned box.
 
 #include <Eigen/Core>
@@ -13,12 +13,14 @@
 namespace pom {
 
 struct LiftingConfig {
-  //! B / code: drop a detection whose box starts within this fraction of the image border
-  //! (x1 <= f W, y1 <= f H, x2 >= (1 - f) W, y2 >= (1 - f) H). 0 disables the rule.
+  //! B / the authors' implementation: drop a detection whose box starts within this fraction
+  //! of the image border (x1 <= f W, y1 <= f H, x2 >= (1 - f) W, y2 >= (1 - f) H). 0 disables
+  //! the rule.
   double border_fraction = 0.06;
   //! B: fraction of points dropped at each end of the sorted ray distances.
   double trim_fraction = 0.1;
-  //! Code (implicit, ALGORITHMS.md §2.8): fewer valid points than this drops the detection.
+  //! The authors' implementation (implicit; docs/algorithms.md, B, step 5): fewer valid points
+  //! than this drops the detection.
   int min_points = 10;
   //! Depth readings outside [min_depth, max_depth] metres are holes (sensor range).
   double min_depth = 0.05;
@@ -52,9 +54,9 @@ void collect_world_points(const cv::Mat& depth, const cv::Mat& mask, const cv::R
                           const Intrinsics& K, const Pose& pose, const LiftingConfig& config,
                           std::vector<Eigen::Vector3d>& out);
 
-//! The ray trim of ALGORITHMS.md §2.7 on `points` (reordered in place): keeps ranks k … n−k−1
-//! of s = (p − t)·d, d = unit direction from the camera centre t to the mean. Returns the kept
-//! count (the kept points are the first ones of `points` afterwards).
+//! The ray trim of docs/algorithms.md, B, step 4 on `points` (reordered in place): keeps ranks
+//! k … n−k−1 of s = (p − t)·d, d = unit direction from the camera centre t to the mean. Returns
+//! the kept count (the kept points are the first ones of `points` afterwards).
 std::size_t ray_trim(std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& camera_centre,
                      double trim_fraction);
 

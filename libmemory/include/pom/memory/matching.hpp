@@ -1,7 +1,8 @@
 #pragma once
-// Bipartite matching for re-ID (Algorithms 2 and 3 as coded): among the matchings with the most
-// pairs, the one with the highest total weight (networkx max_weight_matching(maxcardinality=True)
-// on a bipartite graph). Exact, by the Hungarian method on each connected component.
+// Bipartite matching for re-ID (Algorithms 2 and 3 as in the authors' implementation;
+// docs/algorithms.md, C.4): among the matchings with the most pairs, the one with the highest
+// total weight (networkx max_weight_matching(maxcardinality=True) on a bipartite graph). Exact,
+// by the Hungarian method on each connected component.
 
 #include <utility>
 #include <vector>

@@ -12,13 +12,13 @@ namespace pom {
 struct MergeConfig {
   //! "window": the paper's moving average over the last N observations, kept without history
   //! as a running mean that becomes an exponential average with weight 1/N once N observations
-  //! are in (r = 1 / min(n + 1, N)). "fixed": the authors' code, x ← (1 − r) x + r y with a
-  //! constant r (0.2 static, 1.0 dynamic).
+  //! are in (r = 1 / min(n + 1, N)). "fixed": the authors' implementation, x ← (1 − r) x + r y
+  //! with a constant r (0.2 static, 1.0 dynamic).
   std::string averaging = "window";
   int static_window = 10;     //!< C: static objects, window 10
   int dynamic_window = 2;     //!< C: dynamic objects, window 2
-  double static_rate = 0.2;   //!< code (averaging: fixed)
-  double dynamic_rate = 1.0;  //!< code (averaging: fixed)
+  double static_rate = 0.2;   //!< the authors' implementation (averaging: fixed)
+  double dynamic_rate = 1.0;  //!< the authors' implementation (averaging: fixed)
   //! After a dynamic re-ID the object has moved: the boxes seen before the move are not
   //! evidence of where it is now, so its box restarts from the observation (features, which
   //! do not change with a move, keep the window-2 average).
@@ -38,7 +38,8 @@ void merge_observation(ObjectEntry& entry, const Observation& obs, MergeKind kin
 
 //! Folds a duplicate into the survivor, weighting by the evidence each holds (observation
 //! counts, capped at the static window): boxes and features averaged, votes and counts summed,
-//! first/last seen widened. Unlike the authors' code, nothing the duplicate saw is discarded.
+//! first/last seen widened. Unlike the authors' implementation, nothing the duplicate saw is
+//! discarded.
 void merge_duplicate(ObjectEntry& survivor, const ObjectEntry& duplicate,
                      const MergeConfig& config);
 

@@ -1,6 +1,6 @@
 #pragma once
-// Object re-identification (Appendix C; Algorithms 2 and 3 as the authors coded them,
-// ALGORITHMS.md §5).
+// Object re-identification (Appendix C; Algorithms 2 and 3 as in the authors' implementation,
+// docs/algorithms.md, C.4).
 
 #include <optional>
 #include <vector>
@@ -12,12 +12,13 @@
 namespace pom {
 
 struct StaticReidConfig {
-  double iou_gate = 0.2;  //!< Alg. 2 (code): IoU > 0.2, or
+  double iou_gate = 0.2;  //!< Alg. 2 (the authors' implementation): IoU > 0.2, or
   double ios_gate = 0.2;  //!< MaxIoS > 0.2 with the same category
 };
 
 struct DynamicReidConfig {
-  double visual_gate = 0.45;  //!< Alg. 3: Visual >= 0.45 (code: non-strict)
+  //! Alg. 3: Visual >= 0.45 (non-strict, as in the authors' implementation).
+  double visual_gate = 0.45;
   double volsim_gate = 0.7;   //!< Alg. 3: VolSim >= 0.7
   //! Ours (not in Alg. 3): the observation's category must be one the object was detected as
   //! at least once (its category votes), so a moved mug cannot become a book of the same size.

@@ -1,5 +1,6 @@
 #pragma once
-// Related objects (Appendix A; ALGORITHMS.md §8): on / uphold / in / contain from world boxes.
+// Related objects (Appendix A; docs/algorithms.md, Relations): on / uphold / in / contain from
+// world boxes.
 
 #include <functional>
 #include <string>
@@ -15,7 +16,8 @@ struct RelationConfig {
   //! World up axis: "z" (default), "y" (habitat), "x", or with a sign ("-y"). The YAML's
   //! top-level `up_axis` sets this and SplitConfig::up_axis together.
   std::string up_axis = "z";
-  double contact_tolerance = 0.05;  //!< metres between bottom of A and top of B (code: ±5 cm)
+  //! Metres between bottom of A and top of B (the authors' implementation: ±5 cm).
+  double contact_tolerance = 0.05;
   void validate() const;
 };
 

@@ -1,6 +1,6 @@
 #pragma once
-// Spatial similarity scores of Appendix C.2, with the epsilons of the authors' code
-// (ALGORITHMS.md §4).
+// Spatial similarity scores of Appendix C.2, with the epsilons of the authors' implementation
+// (docs/algorithms.md, C.2).
 
 #include "pom/memory/aabb.hpp"
 

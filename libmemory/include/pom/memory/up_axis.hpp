@@ -1,6 +1,6 @@
 #pragma once
-// The world's up axis (DESIGN.md: z up by default; habitat is y up). Wherever "height" appears
-// (relations, support surfaces) it comes from here.
+// The world's up axis (docs/algorithms.md, conventions at the top: z up by default; habitat is
+// y up). Wherever "height" appears (relations, support surfaces) it comes from here.
 
 #include <string>
 

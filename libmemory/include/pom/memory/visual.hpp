@@ -1,5 +1,5 @@
 #pragma once
-// Visual similarity of Appendix C.1 (ALGORITHMS.md §3):
+// Visual similarity of Appendix C.1 (docs/algorithms.md, C.1):
 // Visual = 0.15 · sigmoid(20 · (cos_CLIP − 0.925)) + 0.85 · cos_DINO.
 
 #include "pom/memory/feature.hpp"
@@ -9,8 +9,8 @@ namespace pom {
 struct VisualConfig {
   double clip_weight = 0.15;          //!< C.1
   double dino_weight = 0.85;          //!< C.1
-  double clip_sigmoid_center = 0.925;  //!< code (VideoAgent's CLIP sigmoid)
-  double clip_sigmoid_slope = 20.0;    //!< code; the argument is clipped to [−30, 30]
+  double clip_sigmoid_center = 0.925;  //!< authors' implementation (VideoAgent's CLIP sigmoid)
+  double clip_sigmoid_slope = 20.0;    //!< authors' implementation; argument clipped to [−30, 30]
 };
 
 //! 1 / (1 + exp(−slope (c − center))), argument clipped to [−30, 30].

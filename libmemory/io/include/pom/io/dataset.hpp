@@ -3,7 +3,8 @@
 // order (the first match wins):
 //
 //  - "tum_keyframes_bbox" (truth_cam_poses.txt or bbox_2d_yolov2/ present): the keyframe layout of
-//    ../shared/data/tum_fr3_cabinet_kf58_bbox exactly as it is. rgb.txt / depth.txt are
+//    tum_fr3_cabinet_kf58_bbox, one of the real TUM fixtures (CMake variable
+//    POM_SHARED_DATA_DIR), exactly as it is. rgb.txt / depth.txt are
 //    `index path` (the first column is the keyframe index, not a time); line i of
 //    truth_cam_poses.txt (tab separated, a trailing tab allowed) is keyframe i:
 //    `timestamp tx ty tz qx qy qz qw`, camera to world; the frame's stamp is that timestamp.
