@@ -330,7 +330,7 @@ MemoryUpdate build_batch(ReidFrame& s) {
   const ObjectId first_new = s.first_new;
   std::map<ObjectId, ObjectId>& merged_into = s.merged_into;
   MemoryUpdate u;
-  u.update_id = "reid/" + std::to_string(f.frame_id) + "/" + std::to_string(f.stamp);
+  u.update_id = make_update_id(Role::kReid, f.frame_id, f.stamp);
   u.role = Role::kReid;
   u.base_version = memory.version();
   auto placeholder = [&](ObjectId id) { return id >= first_new ? -(id - first_new + 1) : id; };
@@ -469,7 +469,7 @@ FrameReport MemoryUpdater::process(const FrameInput& frame, Memory& memory, Obje
     std::vector<ObjectId> changed = applied.changed;
     const MemoryUpdate rel = compute_relation_update(
         memory, changed,
-        "relations/" + std::to_string(frame.frame_id) + "/" + std::to_string(frame.stamp));
+        make_update_id(Role::kRelations, frame.frame_id, frame.stamp));
     if (!rel.ops.empty()) {
       const PreparedUpdate rp = memory.prepare(rel);
       if (store) store->commit(rp);

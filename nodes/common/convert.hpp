@@ -77,6 +77,16 @@ void to_msg(const Pose& p, pom_msgs_Pose& m);
 
 //! dds_string_dup of a std::string.
 char* dup(const std::string& s);
+//! Gives IDL sequence `s` `n` zeroed elements allocated with dds_alloc (freed with the sample).
+template <typename Seq>
+auto* alloc_seq(Seq& s, std::size_t n) {
+  using Elem = std::remove_pointer_t<decltype(s._buffer)>;
+  s._maximum = s._length = std::uint32_t(n);
+  s._release = true;
+  s._buffer = n ? static_cast<Elem*>(dds_alloc(n * sizeof(Elem))) : nullptr;
+  if (n) std::memset(static_cast<void*>(s._buffer), 0, n * sizeof(Elem));
+  return s._buffer;
+}
 std::string str(const char* s);
 
 }  // namespace pom::node

@@ -15,6 +15,7 @@
 #include "dds.hpp"
 #include "pom.h"
 #include "pom/options/option_set.hpp"
+#include "pom/options/stop.hpp"
 #include "topic_registry.hpp"
 
 namespace pom::node {
@@ -41,11 +42,10 @@ void declare_common(options::OptionSet& set, NodeOptions& o);
 //! environment already sets it.
 void use_dds_config(const NodeOptions& o);
 
-//! SIGINT / SIGTERM set the stop flag (and wake `ws` when given).
-void install_stop_handlers();
-bool stop_requested();
-//! Ends the node's loop as a signal would (a node that has finished its job).
-void request_stop();
+//! SIGINT / SIGTERM set the stop flag; request_stop() ends the loop as a signal would.
+using options::install_stop_handlers;
+using options::request_stop;
+using options::stop_requested;
 
 void log(const std::string& node, const std::string& message);
 

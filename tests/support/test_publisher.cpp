@@ -22,15 +22,6 @@ using namespace pom::node;
 
 namespace {
 
-template <typename Seq>
-auto* alloc_seq(Seq& s, std::size_t n) {
-  using Elem = std::remove_pointer_t<decltype(s._buffer)>;
-  s._maximum = s._length = std::uint32_t(n);
-  s._release = true;
-  s._buffer = n ? static_cast<Elem*>(dds_alloc(n * sizeof(Elem))) : nullptr;
-  if (n) std::memset(static_cast<void*>(s._buffer), 0, n * sizeof(Elem));
-  return s._buffer;
-}
 
 void fill_image(pom_msgs_Image& im, std::uint32_t w, std::uint32_t h, const char* enc,
                 std::uint32_t bpp, std::uint32_t seed) {

@@ -8,6 +8,8 @@
 
 #include <cerrno>
 #include <csignal>
+
+#include "pom/options/stop.hpp"
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -25,8 +27,6 @@ using Clock = Supervisor::Clock;
 
 namespace {
 
-volatile sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
 
 std::string now_text() {
   const auto t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -37,17 +37,9 @@ std::string now_text() {
 
 }  // namespace
 
-void install_stop_signals() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  sigaction(SIGHUP, &sa, nullptr);
-}
-
-bool stop_requested() { return g_stop != 0; }
-void request_stop() { g_stop = 1; }
+void install_stop_signals() { options::install_stop_handlers(/*hangup=*/true); }
+bool stop_requested() { return options::stop_requested(); }
+void request_stop() { options::request_stop(); }
 
 void say(const std::string& s) { std::cout << "[launch " << now_text() << "] " << s << std::endl; }
 
@@ -69,7 +61,7 @@ Supervisor::Supervisor(LaunchSpec spec) : spec_(std::move(spec)) {
 
 void Supervisor::start_all() {
   for (Node& n : nodes_) {
-    if (g_stop) return;
+    if (stop_requested()) return;
     start(n);
     if (n.spec.start_delay_s > 0) sleep_for(n.spec.start_delay_s);
   }
@@ -77,11 +69,11 @@ void Supervisor::start_all() {
 }
 
 int Supervisor::run() {
-  while (!g_stop) {
+  while (!stop_requested()) {
     bool changed = reap();
     const auto now = Clock::now();
     for (Node& n : nodes_) {
-      if (n.restart_at && now >= *n.restart_at && !g_stop) {
+      if (n.restart_at && now >= *n.restart_at && !stop_requested()) {
         n.restart_at.reset();
         ++n.restarts;
         start(n);
@@ -106,7 +98,7 @@ int Supervisor::run() {
 void Supervisor::sleep_for(double s) {
   const auto end =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
-  while (!g_stop && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  while (!stop_requested() && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(10));
 }
 
 fs::path Supervisor::pid_file(const Node& n) const {
@@ -184,7 +176,7 @@ bool Supervisor::reap() {
       std::snprintf(line, sizeof line, "%s: pid %d ended (%s) after %.1f s", n.spec.name.c_str(),
                     int(pid), n.last_exit.c_str(), lived);
       std::string msg = line;
-      const bool again = !g_stop && (n.spec.restart == Restart::kAlways ||
+      const bool again = !stop_requested() && (n.spec.restart == Restart::kAlways ||
                                      (n.spec.restart == Restart::kOnCrash && crashed));
       if (again) {
         const auto now = Clock::now();
@@ -213,7 +205,7 @@ bool Supervisor::reap() {
 
 void Supervisor::stop_all() {
   say("stopping " + std::to_string(nodes_.size()) + " nodes");
-  g_stop = 1;  // no restarts from here on
+  request_stop();  // no restarts from here on
   for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it) {
     it->restart_at.reset();
     if (it->pid > 0) ::kill(it->pid, SIGTERM);

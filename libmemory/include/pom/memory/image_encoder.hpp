@@ -37,6 +37,13 @@ struct EncoderConfig {
   //! the box spans this fraction of the resized shorter side. 1.0 is CLIP's Resize(224) +
   //! CenterCrop(224); 0.875 is DINOv2's Resize(256) + CenterCrop(224). Must be in (0, 1].
   double crop_fraction = 1.0;
+
+  //! A built-in backend (no model file) of `type`.
+  static EncoderConfig builtin(std::string type) {
+    EncoderConfig c;
+    c.type = std::move(type);
+    return c;
+  }
 };
 
 //! Builds the backend named by config.type. Throws InputError on an unknown type or a model

@@ -44,9 +44,9 @@ struct UpdaterConfig {
   RelationConfig relations;
   //! Feature backends (Appendix A: OBJ = CLIP of the crop, DINO, CTX = CLIP of the frame).
   bool compute_features = true;
-  EncoderConfig obj_encoder{"builtin_color"};
-  EncoderConfig dino_encoder{"builtin_texture"};
-  EncoderConfig ctx_encoder{"builtin_color"};
+  EncoderConfig obj_encoder = EncoderConfig::builtin("builtin_color");
+  EncoderConfig dino_encoder = EncoderConfig::builtin("builtin_texture");
+  EncoderConfig ctx_encoder = EncoderConfig::builtin("builtin_color");
   SpatialIndexConfig index;
   //! Throws InputError naming the first bad key.
   void validate() const;

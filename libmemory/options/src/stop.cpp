@@ -1,0 +1,27 @@
+#include "pom/options/stop.hpp"
+
+#include <csignal>
+
+namespace pom::options {
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+void on_signal(int) { g_stop = 1; }
+
+}  // namespace
+
+void install_stop_handlers(bool hangup) {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  if (hangup) sigaction(SIGHUP, &sa, nullptr);
+}
+
+bool stop_requested() { return g_stop != 0; }
+
+void request_stop() { g_stop = 1; }
+
+}  // namespace pom::options
