@@ -55,16 +55,16 @@ Outcome replay(const TempDir& d, const std::string& file, const std::vector<std:
   std::vector<std::string> args = {
       file, "--domain", std::to_string(kDomain), "--readers", "0", "--timeout", "5"};
   args.insert(args.end(), extra.begin(), extra.end());
-  const int code = run(exe("replay", "pom_replay"), args, log, 60s);
+  const int code = run(bin("pom_replay"), args, log, 60s);
   return {code, read_text(log)};
 }
 
 TEST(CorruptRecording, IsRefusedWithAClearErrorAndNeverCrashes) {
   TempDir d("rec_corrupt");
   write_tiny_dataset(d.path / "tiny", 3);
-  ASSERT_EQ(run(exe("record", "pom_record"), {"--import", d / "tiny", "--out", d / "good.lcm"},
-                d / "import.log"),
-            0)
+  ASSERT_EQ(
+      run(bin("pom_record"), {"--import", d / "tiny", "--out", d / "good.lcm"}, d / "import.log"),
+      0)
       << read_text(d / "import.log");
 
   // The import: 3 frames and 2 narrations, in frame order.
@@ -148,9 +148,7 @@ TEST(CorruptRecording, IsRefusedWithAClearErrorAndNeverCrashes) {
   o = replay(d, d / "missing.lcm", {});
   EXPECT_EQ(o.code, 4) << o.log;
   EXPECT_NE(o.log.find("missing.lcm: cannot open"), std::string::npos) << o.log;
-  EXPECT_EQ(
-      run(exe("record", "pom_record"), {"--topics", "pom/nope", "--out", d / "x.lcm"}, d / "r.log"),
-      2);
+  EXPECT_EQ(run(bin("pom_record"), {"--topics", "pom/nope", "--out", d / "x.lcm"}, d / "r.log"), 2);
   EXPECT_NE(read_text(d / "r.log").find("unknown topic 'pom/nope'"), std::string::npos)
       << read_text(d / "r.log");
   EXPECT_EQ(replay(d, d / "good.lcm", {"--rate", "-1"}).code, 2);

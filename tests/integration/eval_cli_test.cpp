@@ -14,24 +14,17 @@
 #include "pom/eval/ground_truth.hpp"
 #include "pom/io/memory_json.hpp"
 #include "pom/memory/object_store.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 const std::string kEval = std::string(POM_BIN_DIR) + "/pom_eval";
 
-struct Dirs {
-  fs::path root = fs::temp_directory_path() / ("pom_eval_cli_" + std::to_string(::getpid()));
-  Dirs() {
-    fs::remove_all(root);
-    fs::create_directories(root);
-  }
-  ~Dirs() { fs::remove_all(root); }
-  std::string operator/(const std::string& name) const { return (root / name).string(); }
-};
+using pom::test::TempDir;
 
 // Runs pom_eval with `args`; returns the exit code, stdout+stderr in `log`.
-int run(const Dirs& d, const std::string& args, std::string* log = nullptr) {
+int run(const TempDir& d, const std::string& args, std::string* log = nullptr) {
   const std::string out = d / "log.txt";
   const int rc = std::system((kEval + " " + args + " >" + out + " 2>&1").c_str());
   std::ifstream in(out);
@@ -78,7 +71,7 @@ const char* const kKeys[] = {"precision",         "recall",          "purity",
 
 TEST(EvalCli, ScoresADatabaseAndAMemoryJson) {
   ASSERT_TRUE(fs::exists(kEval)) << kEval << " is not built (ninja pom_eval)";
-  Dirs d;
+  TempDir d("eval_cli");
   const pom::GroundTruth gt = scene();
   pom::write_ground_truth(gt, d / "ground_truth.json");
   const pom::MemorySnapshot oracle = pom::oracle_memory(gt);
@@ -130,7 +123,7 @@ TEST(EvalCli, ScoresADatabaseAndAMemoryJson) {
 
 TEST(EvalCli, BadArgumentsAndBadFilesAreClearErrors) {
   ASSERT_TRUE(fs::exists(kEval)) << kEval << " is not built (ninja pom_eval)";
-  Dirs d;
+  TempDir d("eval_cli");
   std::string log;
   EXPECT_EQ(run(d, "--bogus", &log), 2);
   EXPECT_NE(log.find("unknown option --bogus"), std::string::npos) << log;

@@ -13,28 +13,11 @@
 #include "memory_compare.hpp"
 #include "pom/memory/object_store.hpp"
 #include "process.hpp"
+#include "temp_dir.hpp"
 
 namespace pom::test {
 
 namespace fs = std::filesystem;
-
-//! A temporary folder removed at the end.
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag)
-      : path(fs::temp_directory_path() / ("pom_" + tag + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string operator/(const std::string& name) const { return (path / name).string(); }
-};
-
-inline int run_cmd(const std::string& exe, const std::vector<std::string>& args,
-                   const std::string& log, std::chrono::milliseconds timeout = std::chrono::seconds(120)) {
-  Process p(exe, args, log);
-  return p.wait(timeout);
-}
 
 //! The demo scene (320x240) and its pom_offline memory, made once per test program.
 struct Reference {
@@ -42,10 +25,12 @@ struct Reference {
   std::string dataset = dir / "dataset";
   std::string offline_db = dir / "offline" + std::string("/memory.db");
   Reference() {
-    EXPECT_EQ(run_cmd(std::string(POM_BIN_DIR) + "/pom_demo_scene",
-                      {"--out", dataset, "--width", "320", "--height", "240"}, dir / "make.log"), 0);
-    EXPECT_EQ(run_cmd(bin("offline"), {"--dataset", dataset, "--out", dir / "offline", "--quiet"},
-                      dir / "offline.log"), 0);
+    EXPECT_EQ(run(bin("pom_demo_scene"), {"--out", dataset, "--width", "320", "--height", "240"},
+                  dir / "make.log"),
+              0);
+    EXPECT_EQ(run(bin("pom_offline"), {"--dataset", dataset, "--out", dir / "offline", "--quiet"},
+                  dir / "offline.log"),
+              0);
   }
 };
 
@@ -59,26 +44,28 @@ struct Graph {
   int domain;
   std::string db, logdir;
   Process owner, detector, lifting, reid, relations;
-  Graph(int d, const std::string& db_path, const std::string& logs) : domain(d), db(db_path), logdir(logs) {
+  Graph(int d, const std::string& db_path, const std::string& logs)
+      : domain(d), db(db_path), logdir(logs) {
     start_owner();
-    detector.start(bin("detector"), {"--domain", std::to_string(d)}, logdir + "/detector.log");
-    lifting.start(bin("lifting"), {"--domain", std::to_string(d)}, logdir + "/lifting.log");
+    detector.start(bin("pom_detector"), {"--domain", std::to_string(d)}, logdir + "/detector.log");
+    lifting.start(bin("pom_lifting"), {"--domain", std::to_string(d)}, logdir + "/lifting.log");
     start_reid();
-    relations.start(bin("relations"), {"--domain", std::to_string(d)}, logdir + "/relations.log");
+    relations.start(bin("pom_relations"), {"--domain", std::to_string(d)},
+                    logdir + "/relations.log");
   }
   void start_owner() {
-    owner.start(bin("memory_owner"), {"--db", db, "--domain", std::to_string(domain)},
+    owner.start(bin("pom_memory_owner"), {"--db", db, "--domain", std::to_string(domain)},
                 logdir + "/owner.log");
   }
   void start_reid() {
-    reid.start(bin("reid"), {"--domain", std::to_string(domain)}, logdir + "/reid.log");
+    reid.start(bin("pom_reid"), {"--domain", std::to_string(domain)}, logdir + "/reid.log");
   }
   //! Starts pom_replay of the reference dataset (lossless); returns the process.
   Process replay(const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> args = {"--dataset", reference().dataset, "--domain",
-                                     std::to_string(domain), "--timeout", "20"};
+    std::vector<std::string> args = {
+        "--dataset", reference().dataset, "--domain", std::to_string(domain), "--timeout", "20"};
     args.insert(args.end(), extra.begin(), extra.end());
-    return Process(bin("replay"), args, logdir + "/replay.log");
+    return Process(bin("pom_replay"), args, logdir + "/replay.log");
   }
   void stop() {
     for (Process* p : {&relations, &reid, &lifting, &detector, &owner}) p->stop();

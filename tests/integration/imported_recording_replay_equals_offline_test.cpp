@@ -12,16 +12,15 @@ constexpr int kDomain = 43;
 TEST(ImportedRecording, LosslessReplayThroughTheGraphEqualsOffline) {
   TempDir d("rec_import");
   const std::string data = d / "dataset";
-  ASSERT_EQ(run(exe("sim", "pom_demo_scene"), {"--out", data, "--width", "320", "--height", "240"},
+  ASSERT_EQ(run(bin("pom_demo_scene"), {"--out", data, "--width", "320", "--height", "240"},
                 d / "scene.log"),
             0)
       << read_text(d / "scene.log");
-  ASSERT_EQ(run(exe("offline", "pom_offline"),
-                {"--dataset", data, "--out", d / "offline", "--quiet"}, d / "offline.log"),
+  ASSERT_EQ(run(bin("pom_offline"), {"--dataset", data, "--out", d / "offline", "--quiet"},
+                d / "offline.log"),
             0)
       << read_text(d / "offline.log");
-  ASSERT_EQ(run(exe("record", "pom_record"), {"--import", data, "--out", d / "scene.lcm"},
-                d / "import.log"),
+  ASSERT_EQ(run(bin("pom_record"), {"--import", data, "--out", d / "scene.lcm"}, d / "import.log"),
             0)
       << read_text(d / "import.log");
   EXPECT_NE(read_text(d / "import.log").find("74/74 frames"), std::string::npos)
@@ -30,19 +29,18 @@ TEST(ImportedRecording, LosslessReplayThroughTheGraphEqualsOffline) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::string dom = std::to_string(kDomain), db = d / "graph.db";
   {
-    Child owner(exe("memory_owner", "pom_memory_owner"), {"--db", db, "--domain", dom},
-                d / "owner.log");
-    Child detector(exe("detector", "pom_detector"), {"--domain", dom}, d / "detector.log");
-    Child lifting(exe("lifting", "pom_lifting"), {"--domain", dom}, d / "lifting.log");
-    Child reid(exe("reid", "pom_reid"), {"--domain", dom}, d / "reid.log");
-    Child relations(exe("relations", "pom_relations"), {"--domain", dom}, d / "relations.log");
-    const int code = run(exe("replay", "pom_replay"),
-                         {d / "scene.lcm", "--lossless", "--domain", dom, "--timeout", "20"},
-                         d / "replay.log", 120s);
+    Process owner(bin("pom_memory_owner"), {"--db", db, "--domain", dom}, d / "owner.log");
+    Process detector(bin("pom_detector"), {"--domain", dom}, d / "detector.log");
+    Process lifting(bin("pom_lifting"), {"--domain", dom}, d / "lifting.log");
+    Process reid(bin("pom_reid"), {"--domain", dom}, d / "reid.log");
+    Process relations(bin("pom_relations"), {"--domain", dom}, d / "relations.log");
+    const int code =
+        run(bin("pom_replay"), {d / "scene.lcm", "--lossless", "--domain", dom, "--timeout", "20"},
+            d / "replay.log", 120s);
     ASSERT_EQ(code, 0) << read_text(d / "replay.log");
     const std::string report = read_text(d / "replay.log");
     EXPECT_NE(report.find("74 frames acked (0 rejected)"), std::string::npos) << report;
-    for (Child* c : {&relations, &reid, &lifting, &detector, &owner}) EXPECT_EQ(c->stop(), 0);
+    for (Process* c : {&relations, &reid, &lifting, &detector, &owner}) EXPECT_EQ(c->stop(), 0);
   }
   std::cout << "graph run took "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()

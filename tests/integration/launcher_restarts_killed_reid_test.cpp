@@ -52,7 +52,8 @@ bool wait_all_running(const std::string& run_dir, std::chrono::seconds timeout) 
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
     const Status s = read_status(run_dir);
-    bool ok = s.nodes.size() == 6;  // config/graph.yaml: owner, detector, lifting, reid, relations, vlm_state
+    bool ok = s.nodes.size() ==
+              6;  // config/graph.yaml: owner, detector, lifting, reid, relations, vlm_state
     for (const auto& [n, st] : s.nodes) ok = ok && st.first == "running";
     if (ok) return true;
     std::this_thread::sleep_for(20ms);
@@ -86,15 +87,14 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
   const std::map<std::string, std::string> env = {{"CYCLONEDDS_URI", dds_uri}};
   GraphRun r;
   {
-    Child launcher(
-        exe("launch", "pom_launch"),
-        {std::string(POM_SOURCE_DIR) + "/config/graph.yaml", "--run-dir", run_dir, "--domain",
-         std::to_string(domain), "--bin-dir", std::string(POM_BIN_DIR)},
-        d / ("launch_" + tag + ".log"), env);
+    Process launcher(bin("pom_launch"),
+                     {std::string(POM_SOURCE_DIR) + "/config/graph.yaml", "--run-dir", run_dir,
+                      "--domain", std::to_string(domain), "--bin-dir", std::string(POM_BIN_DIR)},
+                     d / ("launch_" + tag + ".log"), env);
     EXPECT_TRUE(wait_all_running(run_dir, 20s)) << read_text(d / ("launch_" + tag + ".log"));
-    Child replay(exe("replay", "pom_replay"),
-                 {recording, "--lossless", "--domain", std::to_string(domain), "--timeout", "30"},
-                 d / ("replay_" + tag + ".log"), env);
+    Process replay(bin("pom_replay"),
+                   {recording, "--lossless", "--domain", std::to_string(domain), "--timeout", "30"},
+                   d / ("replay_" + tag + ".log"), env);
     if (kill_reid) {
       // Mid-replay: once the owner's memory reached version 25 (of 81).
       const std::string db = run_dir + "/memory.db";
@@ -139,11 +139,10 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
 TEST(Launcher, RestartsAKilledReidAndTheMemoryEqualsAnUninterruptedRun) {
   TempDir d("rec_launch");
   const std::string data = d / "dataset";
-  ASSERT_EQ(run(exe("sim", "pom_demo_scene"), {"--out", data, "--width", "320", "--height", "240"},
+  ASSERT_EQ(run(bin("pom_demo_scene"), {"--out", data, "--width", "320", "--height", "240"},
                 d / "scene.log"),
             0);
-  ASSERT_EQ(run(exe("record", "pom_record"), {"--import", data, "--out", d / "scene.lcm"},
-                d / "import.log"),
+  ASSERT_EQ(run(bin("pom_record"), {"--import", data, "--out", d / "scene.lcm"}, d / "import.log"),
             0)
       << read_text(d / "import.log");
   const std::string dds = fast_lease_config(d);

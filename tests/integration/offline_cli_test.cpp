@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pom/memory/object_store.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -20,20 +21,17 @@ int run(const std::string& cmd) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
-struct Dirs {
-  fs::path root = fs::temp_directory_path() / ("pom_offline_cli_" + std::to_string(::getpid()));
-  Dirs() { fs::remove_all(root); }
-  ~Dirs() { fs::remove_all(root); }
-};
+using pom::test::TempDir;
 
 TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
-  Dirs d;
-  ASSERT_EQ(run(kBin + "/pom_demo_scene --out " + (d.root / "data").string() +
-                " --width 320 --height 240"), 0);
-  ASSERT_EQ(run(kBin + "/pom_offline --dataset " + (d.root / "data").string() +
-                " --config " + POM_SOURCE_DIR + "/config/memory.yaml --out " +
-                (d.root / "out").string()), 0);
-  std::ifstream in(d.root / "out" / "memory.json");
+  TempDir d("offline_cli");
+  ASSERT_EQ(run(kBin + "/pom_demo_scene --out " + (d.path / "data").string() +
+                " --width 320 --height 240"),
+            0);
+  ASSERT_EQ(run(kBin + "/pom_offline --dataset " + (d.path / "data").string() + " --config " +
+                POM_SOURCE_DIR + "/config/memory.yaml --out " + (d.path / "out").string()),
+            0);
+  std::ifstream in(d.path / "out" / "memory.json");
   const nlohmann::json memory = nlohmann::json::parse(in);
   ASSERT_TRUE(memory.is_array());
   EXPECT_EQ(memory.size(), 7u);
@@ -52,7 +50,7 @@ TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
   }
   EXPECT_EQ(mugs, 1);
   // The database holds the same memory, in the paper's tables too.
-  pom::ObjectStore store((d.root / "out" / "memory.db").string());
+  pom::ObjectStore store((d.path / "out" / "memory.db").string());
   const pom::MemorySnapshot snap = store.load();
   ASSERT_EQ(snap.entries.size(), memory.size());
   for (std::size_t i = 0; i < snap.entries.size(); ++i) {
@@ -67,17 +65,17 @@ TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
 }
 
 TEST(OfflineCli, BadArgumentsAndMissingDatasetAreClearErrors) {
-  Dirs d;
+  TempDir d("offline_cli");
   EXPECT_EQ(run(kBin + "/pom_offline --bogus"), 2);
-  EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --out " +
-                (d.root / "o").string()), 1);
+  EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --out " + (d.path / "o").string()), 1);
   std::ifstream log("/tmp/pom_offline_cli_test.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});
   EXPECT_NE(text.find("/nonexistent"), std::string::npos) << text;
-  fs::create_directories(d.root);
-  std::ofstream(d.root / "bad.yaml") << "split: {methd: depth}\n";
+  fs::create_directories(d.path);
+  std::ofstream(d.path / "bad.yaml") << "split: {methd: depth}\n";
   EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --config " +
-                (d.root / "bad.yaml").string() + " --out " + (d.root / "o").string()), 1);
+                (d.path / "bad.yaml").string() + " --out " + (d.path / "o").string()),
+            1);
 }
 
 }  // namespace

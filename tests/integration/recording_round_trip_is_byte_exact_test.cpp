@@ -56,11 +56,11 @@ TEST(RecordingRoundTrip, ReplayedRecordingHasTheRecordedBytesAndThoseAreThePubli
   TempDir d("rec_roundtrip");
   const auto t0 = std::chrono::steady_clock::now();
   {
-    Child rec(
-        exe("record", "pom_record"),
+    Process rec(
+        bin("pom_record"),
         {"--topics", kTopics, "--out", d / "first.lcm", "--domain", std::to_string(kDomainFirst)},
         d / "record1.log");
-    ASSERT_EQ(run(exe("record", "pom_test_publisher"),
+    ASSERT_EQ(run(bin("pom_test_publisher"),
                   {"--originals", d / "originals.lcm", "--domain", std::to_string(kDomainFirst)},
                   d / "publisher.log", 30s),
               0)
@@ -69,11 +69,11 @@ TEST(RecordingRoundTrip, ReplayedRecordingHasTheRecordedBytesAndThoseAreThePubli
     EXPECT_EQ(rec.stop(SIGINT), 0) << read_text(d / "record1.log");
   }
   {
-    Child rec(
-        exe("record", "pom_record"),
+    Process rec(
+        bin("pom_record"),
         {"--topics", kTopics, "--out", d / "second.lcm", "--domain", std::to_string(kDomainSecond)},
         d / "record2.log");
-    ASSERT_EQ(run(exe("replay", "pom_replay"),
+    ASSERT_EQ(run(bin("pom_replay"),
                   {d / "first.lcm", "--rate", "1", "--readers", "1", "--domain",
                    std::to_string(kDomainSecond), "--timeout", "20"},
                   d / "replay.log", 60s),
@@ -138,7 +138,7 @@ TEST(RecordingRoundTrip, ReplayedRecordingHasTheRecordedBytesAndThoseAreThePubli
   EXPECT_GT(span(second), 0.8 * span(first)) << span(first) << " s recorded";
 
   // The file checks out.
-  EXPECT_EQ(run(exe("replay", "pom_replay"), {d / "second.lcm", "--check"}, d / "check.log"), 0)
+  EXPECT_EQ(run(bin("pom_replay"), {d / "second.lcm", "--check"}, d / "check.log"), 0)
       << read_text(d / "check.log");
   EXPECT_NE(read_text(d / "check.log").find("pom/frame: 3"), std::string::npos)
       << read_text(d / "check.log");

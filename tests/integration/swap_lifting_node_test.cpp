@@ -10,11 +10,13 @@ TEST(SwapLifting, AnotherImplementationOfTheIdlDrivesThePipeline) {
   const Reference& ref = reference();
   TempDir dir("swap");
   const std::string d = "24";
-  Process owner(bin("memory_owner"), {"--db", dir / "owner.db", "--domain", d}, dir / "owner.log");
-  Process alt(std::string(POM_BIN_DIR) + "/alt_lifting", {d}, dir / "alt.log");
-  Process reid(bin("reid"), {"--domain", d}, dir / "reid.log");
-  Process relations(bin("relations"), {"--domain", d}, dir / "relations.log");
-  Process replay(bin("replay"), {"--dataset", ref.dataset, "--domain", d, "--readers", "2", "--timeout", "20"},
+  Process owner(bin("pom_memory_owner"), {"--db", dir / "owner.db", "--domain", d},
+                dir / "owner.log");
+  Process alt(bin("alt_lifting"), {d}, dir / "alt.log");
+  Process reid(bin("pom_reid"), {"--domain", d}, dir / "reid.log");
+  Process relations(bin("pom_relations"), {"--domain", d}, dir / "relations.log");
+  Process replay(bin("pom_replay"),
+                 {"--dataset", ref.dataset, "--domain", d, "--readers", "2", "--timeout", "20"},
                  dir / "replay.log");
   ASSERT_EQ(replay.wait(std::chrono::seconds(120)), 0) << read_file(dir / "replay.log");
   for (Process* p : {&relations, &reid, &alt, &owner}) p->stop();

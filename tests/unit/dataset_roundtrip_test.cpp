@@ -1,6 +1,5 @@
 // The demo scene written as a dataset folder reads back as the same frames.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <filesystem>
@@ -8,15 +7,15 @@
 #include "demo_scene.hpp"
 #include "pom/io/dataset.hpp"
 #include "pom/io/dataset_writer.hpp"
+#include "temp_dir.hpp"
 
 namespace pom {
 namespace {
 
 TEST(DatasetRoundTrip, WrittenSceneReadsBackFrameForFrame) {
   const auto seq = test::make_demo_sequence(160, 120, 20);
-  const std::string dir = (std::filesystem::temp_directory_path() /
-                           ("pom_roundtrip_" + std::to_string(::getpid()))).string();
-  std::filesystem::remove_all(dir);
+  const test::TempDir tmp("roundtrip");
+  const std::string dir = tmp / "dataset";
   write_dataset(dir, seq.intrinsics, seq.frames);
   const Dataset ds = Dataset::open(dir);
   EXPECT_EQ(ds.layout(), "pom");
@@ -43,7 +42,6 @@ TEST(DatasetRoundTrip, WrittenSceneReadsBackFrameForFrame) {
       EXPECT_EQ(cv::norm(a.detections[k].mask, b.detections[k].mask, cv::NORM_INF), 0.0);
     }
   }
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include "pom/io/dataset.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -14,30 +15,23 @@
 #include <string>
 
 #include "pom/memory/errors.hpp"
-
-#include <unistd.h>
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
+// A folder named `name` (the dataset reader looks at the name) in a fresh temporary folder.
 class TempDir {
  public:
-  explicit TempDir(const std::string& name) {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("pom_dataset_test_" + std::to_string(rd()) + "_" + std::to_string(::getpid())) /
-            name;
+  explicit TempDir(const std::string& name) : path_(root_.path / name) {
     fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_.parent_path(), ec);
   }
   std::string str() const { return path_.string(); }
   std::string operator/(const std::string& f) const { return (path_ / f).string(); }
 
  private:
+  pom::test::TempDir root_{"dataset"};
   fs::path path_;
 };
 
@@ -91,8 +85,8 @@ void make_pom(const TempDir& d) {
     depth += std::string(stamps[i]) + " depth/" + n + ".png\n";
     // Frame i: position (i, 2i, 3i), rotated i·90° about z.
     const double a = i * M_PI / 4;  // half angle
-    poses += std::string(stamps[i]) + " " + std::to_string(i) + " " + std::to_string(2 * i) +
-             " " + std::to_string(3 * i) + " 0 0 " + std::to_string(std::sin(a)) + " " +
+    poses += std::string(stamps[i]) + " " + std::to_string(i) + " " + std::to_string(2 * i) + " " +
+             std::to_string(3 * i) + " 0 0 " + std::to_string(std::sin(a)) + " " +
              std::to_string(std::cos(a)) + "\n";
   }
   write(d / "rgb.txt", rgb);
@@ -140,9 +134,9 @@ TEST(DatasetPom, ReadsFramesPosesIntrinsicsAndDetections) {
   EXPECT_FLOAT_EQ(f.depth.at<float>(10, 10), 1.5f);  // 1500 / 1000
   EXPECT_FLOAT_EQ(f.depth.at<float>(0, 0), 0.0f);    // hole stays 0
   EXPECT_NEAR((f.pose.t - Eigen::Vector3d(1, 2, 3)).norm(), 0, 1e-9);
-  EXPECT_NEAR(angle_deg(f.pose.R, Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())
-                                      .toRotationMatrix()),
-              0.0, 1e-3);
+  EXPECT_NEAR(
+      angle_deg(f.pose.R, Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix()),
+      0.0, 1e-3);
 
   ASSERT_EQ(f.detections.size(), 2u);
   const pom::Detection& mug = f.detections[0];
@@ -212,21 +206,24 @@ TEST(DatasetPom, MalformedInputsNameTheFile) {
   {
     TempDir d("seq");
     make_pom(d);
-    write(d / "rgb.txt", "1305031229.528748 rgb/0.png\nabc rgb/1.png\n1305031229.728748 rgb/2.png\n");
+    write(d / "rgb.txt",
+          "1305031229.528748 rgb/0.png\nabc rgb/1.png\n1305031229.728748 rgb/2.png\n");
     expect_input_error([&] { pom::Dataset::open(d.str()); }, {"rgb.txt:2", "timestamp"});
   }
   {
     TempDir d("seq");
     make_pom(d);
-    write(d / "rgb.txt", "1305031229.528748 rgb/0.png\n1305031229.628748 rgb/missing.png\n"
-                         "1305031229.728748 rgb/2.png\n");
+    write(d / "rgb.txt",
+          "1305031229.528748 rgb/0.png\n1305031229.628748 rgb/missing.png\n"
+          "1305031229.728748 rgb/2.png\n");
     expect_input_error([&] { pom::Dataset::open(d.str()); }, {"rgb.txt:2", "missing.png"});
   }
   {
     TempDir d("seq");
     make_pom(d);
-    write(d / "depth.txt", "1305031229.528748 depth/0.png\n1305031229.638748 depth/1.png\n"
-                           "1305031229.728748 depth/2.png\n");  // 10 ms off
+    write(d / "depth.txt",
+          "1305031229.528748 depth/0.png\n1305031229.638748 depth/1.png\n"
+          "1305031229.728748 depth/2.png\n");  // 10 ms off
     expect_input_error([&] { pom::Dataset::open(d.str()); }, {"depth.txt:2", "stamp differs"});
   }
   {
@@ -256,8 +253,7 @@ TEST(DatasetPom, MalformedInputsNameTheFile) {
     make_pom(d);
     write(d / "intrinsics.yaml",
           "fx: 50\nfy: 50\ncx: 32\ncy: 24\nwidth: 64\nheight: 48\ndepth_sacle: 1000\n");
-    expect_input_error([&] { pom::Dataset::open(d.str()); },
-                       {"intrinsics.yaml:7", "depth_sacle"});
+    expect_input_error([&] { pom::Dataset::open(d.str()); }, {"intrinsics.yaml:7", "depth_sacle"});
   }
   {
     TempDir d("seq");
@@ -312,7 +308,8 @@ namespace {
 
 //! A "tum" folder: 5 rgb entries of which 3 survive the association rules.
 void make_tum(const TempDir& d, bool with_yaml) {
-  if (with_yaml) write(d / "intrinsics.yaml", "fx: 40\nfy: 40\ncx: 32\ncy: 24\nwidth: 64\nheight: 48\n");
+  if (with_yaml)
+    write(d / "intrinsics.yaml", "fx: 40\nfy: 40\ncx: 32\ncy: 24\nwidth: 64\nheight: 48\n");
   const char* rgb_t[] = {"10.000", "10.100", "10.200", "10.300", "10.500"};
   const char* dep_t[] = {"10.005", "10.130", "10.195", "10.310", "10.500"};
   std::string rgb = "# color images\n# timestamp filename\n", depth = "# depth maps\n";
@@ -363,7 +360,8 @@ TEST(DatasetTum, AssociatesDepthAndInterpolatesPoses) {
   // slerp gives 45° about z, the translation is the midpoint.
   const pom::Pose& p0 = ds.spec(0).pose;
   EXPECT_NEAR((p0.t - Eigen::Vector3d(0.5, 1.0, 1.5)).norm(), 0.0, 1e-9);
-  const Eigen::Matrix3d r45 = Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d r45 =
+      Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   EXPECT_NEAR(angle_deg(p0.R, r45), 0.0, 1e-6);
   // Frame 1 at 10.20 between 10.19 and 10.31: alpha = 1/12, x = 1 + 3/12.
   EXPECT_NEAR((ds.spec(1).pose.t - Eigen::Vector3d(1.25, 2, 3)).norm(), 0.0, 1e-9);
@@ -373,7 +371,7 @@ TEST(DatasetTum, AssociatesDepthAndInterpolatesPoses) {
   const pom::FrameInput f = ds.load(1);
   EXPECT_EQ(f.frame_id, 1);
   EXPECT_FLOAT_EQ(f.depth.at<float>(3, 3), 5002.0f / 5000.0f);  // depth/10.195.png
-  EXPECT_EQ(f.rgb.at<cv::Vec3b>(3, 3)[0], 22);                   // rgb/10.200.png
+  EXPECT_EQ(f.rgb.at<cv::Vec3b>(3, 3)[0], 22);                  // rgb/10.200.png
 }
 
 TEST(DatasetTum, TighterTolerancesSkipMore) {
@@ -501,8 +499,9 @@ TEST(DatasetKeyframes, MalformedInputsNameTheFile) {
   {
     TempDir d("kf");
     make_keyframes(d);
-    write(d / "truth_cam_poses.txt", "1.0\t0\t0\t0\t0\t0\t0\t1\t\n2.0\t0\tNaN\t0\t0\t0\t0\t1\t\n"
-                                     "3.0\t0\t0\t0\t0\t0\t0\t1\t\n");
+    write(d / "truth_cam_poses.txt",
+          "1.0\t0\t0\t0\t0\t0\t0\t1\t\n2.0\t0\tNaN\t0\t0\t0\t0\t1\t\n"
+          "3.0\t0\t0\t0\t0\t0\t0\t1\t\n");
     expect_input_error([&] { pom::Dataset::open(d.str()); }, {"truth_cam_poses.txt:2", "ty"});
   }
 }

@@ -10,9 +10,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "pom/memory/errors.hpp"
 #include "pom/io/memory_json.hpp"
+#include "pom/memory/errors.hpp"
 #include "pom/memory/object_store.hpp"
+#include "temp_dir.hpp"
 
 namespace pom {
 namespace {
@@ -401,15 +402,7 @@ TEST(Evaluation, MemoryOfAnotherSequenceIsAClearError) {
   }
 }
 
-struct TempDir {
-  std::filesystem::path root = std::filesystem::temp_directory_path() /
-                               ("pom_evaluation_test_" + std::to_string(::getpid()));
-  TempDir() {
-    std::filesystem::remove_all(root);
-    std::filesystem::create_directories(root);
-  }
-  ~TempDir() { std::filesystem::remove_all(root); }
-};
+using test::TempDir;
 
 TEST(Evaluation, SqliteAndJsonGiveTheSameNumbersForWhatBothHold) {
   const GroundTruth gt = scene();
@@ -420,8 +413,8 @@ TEST(Evaluation, SqliteAndJsonGiveTheSameNumbersForWhatBothHold) {
   entry(s, 2).related = {{Relation::kIn, 3}};
   entry(s, 3).related = {{Relation::kContain, 2}};
   split_after(gt, s, 2, 6, 1);
-  TempDir d;
-  const std::string db = (d.root / "memory.db").string(), js = (d.root / "memory.json").string();
+  TempDir d("evaluation");
+  const std::string db = (d.path / "memory.db").string(), js = (d.path / "memory.json").string();
   {
     ObjectStore store(db);
     store.save(s);
@@ -487,8 +480,8 @@ TEST(Evaluation, SqliteAndJsonGiveTheSameNumbersForWhatBothHold) {
 }
 
 TEST(Evaluation, MalformedMemoryJsonNamesTheEntryAndField) {
-  TempDir d;
-  const std::string js = (d.root / "memory.json").string();
+  TempDir d("evaluation");
+  const std::string js = (d.path / "memory.json").string();
   std::ofstream(js) << R"([{"id": 0, "category": "mug", "min": [0, 0, 0], "max": [1, 1]}])";
   try {
     load_memory(js);
@@ -496,7 +489,7 @@ TEST(Evaluation, MalformedMemoryJsonNamesTheEntryAndField) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("[0].max"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(load_memory((d.root / "absent.db").string()), InputError);
+  EXPECT_THROW(load_memory((d.path / "absent.db").string()), InputError);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pom/memory/errors.hpp"
+#include "temp_dir.hpp"
 
 namespace pom {
 namespace {
@@ -63,20 +64,12 @@ GroundTruth small() {
   return gt;
 }
 
-struct TempDir {
-  std::filesystem::path root = std::filesystem::temp_directory_path() /
-                               ("pom_ground_truth_test_" + std::to_string(::getpid()));
-  TempDir() {
-    std::filesystem::remove_all(root);
-    std::filesystem::create_directories(root);
-  }
-  ~TempDir() { std::filesystem::remove_all(root); }
-};
+using test::TempDir;
 
 TEST(GroundTruth, WriteThenReadGivesTheSameGroundTruth) {
   const GroundTruth gt = small();
-  TempDir d;
-  const std::string path = (d.root / "ground_truth.json").string();
+  TempDir d("ground_truth");
+  const std::string path = (d.path / "ground_truth.json").string();
   write_ground_truth(gt, path);
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
   const GroundTruth back = read_ground_truth(path);
@@ -251,8 +244,8 @@ TEST(GroundTruth, UnknownKeysAndOptionalFieldsAreAccepted) {
 }
 
 TEST(GroundTruth, UnreadableFilesAndBadJson) {
-  TempDir d;
-  const std::string path = (d.root / "gt.json").string();
+  TempDir d("ground_truth");
+  const std::string path = (d.path / "gt.json").string();
   try {
     read_ground_truth(path);
     FAIL() << "no error";
@@ -271,8 +264,8 @@ TEST(GroundTruth, UnreadableFilesAndBadJson) {
 }
 
 TEST(GroundTruth, WriterRefusesWhatTheReaderWouldRefuse) {
-  TempDir d;
-  const std::string path = (d.root / "gt.json").string();
+  TempDir d("ground_truth");
+  const std::string path = (d.path / "gt.json").string();
   GroundTruth gt = small();
   gt.objects[1].boxes[0].value.min.x() = std::nan("");
   try {
@@ -285,7 +278,7 @@ TEST(GroundTruth, WriterRefusesWhatTheReaderWouldRefuse) {
   gt = small();
   gt.frames[2].detections = {3, 8};  // no object 8
   EXPECT_THROW(ground_truth_to_json(gt), InputError);
-  EXPECT_THROW(write_ground_truth(small(), (d.root / "no" / "such" / "dir.json").string()),
+  EXPECT_THROW(write_ground_truth(small(), (d.path / "no" / "such" / "dir.json").string()),
                InputError);
 }
 

@@ -26,6 +26,7 @@
 
 #include "pom/memory/errors.hpp"
 #include "pom/memory/feature.hpp"
+#include "temp_dir.hpp"
 
 namespace pom {
 namespace {
@@ -490,13 +491,7 @@ std::string tiny_model_bytes() {
 
 class OnnxEncoderTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("pom_image_encoder_test_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir_);
-    model_ = write("tiny_linear.onnx", tiny_model_bytes());
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
+  void SetUp() override { model_ = write("tiny_linear.onnx", tiny_model_bytes()); }
 
   std::string write(const std::string& name, const std::string& bytes) {
     const std::filesystem::path p = dir_ / name;
@@ -528,7 +523,8 @@ class OnnxEncoderTest : public ::testing::Test {
     return y;
   }
 
-  std::filesystem::path dir_;
+  test::TempDir tmp_{"image_encoder"};
+  std::filesystem::path dir_ = tmp_.path;
   std::string model_;
 };
 

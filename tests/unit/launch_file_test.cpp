@@ -12,6 +12,7 @@
 #include <string>
 
 #include "pom/options/yaml_section.hpp"
+#include "temp_dir.hpp"
 
 namespace pom::launch {
 namespace {
@@ -21,8 +22,6 @@ namespace fs = std::filesystem;
 class LaunchFile : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("pom_launch_file_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
     fs::create_directories(dir_ / "bin");
     for (const char* exe : {"pom_a", "pom_b"}) {
       const fs::path p = dir_ / "bin" / exe;
@@ -32,7 +31,6 @@ class LaunchFile : public ::testing::Test {
     std::ofstream(dir_ / "bin" / "not_executable") << "data\n";
     overrides_.bin_dir = (dir_ / "bin").string();
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   std::string write(const std::string& text) {
     const fs::path p = dir_ / ("launch" + std::to_string(++files_) + ".yaml");
@@ -52,7 +50,8 @@ class LaunchFile : public ::testing::Test {
     return "";
   }
 
-  fs::path dir_;
+  pom::test::TempDir tmp_{"launch_file"};
+  fs::path dir_ = tmp_.path;
   int files_ = 0;
   Overrides overrides_;
 };

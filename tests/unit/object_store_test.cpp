@@ -20,30 +20,15 @@
 #include <vector>
 
 #include "pom/memory/errors.hpp"
+#include "temp_dir.hpp"
 
 namespace pom {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A fresh folder under /tmp, removed with everything in it at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    char tmpl[] = "/tmp/pom_object_store_test_XXXXXX";
-    const char* made = mkdtemp(tmpl);
-    if (made == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = made;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+// A fresh folder, removed with everything in it at the end of the test.
+using test::TempDir;
 
 Feature make_feature(const std::string& model, std::size_t dim, float seed) {
   Feature f;
@@ -278,8 +263,8 @@ TEST(ObjectStore, CommittedBatchesRoundTripBitExactly) {
 }
 
 TEST(ObjectStore, ReopenedFileHoldsTheSameMemory) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
   {
     ObjectStore store(path);
     commit_three_objects(store);
@@ -291,8 +276,8 @@ TEST(ObjectStore, ReopenedFileHoldsTheSameMemory) {
 }
 
 TEST(ObjectStore, SaveReplacesEverything) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
   ObjectStore store(path);
   commit_three_objects(store);
 
@@ -345,8 +330,8 @@ TEST(ObjectStore, PaperTablesHaveExactlyThePapersColumns) {
 }
 
 TEST(ObjectStore, MergeRepointsFramesAndRemovalDeletesEverything) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
   ObjectStore store(path);
   PreparedUpdate first = make_batch("reid-1", 1, 4);
   for (ObjectId id = 0; id < 4; ++id) first.upserts.push_back(make_entry(id, "cup"));
@@ -394,8 +379,8 @@ TEST(ObjectStore, MergeRepointsFramesAndRemovalDeletesEverything) {
 }
 
 TEST(ObjectStore, DuplicateBatchIsANoOp) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
   ObjectStore store(path);
   commit_three_objects(store);
   const std::vector<std::string> before = dump(path);
@@ -412,8 +397,8 @@ TEST(ObjectStore, DuplicateBatchIsANoOp) {
 
 // A batch that fails after some of its rows were written must leave nothing of itself.
 TEST(ObjectStore, FailingBatchLeavesTheFileAsItWas) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
   ObjectStore store(path);
   commit_three_objects(store);
   const std::vector<std::string> before = dump(path);
@@ -456,8 +441,8 @@ TEST(ObjectStore, FailingBatchLeavesTheFileAsItWas) {
 }
 
 TEST(ObjectStore, BatchFailsWhileAnotherConnectionHoldsTheWriteLock) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
   ObjectStore store(path);
   commit_three_objects(store);
   const std::vector<std::string> before = dump(path);
@@ -484,9 +469,9 @@ TEST(ObjectStore, BatchFailsWhileAnotherConnectionHoldsTheWriteLock) {
 }
 
 TEST(ObjectStore, HostileSqlIsRefusedAndChangesNothing) {
-  TempDir dir;
-  const std::string path = dir.file("memory.db");
-  const std::string attached = dir.file("x");
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
+  const std::string attached = dir / "x";
   ObjectStore store(path);
   commit_three_objects(store);
   const std::vector<std::string> before = dump(path);
@@ -514,7 +499,7 @@ TEST(ObjectStore, HostileSqlIsRefusedAndChangesNothing) {
       "BEGIN IMMEDIATE",
       "SAVEPOINT s",
       "VACUUM",
-      "VACUUM INTO '" + dir.file("copy.db") + "'",
+      "VACUUM INTO '" + (dir / "copy.db") + "'",
       "REINDEX",
       "ANALYZE",
       "SELECT load_extension('/tmp/evil.so')",
@@ -551,7 +536,7 @@ TEST(ObjectStore, HostileSqlIsRefusedAndChangesNothing) {
 
   EXPECT_EQ(dump(path), before);
   EXPECT_FALSE(fs::exists(attached));
-  EXPECT_FALSE(fs::exists(dir.file("copy.db")));
+  EXPECT_FALSE(fs::exists(dir / "copy.db"));
   expect_snapshot(store.load(), three_objects());
 
   // No transaction was left open and foreign keys still cascade.
@@ -603,8 +588,8 @@ TEST(ObjectStore, ReadOnlyQueriesWork) {
 }
 
 TEST(ObjectStore, CorruptFileIsAStoreError) {
-  TempDir dir;
-  const std::string path = dir.file("junk.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "junk.db";
   {
     std::ofstream out(path, std::ios::binary);
     std::mt19937 rng(7);
@@ -620,12 +605,12 @@ TEST(ObjectStore, CorruptFileIsAStoreError) {
   }
   EXPECT_EQ(fs::file_size(path), 64u * 1024u);  // untouched
 
-  EXPECT_THROW(ObjectStore(dir.file("no/such/folder/x.db")), StoreError);
+  EXPECT_THROW(ObjectStore(dir / "no/such/folder/x.db"), StoreError);
 }
 
 TEST(ObjectStore, ForeignDatabaseIsRefusedAndLeftAlone) {
-  TempDir dir;
-  const std::string path = dir.file("other.db");
+  TempDir dir("object_store");
+  const std::string path = dir / "other.db";
   {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
@@ -647,7 +632,7 @@ TEST(ObjectStore, ForeignDatabaseIsRefusedAndLeftAlone) {
   EXPECT_FALSE(fs::exists(path + "-wal"));  // not even switched to WAL
 
   // A POM file of another schema version is refused too.
-  const std::string newer = dir.file("newer.db");
+  const std::string newer = dir / "newer.db";
   { ObjectStore store(newer); }
   {
     sqlite3* db = nullptr;
@@ -668,8 +653,8 @@ TEST(ObjectStore, ForeignDatabaseIsRefusedAndLeftAlone) {
 // Two hundred frames of twenty objects with three 256-float features each (a typical run; the
 // cost of a commit is measured by bench_update's BM_FrameUpdateWithStore).
 TEST(ObjectStore, TwoHundredFramesOfTwentyObjectsLoadBack) {
-  TempDir dir;
-  ObjectStore store(dir.file("memory.db"));
+  TempDir dir("object_store");
+  ObjectStore store(dir / "memory.db");
   constexpr int kObjects = 20;
   constexpr int kFrames = 200;
   for (int f = 0; f < kFrames; ++f) {

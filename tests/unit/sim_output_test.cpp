@@ -10,22 +10,16 @@
 #include <set>
 #include <sstream>
 
-#include "pom/io/dataset.hpp"
 #include "pom/eval/ground_truth.hpp"
+#include "pom/io/dataset.hpp"
 #include "pom/sim/sim_cli.hpp"
 #include "pom/sim/simulator.hpp"
+#include "temp_dir.hpp"
 
 namespace pom::sim {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string temp_dir(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("pom_sim_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  return p.string();
-}
 
 std::string slurp(const fs::path& p) {
   std::ifstream is(p, std::ios::binary);
@@ -44,7 +38,8 @@ SimOptions small(const std::string& scenario, const std::string& noise = "") {
 }
 
 TEST(SimOutput, SameSeedWritesIdenticalFiles) {
-  const std::string a = temp_dir("det_a"), b = temp_dir("det_b");
+  const pom::test::TempDir tmp("sim_det");
+  const std::string a = tmp / "a", b = tmp / "b";
   const SimOptions o = small("moved_while_away", "hard");  // noise streams are seeded too
   write_scenario(o, a);
   write_scenario(o, b);
@@ -60,8 +55,6 @@ TEST(SimOutput, SameSeedWritesIdenticalFiles) {
     ASSERT_TRUE(fs::exists(fs::path(b) / f)) << f;
     EXPECT_EQ(slurp(fs::path(a) / f), slurp(fs::path(b) / f)) << f;
   }
-  fs::remove_all(a);
-  fs::remove_all(b);
 }
 
 TEST(SimOutput, DifferentSeedsGiveDifferentApartments) {
@@ -93,7 +86,8 @@ TEST(SimOutput, DifferentSeedsGiveDifferentApartments) {
 }
 
 TEST(SimOutput, WrittenScenarioReadsBackThroughTheEngine) {
-  const std::string dir = temp_dir("readback");
+  const pom::test::TempDir tmp("sim_readback");
+  const std::string dir = tmp / "out";
   SimOptions o = small("fridge_open_take_close");
   o.width = 80;
   o.height = 60;
@@ -146,7 +140,6 @@ TEST(SimOutput, WrittenScenarioReadsBackThroughTheEngine) {
   }
   EXPECT_EQ(lines, out.script.narrations.size());
   EXPECT_TRUE(open_fridge);
-  fs::remove_all(dir);
 }
 
 struct NoiseFigures {
