@@ -35,12 +35,14 @@ enum SampleState : std::uint8_t { kActive = 0, kAside = 1, kRemoved = 2 };
 
 void BoxSegmentationConfig::validate() const {
   if (pixel_stride < 1) bad_field("pixel_stride", pixel_stride, "must be >= 1");
-  if (!(min_depth >= 0) || !std::isfinite(min_depth)) bad_field("min_depth", min_depth, "must be >= 0");
+  if (!(min_depth >= 0) || !std::isfinite(min_depth))
+    bad_field("min_depth", min_depth, "must be >= 0");
   if (!(max_depth > min_depth)) bad_field("max_depth", max_depth, "must be > min_depth");
   if (!(plane_distance > 0) || !std::isfinite(plane_distance)) {
     bad_field("plane_distance", plane_distance, "must be > 0");
   }
-  if (plane_max_iterations < 1) bad_field("plane_max_iterations", plane_max_iterations, "must be >= 1");
+  if (plane_max_iterations < 1)
+    bad_field("plane_max_iterations", plane_max_iterations, "must be >= 1");
   if (!(min_plane_fraction > 0 && min_plane_fraction <= 1)) {
     bad_field("min_plane_fraction", min_plane_fraction, "must be in (0, 1]");
   }
@@ -112,8 +114,8 @@ BoxSegmentationResult segment_box(const cv::Mat& depth, const cv::Rect& box, con
   seg.setDistanceThreshold(config.plane_distance);
   seg.setMaxIterations(config.plane_max_iterations);
   seg.setInputCloud(cloud);
-  for (int attempt = 0; attempt < config.max_plane_attempts &&
-                        res.support_planes_removed < config.max_planes;
+  for (int attempt = 0;
+       attempt < config.max_plane_attempts && res.support_planes_removed < config.max_planes;
        ++attempt) {
     pcl::IndicesPtr active(new pcl::Indices);
     for (int i = 0; i < n; ++i) {

@@ -35,14 +35,12 @@ void Intrinsics::validate() const {
   if (height <= 0 || height > 16384) bad("height", height);
 }
 
-Pose Pose::from_tum(double tx, double ty, double tz, double qx, double qy, double qz,
-                    double qw) {
+Pose Pose::from_tum(double tx, double ty, double tz, double qx, double qy, double qz, double qw) {
   Eigen::Quaterniond q(qw, qx, qy, qz);
   const double n = q.norm();
   if (!std::isfinite(n) || n < 1e-9) {
-    throw InputError("pose: quaternion (" + std::to_string(qx) + ", " + std::to_string(qy) +
-                     ", " + std::to_string(qz) + ", " + std::to_string(qw) +
-                     ") is zero or not finite");
+    throw InputError("pose: quaternion (" + std::to_string(qx) + ", " + std::to_string(qy) + ", " +
+                     std::to_string(qz) + ", " + std::to_string(qw) + ") is zero or not finite");
   }
   Pose p;
   p.R = q.normalized().toRotationMatrix();
@@ -68,8 +66,7 @@ std::optional<PixelProjection> project(const Intrinsics& K, const Pose& pose,
   return PixelProjection{K.cx + K.fx * p.x() / p.z(), K.cy + K.fy * p.y() / p.z(), p.z()};
 }
 
-Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
-             const Eigen::Vector3d& up) {
+Pose look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up) {
   const Eigen::Vector3d z = (target - eye).normalized();
   Eigen::Vector3d x = z.cross(up);
   if (x.norm() < 1e-9) x = z.unitOrthogonal();

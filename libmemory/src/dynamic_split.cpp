@@ -10,8 +10,8 @@ namespace pom {
 
 void SplitConfig::validate() const {
   if (method != "depth" && method != "visual" && method != "depth_and_visual" && method != "off") {
-    throw InputError("split.method must be depth, visual, depth_and_visual or off, got '" +
-                     method + "'");
+    throw InputError("split.method must be depth, visual, depth_and_visual or off, got '" + method +
+                     "'");
   }
   if (!(depth_tolerance >= 0)) throw InputError("split.depth_tolerance must be >= 0");
   if (depth_samples != 1 && depth_samples != 9) {
@@ -28,9 +28,12 @@ void SplitConfig::validate() const {
 
 const char* to_string(SplitVerdict v) {
   switch (v) {
-    case SplitVerdict::kStatic: return "static";
-    case SplitVerdict::kDynamic: return "dynamic";
-    case SplitVerdict::kNotTestable: return "not testable";
+    case SplitVerdict::kStatic:
+      return "static";
+    case SplitVerdict::kDynamic:
+      return "dynamic";
+    case SplitVerdict::kNotTestable:
+      return "not testable";
   }
   return "?";
 }

@@ -11,10 +11,14 @@ namespace pom {
 
 const char* to_string(LiftStatus s) {
   switch (s) {
-    case LiftStatus::kOk: return "ok";
-    case LiftStatus::kBorder: return "touches the image border";
-    case LiftStatus::kEmptyMask: return "empty mask";
-    case LiftStatus::kTooFewPoints: return "too few points with valid depth";
+    case LiftStatus::kOk:
+      return "ok";
+    case LiftStatus::kBorder:
+      return "touches the image border";
+    case LiftStatus::kEmptyMask:
+      return "empty mask";
+    case LiftStatus::kTooFewPoints:
+      return "too few points with valid depth";
   }
   return "?";
 }

@@ -468,8 +468,7 @@ FrameReport MemoryUpdater::process(const FrameInput& frame, Memory& memory, Obje
   if (config_.relations_enabled) {
     std::vector<ObjectId> changed = applied.changed;
     const MemoryUpdate rel = compute_relation_update(
-        memory, changed,
-        make_update_id(Role::kRelations, frame.frame_id, frame.stamp));
+        memory, changed, make_update_id(Role::kRelations, frame.frame_id, frame.stamp));
     if (!rel.ops.empty()) {
       const PreparedUpdate rp = memory.prepare(rel);
       if (store) store->commit(rp);

@@ -12,7 +12,8 @@ void MergeConfig::validate() const {
   }
   if (static_window < 1) throw InputError("merge.static_window must be >= 1");
   if (dynamic_window < 1) throw InputError("merge.dynamic_window must be >= 1");
-  if (!(static_rate > 0 && static_rate <= 1)) throw InputError("merge.static_rate must be in (0, 1]");
+  if (!(static_rate > 0 && static_rate <= 1))
+    throw InputError("merge.static_rate must be in (0, 1]");
   if (!(dynamic_rate > 0 && dynamic_rate <= 1)) {
     throw InputError("merge.dynamic_rate must be in (0, 1]");
   }
@@ -48,8 +49,8 @@ void blend_box(Aabb& box, const Aabb& obs, double r) {
 
 }  // namespace
 
-void merge_observation(ObjectEntry& e, const Observation& obs, MergeKind kind,
-                       const MergeConfig& c, FrameId frame, StampNs stamp) {
+void merge_observation(ObjectEntry& e, const Observation& obs, MergeKind kind, const MergeConfig& c,
+                       FrameId frame, StampNs stamp) {
   const double r_feat = rate(c, kind, e.observation_count);
   if (kind == MergeKind::kDynamic && c.reset_box_on_move) {
     e.box = obs.box;
@@ -74,8 +75,10 @@ void merge_duplicate(ObjectEntry& s, const ObjectEntry& d, const MergeConfig& c)
   const auto cap = [&](std::uint32_t n) {
     return double(std::clamp<std::uint32_t>(n, 1, std::uint32_t(std::max(1, c.static_window))));
   };
-  const double wb = cap(d.box_observation_count) / (cap(s.box_observation_count) + cap(d.box_observation_count));
-  const double wf = cap(d.observation_count) / (cap(s.observation_count) + cap(d.observation_count));
+  const double wb =
+      cap(d.box_observation_count) / (cap(s.box_observation_count) + cap(d.box_observation_count));
+  const double wf =
+      cap(d.observation_count) / (cap(s.observation_count) + cap(d.observation_count));
   blend_box(s.box, d.box, wb);
   blend_into(s.obj_feat, d.obj_feat, wf);
   blend_into(s.dino_feat, d.dino_feat, wf);
@@ -84,7 +87,8 @@ void merge_duplicate(ObjectEntry& s, const ObjectEntry& d, const MergeConfig& c)
   s.update_category();
   s.observation_count += d.observation_count;
   s.box_observation_count += d.box_observation_count;
-  if (d.first_seen_frame >= 0 && (s.first_seen_frame < 0 || d.first_seen_frame < s.first_seen_frame)) {
+  if (d.first_seen_frame >= 0 &&
+      (s.first_seen_frame < 0 || d.first_seen_frame < s.first_seen_frame)) {
     s.first_seen_frame = d.first_seen_frame;
     s.first_seen_stamp = d.first_seen_stamp;
   }

@@ -8,10 +8,14 @@ namespace pom {
 
 std::string_view to_string(ObjectState s) {
   switch (s) {
-    case ObjectState::kNormal: return "normal";
-    case ObjectState::kOpen: return "open";
-    case ObjectState::kClose: return "close";
-    case ObjectState::kInHand: return "in hand";
+    case ObjectState::kNormal:
+      return "normal";
+    case ObjectState::kOpen:
+      return "open";
+    case ObjectState::kClose:
+      return "close";
+    case ObjectState::kInHand:
+      return "in hand";
   }
   return "normal";
 }
@@ -27,10 +31,14 @@ ObjectState object_state_from_string(std::string_view s) {
 
 std::string_view to_string(Relation r) {
   switch (r) {
-    case Relation::kOn: return "on";
-    case Relation::kUphold: return "uphold";
-    case Relation::kIn: return "in";
-    case Relation::kContain: return "contain";
+    case Relation::kOn:
+      return "on";
+    case Relation::kUphold:
+      return "uphold";
+    case Relation::kIn:
+      return "in";
+    case Relation::kContain:
+      return "contain";
   }
   return "on";
 }
@@ -46,10 +54,14 @@ Relation relation_from_string(std::string_view s) {
 
 Relation inverse(Relation r) {
   switch (r) {
-    case Relation::kOn: return Relation::kUphold;
-    case Relation::kUphold: return Relation::kOn;
-    case Relation::kIn: return Relation::kContain;
-    case Relation::kContain: return Relation::kIn;
+    case Relation::kOn:
+      return Relation::kUphold;
+    case Relation::kUphold:
+      return Relation::kOn;
+    case Relation::kIn:
+      return Relation::kContain;
+    case Relation::kContain:
+      return Relation::kIn;
   }
   return r;
 }

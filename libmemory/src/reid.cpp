@@ -42,8 +42,8 @@ std::vector<ReidMatch> match(const std::vector<int>& pending,
     }
   }
   std::vector<ReidMatch> out;
-  for (const auto& [l, r] : max_cardinality_matching(int(pending.size()), int(candidates.size()),
-                                                     edges)) {
+  for (const auto& [l, r] :
+       max_cardinality_matching(int(pending.size()), int(candidates.size()), edges)) {
     double w = 0;
     for (const MatchEdge& e : edges) {
       if (e.left == l && e.right == r) w = std::max(w, e.weight);

@@ -37,9 +37,7 @@ SpatialIndex::CellKey SpatialIndex::key(int x, int y, int z) {
 
 SpatialIndex::CellRange SpatialIndex::cells_of(const Aabb& box) const {
   const double s = config_.cell_size;
-  auto cell = [s](double v) {
-    return int(std::clamp(std::floor(v / s), -1048000.0, 1048000.0));
-  };
+  auto cell = [s](double v) { return int(std::clamp(std::floor(v / s), -1048000.0, 1048000.0)); };
   return {Eigen::Vector3i(cell(box.min.x()), cell(box.min.y()), cell(box.min.z())),
           Eigen::Vector3i(cell(box.max.x()), cell(box.max.y()), cell(box.max.z()))};
 }
@@ -146,7 +144,8 @@ std::vector<ObjectId> SpatialIndex::query_frustum(const Intrinsics& K, const Pos
   };
   const CellRange r = cells_of(hull);
   const Eigen::Vector3i n = r.hi - r.lo + Eigen::Vector3i::Ones();
-  if (long(n.x()) * n.y() * n.z() > kMaxCellsPerQuery || long(n.x()) * n.y() * n.z() > 4 * long(cells_.size())) {
+  if (long(n.x()) * n.y() * n.z() > kMaxCellsPerQuery ||
+      long(n.x()) * n.y() * n.z() > 4 * long(cells_.size())) {
     // Fewer occupied cells than cells to visit: scan the occupied ones.
     for (const auto& [k, ids] : cells_) {
       for (ObjectId id : ids) consider(id);

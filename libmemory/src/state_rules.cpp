@@ -10,12 +10,12 @@ namespace {
 
 const std::map<std::string, ObjectState>& rules() {
   static const std::map<std::string, ObjectState> r = {
-      {"pick", ObjectState::kInHand},  {"take", ObjectState::kInHand},
-      {"grab", ObjectState::kInHand},  {"lift", ObjectState::kInHand},
-      {"hold", ObjectState::kInHand},  {"carry", ObjectState::kInHand},
-      {"put", ObjectState::kNormal},   {"place", ObjectState::kNormal},
-      {"drop", ObjectState::kNormal},  {"leave", ObjectState::kNormal},
-      {"open", ObjectState::kOpen},    {"close", ObjectState::kClose},
+      {"pick", ObjectState::kInHand}, {"take", ObjectState::kInHand},
+      {"grab", ObjectState::kInHand}, {"lift", ObjectState::kInHand},
+      {"hold", ObjectState::kInHand}, {"carry", ObjectState::kInHand},
+      {"put", ObjectState::kNormal},  {"place", ObjectState::kNormal},
+      {"drop", ObjectState::kNormal}, {"leave", ObjectState::kNormal},
+      {"open", ObjectState::kOpen},   {"close", ObjectState::kClose},
       {"shut", ObjectState::kClose},
   };
   return r;
@@ -30,14 +30,17 @@ std::string lower(std::string s) {
 std::string base_verb(std::string v) {
   v = lower(v);
   if (rules().count(v)) return v;
-  if (v.size() > 3 && v.compare(v.size() - 3, 3, "ies") == 0) return v.substr(0, v.size() - 3) + "y";
-  if (v.size() > 1 && v.back() == 's' && rules().count(v.substr(0, v.size() - 1))) return v.substr(0, v.size() - 1);
+  if (v.size() > 3 && v.compare(v.size() - 3, 3, "ies") == 0)
+    return v.substr(0, v.size() - 3) + "y";
+  if (v.size() > 1 && v.back() == 's' && rules().count(v.substr(0, v.size() - 1)))
+    return v.substr(0, v.size() - 1);
   if (v.size() > 2 && v.compare(v.size() - 2, 2, "es") == 0) return v.substr(0, v.size() - 2);
   return v;
 }
 
 std::string singular(const std::string& w) {
-  if (w.size() > 3 && w.compare(w.size() - 3, 3, "ies") == 0) return w.substr(0, w.size() - 3) + "y";
+  if (w.size() > 3 && w.compare(w.size() - 3, 3, "ies") == 0)
+    return w.substr(0, w.size() - 3) + "y";
   if (w.size() > 1 && w.back() == 's' && w[w.size() - 2] != 's') return w.substr(0, w.size() - 1);
   return w;
 }
@@ -50,7 +53,8 @@ Narration parse_narration(const std::string& text) {
   std::istringstream in(text);
   std::vector<std::string> words;
   for (std::string w; in >> w;) {
-    w.erase(std::remove_if(w.begin(), w.end(), [](char c) { return c == ',' || c == '.'; }), w.end());
+    w.erase(std::remove_if(w.begin(), w.end(), [](char c) { return c == ',' || c == '.'; }),
+            w.end());
     if (!w.empty()) words.push_back(w);
   }
   std::size_t i = 0;

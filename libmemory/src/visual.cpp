@@ -6,8 +6,8 @@
 namespace pom {
 
 double clip_score(double c, const VisualConfig& config) {
-  const double x = std::clamp(config.clip_sigmoid_slope * (c - config.clip_sigmoid_center), -30.0,
-                              30.0);
+  const double x =
+      std::clamp(config.clip_sigmoid_slope * (c - config.clip_sigmoid_center), -30.0, 30.0);
   return 1.0 / (1.0 + std::exp(-x));
 }
 

@@ -1,8 +1,7 @@
 #include "convert.hpp"
 
-#include <opencv2/imgproc.hpp>
-
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "pom/memory/errors.hpp"
 
@@ -24,8 +23,12 @@ Feature from_msg(const pom_msgs_Feature& m) {
 }
 
 void to_msg(const Aabb& b, pom_msgs_Box& m) {
-  m.min_x = b.min.x(); m.min_y = b.min.y(); m.min_z = b.min.z();
-  m.max_x = b.max.x(); m.max_y = b.max.y(); m.max_z = b.max.z();
+  m.min_x = b.min.x();
+  m.min_y = b.min.y();
+  m.min_z = b.min.z();
+  m.max_x = b.max.x();
+  m.max_y = b.max.y();
+  m.max_z = b.max.z();
 }
 
 Aabb from_msg(const pom_msgs_Box& m) {
@@ -33,7 +36,10 @@ Aabb from_msg(const pom_msgs_Box& m) {
 }
 
 void to_msg(const Intrinsics& K, pom_msgs_Intrinsics& m) {
-  m.fx = K.fx; m.fy = K.fy; m.cx = K.cx; m.cy = K.cy;
+  m.fx = K.fx;
+  m.fy = K.fy;
+  m.cx = K.cx;
+  m.cy = K.cy;
   m.width = std::uint32_t(K.width);
   m.height = std::uint32_t(K.height);
 }
@@ -102,7 +108,10 @@ void from_msg(const pom_msgs_EntryFields& m, ObjectEntry& e) {
 void to_msg(const Detection& d, pom_msgs_Detection& m) {
   m.category = dup(d.category);
   m.score = d.score;
-  m.x = d.box.x; m.y = d.box.y; m.w = d.box.width; m.h = d.box.height;
+  m.x = d.box.x;
+  m.y = d.box.y;
+  m.w = d.box.width;
+  m.h = d.box.height;
   m.instance = -1;
   m.has_mask = !d.mask.empty();
   m.mask.width = m.mask.height = 0;
@@ -110,7 +119,10 @@ void to_msg(const Detection& d, pom_msgs_Detection& m) {
     const cv::Rect roi = d.box & cv::Rect(0, 0, d.mask.cols, d.mask.rows);
     m.mask.width = std::uint32_t(roi.width);
     m.mask.height = std::uint32_t(roi.height);
-    m.x = roi.x; m.y = roi.y; m.w = roi.width; m.h = roi.height;
+    m.x = roi.x;
+    m.y = roi.y;
+    m.w = roi.width;
+    m.h = roi.height;
     auto* b = alloc_seq(m.mask.data, std::size_t(roi.area()));
     for (int r = 0; r < roi.height; ++r) {
       const std::uint8_t* row = d.mask.ptr<std::uint8_t>(roi.y + r) + roi.x;
@@ -132,7 +144,9 @@ char* dup(const std::string& s) { return dds_string_dup(s.c_str()); }
 std::string str(const char* s) { return s ? std::string(s) : std::string(); }
 
 void to_msg(const Pose& p, pom_msgs_Pose& m) {
-  m.tx = p.t.x(); m.ty = p.t.y(); m.tz = p.t.z();
+  m.tx = p.t.x();
+  m.ty = p.t.y();
+  m.tz = p.t.z();
   for (int i = 0; i < 9; ++i) m.r[i] = p.R(i / 3, i % 3);
 }
 
@@ -157,7 +171,8 @@ void to_msg(const FrameInput& f, pom_msgs_Frame& m) {
     im.depth_scale = 0;
     const std::size_t bytes = std::size_t(im.step) * std::size_t(mat.rows);
     std::uint8_t* b = alloc_seq(im.data, mat.empty() ? 0 : bytes);
-    for (int r = 0; r < mat.rows; ++r) std::memcpy(b + std::size_t(r) * im.step, mat.ptr(r), im.step);
+    for (int r = 0; r < mat.rows; ++r)
+      std::memcpy(b + std::size_t(r) * im.step, mat.ptr(r), im.step);
   };
   image(f.rgb, f.rgb.empty() ? "" : "bgr8", m.rgb);
   image(f.depth, "32FC1", m.depth);
@@ -203,7 +218,9 @@ std::vector<Detection> from_msg(const dds_sequence_pom_msgs_Detection& m, int wi
 void expand_masks(std::vector<Detection>& dets, int width, int height) {
   for (std::size_t i = 0; i < dets.size(); ++i) {
     Detection& d = dets[i];
-    if (d.mask.empty() || (d.mask.cols == width && d.mask.rows == height && d.box.size() != d.mask.size())) continue;
+    if (d.mask.empty() ||
+        (d.mask.cols == width && d.mask.rows == height && d.box.size() != d.mask.size()))
+      continue;
     if (d.box.x < 0 || d.box.y < 0 || d.box.x + d.box.width > width ||
         d.box.y + d.box.height > height) {
       throw InputError("detection " + std::to_string(i) + " ('" + d.category + "'): mask box (" +
@@ -222,7 +239,10 @@ FrameInput from_msg(const pom_msgs_Frame& m) {
   FrameInput f;
   f.frame_id = m.frame_id;
   f.stamp = m.stamp_ns;
-  f.intrinsics = {m.intrinsics.fx, m.intrinsics.fy, m.intrinsics.cx, m.intrinsics.cy,
+  f.intrinsics = {m.intrinsics.fx,
+                  m.intrinsics.fy,
+                  m.intrinsics.cx,
+                  m.intrinsics.cy,
                   int(std::min<std::uint32_t>(m.intrinsics.width, 1u << 20)),
                   int(std::min<std::uint32_t>(m.intrinsics.height, 1u << 20))};
   const std::string where = "frame " + std::to_string(m.frame_id) + ": ";
@@ -241,10 +261,9 @@ FrameInput from_msg(const pom_msgs_Frame& m) {
                         const_cast<std::uint8_t*>(m.depth.data._buffer));
       f.depth = depth_to_metres(raw, m.depth.depth_scale);
     } else {
-      throw InputError("depth encoding '" + denc + "' with " + std::to_string(m.depth.width) +
-                       "x" + std::to_string(m.depth.height) + ", step " +
-                       std::to_string(m.depth.step) + " and " +
-                       std::to_string(m.depth.data._length) + " bytes is not valid");
+      throw InputError("depth encoding '" + denc + "' with " + std::to_string(m.depth.width) + "x" +
+                       std::to_string(m.depth.height) + ", step " + std::to_string(m.depth.step) +
+                       " and " + std::to_string(m.depth.data._length) + " bytes is not valid");
     }
     if (m.rgb.data._length > 0) {
       check_image(m.rgb, "rgb");
@@ -288,7 +307,10 @@ void to_msg(const ObservationSet& o, pom_msgs_Observations& m) {
     b[i].detection = s.detection;
     b[i].category = dup(s.category);
     b[i].score = s.score;
-    b[i].x = s.box2d.x; b[i].y = s.box2d.y; b[i].w = s.box2d.width; b[i].h = s.box2d.height;
+    b[i].x = s.box2d.x;
+    b[i].y = s.box2d.y;
+    b[i].w = s.box2d.width;
+    b[i].h = s.box2d.height;
     to_msg(s.box, b[i].box);
     to_msg(s.obj_feat, b[i].obj_feat);
     to_msg(s.dino_feat, b[i].dino_feat);
@@ -319,7 +341,8 @@ ObservationSet from_msg(const pom_msgs_Observations& m) {
     x.points = s.points;
     o.items.push_back(std::move(x));
   }
-  for (std::uint32_t i = 0; i < m.rejected._length; ++i) o.rejected.push_back(str(m.rejected._buffer[i]));
+  for (std::uint32_t i = 0; i < m.rejected._length; ++i)
+    o.rejected.push_back(str(m.rejected._buffer[i]));
   return o;
 }
 
@@ -339,7 +362,8 @@ void to_msg(const FrameRecord& r, pom_msgs_FrameRecord& m) {
 
 void to_msg(const ApplyResult& r, pom_msgs_UpdateAck& m) {
   auto* a = alloc_seq(m.assigned, r.assigned.size());
-  for (std::size_t i = 0; i < r.assigned.size(); ++i) a[i] = {r.assigned[i].first, r.assigned[i].second};
+  for (std::size_t i = 0; i < r.assigned.size(); ++i)
+    a[i] = {r.assigned[i].first, r.assigned[i].second};
   std::int64_t* c = alloc_seq(m.changed, r.changed.size());
   for (std::size_t i = 0; i < r.changed.size(); ++i) c[i] = r.changed[i];
   std::int64_t* d = alloc_seq(m.removed, r.removed.size());
@@ -354,7 +378,8 @@ FrameRecord from_msg(const pom_msgs_FrameRecord& m) {
   r.ctx_feat = from_msg(m.ctx_feat);
   r.visible_ids.assign(m.visible_ids._buffer, m.visible_ids._buffer + m.visible_ids._length);
   for (std::uint32_t i = 0; i < m.observations._length; ++i) {
-    r.observations.push_back({m.observations._buffer[i].detection, m.observations._buffer[i].object_id});
+    r.observations.push_back(
+        {m.observations._buffer[i].detection, m.observations._buffer[i].object_id});
   }
   return r;
 }
@@ -384,7 +409,9 @@ void to_msg(const MemoryUpdate& u, FrameId frame, StampNs stamp, pom_msgs_Memory
 MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m) {
   MemoryUpdate u;
   u.update_id = str(m.update_id);
-  if (m.role > 2) throw InputError("update '" + u.update_id + "': role " + std::to_string(m.role) + " is not one of 0..2");
+  if (m.role > 2)
+    throw InputError("update '" + u.update_id + "': role " + std::to_string(m.role) +
+                     " is not one of 0..2");
   u.role = Role(m.role);
   u.base_version = m.base_version;
   if (m.ops._length > 100000) throw InputError("update '" + u.update_id + "': too many ops");
@@ -392,7 +419,8 @@ MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m) {
     const pom_msgs_MemoryOp& s = m.ops._buffer[i];
     const std::string w = "update '" + u.update_id + "' op " + std::to_string(i) + ": ";
     if (s.kind > 6) throw InputError(w + "kind " + std::to_string(s.kind) + " is not one of 0..6");
-    if (s.state > 3) throw InputError(w + "state " + std::to_string(s.state) + " is not one of 0..3");
+    if (s.state > 3)
+      throw InputError(w + "state " + std::to_string(s.state) + " is not one of 0..3");
     MemoryOp op;
     op.kind = OpKind(s.kind);
     op.object_id = s.object_id;

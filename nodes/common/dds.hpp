@@ -127,8 +127,8 @@ class Reader {
   int take(OnData on_data, OnDispose on_dispose, int max = 64) const {
     std::vector<void*> samples(static_cast<std::size_t>(max), nullptr);
     std::vector<dds_sample_info_t> infos(static_cast<std::size_t>(max));
-    const dds_return_t n = dds_take(e_.get(), samples.data(), infos.data(), std::size_t(max),
-                                    std::uint32_t(max));
+    const dds_return_t n =
+        dds_take(e_.get(), samples.data(), infos.data(), std::size_t(max), std::uint32_t(max));
     check(n, "take from " + topic_);
     for (int i = 0; i < n; ++i) {
       const T& s = *static_cast<const T*>(samples[std::size_t(i)]);
@@ -142,7 +142,8 @@ class Reader {
   }
   template <typename OnData>
   int take(OnData on_data, int max = 64) const {
-    return take(on_data, [](const T&, const dds_sample_info_t&) {}, max);
+    return take(
+        on_data, [](const T&, const dds_sample_info_t&) {}, max);
   }
   dds_entity_t get() const { return e_.get(); }
   const std::string& topic() const { return topic_; }

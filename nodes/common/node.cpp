@@ -70,7 +70,9 @@ void Health::tick() {
   last_ = now;
   std::vector<double> l(latencies_.begin(), latencies_.end());
   std::sort(l.begin(), l.end());
-  auto pct = [&](double p) { return l.empty() ? 0.0 : l[std::min(l.size() - 1, std::size_t(p * l.size()))]; };
+  auto pct = [&](double p) {
+    return l.empty() ? 0.0 : l[std::min(l.size() - 1, std::size_t(p * l.size()))];
+  };
   pom_msgs_Health h{};
   h.node = const_cast<char*>(node_.c_str());
   h.pid = int(getpid());

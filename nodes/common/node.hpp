@@ -74,6 +74,7 @@ class Health {
 
 std::int64_t now_ns();
 //! Milliseconds since `t0` (steady clock), for Health::processed.
-double since_ms(std::chrono::steady_clock::time_point t0);  //!< CLOCK_REALTIME in ns (frame stamps are wall-clock in realtime mode)
+double since_ms(std::chrono::steady_clock::time_point
+                    t0);  //!< CLOCK_REALTIME in ns (frame stamps are wall-clock in realtime mode)
 
 }  // namespace pom::node

@@ -8,10 +8,14 @@ namespace pom::node {
 
 const char* to_string(AckStatus s) {
   switch (s) {
-    case AckStatus::kApplied: return "applied";
-    case AckStatus::kDuplicate: return "duplicate";
-    case AckStatus::kRejected: return "rejected";
-    case AckStatus::kStoreFailed: return "store failed";
+    case AckStatus::kApplied:
+      return "applied";
+    case AckStatus::kDuplicate:
+      return "duplicate";
+    case AckStatus::kRejected:
+      return "rejected";
+    case AckStatus::kStoreFailed:
+      return "store failed";
   }
   return "?";
 }

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "dds.hpp"
-#include "pom/memory/memory_update.hpp"
 #include "pom.h"
+#include "pom/memory/memory_update.hpp"
 
 namespace pom::node {
 

@@ -1,6 +1,5 @@
 #include "pipeline.hpp"
 
-
 #include "pom/memory/config.hpp"
 
 namespace pom::node {

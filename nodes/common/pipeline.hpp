@@ -10,9 +10,9 @@
 #include "convert.hpp"
 #include "dds.hpp"
 #include "node.hpp"
-#include "runner.hpp"
 #include "pom/memory/memory.hpp"
 #include "pom/memory/memory_updater.hpp"
+#include "runner.hpp"
 
 namespace pom::node {
 

@@ -12,8 +12,8 @@ const Topic& NodeContext::topic(const char* name) {
   auto it = topics_.find(name);
   if (it == topics_.end()) {
     it = topics_
-             .emplace(name, std::make_unique<Topic>(
-                                make_topic(participant_, name, options_.realtime())))
+             .emplace(name,
+                      std::make_unique<Topic>(make_topic(participant_, name, options_.realtime())))
              .first;
   }
   return *it->second;

@@ -9,9 +9,11 @@
 
 namespace pom::node {
 
-#define POM_MESSAGE(T) \
-  template <>      \
-  const dds_topic_descriptor_t* descriptor_of<T>() { return &T##_desc; }
+#define POM_MESSAGE(T)                               \
+  template <>                                        \
+  const dds_topic_descriptor_t* descriptor_of<T>() { \
+    return &T##_desc;                                \
+  }
 POM_MESSAGE(pom_msgs_Frame)
 POM_MESSAGE(pom_msgs_Detections)
 POM_MESSAGE(pom_msgs_Observations)

@@ -26,8 +26,7 @@ class Detector : public Node {
     const auto t0 = std::chrono::steady_clock::now();
     Msg<pom_msgs_Detections> d(&pom_msgs_Detections_desc);
     try {
-      const auto dets =
-          from_msg(m.detections, int(m.intrinsics.width), int(m.intrinsics.height));
+      const auto dets = from_msg(m.detections, int(m.intrinsics.width), int(m.intrinsics.height));
       to_msg(m.frame_id, m.stamp_ns, dets, *d);
     } catch (const InputError& e) {
       ctx_.health().rejected(e.what());

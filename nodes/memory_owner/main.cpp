@@ -42,9 +42,7 @@ class MemoryOwner : public Node {
     updates_.take([&](const pom_msgs_MemoryUpdate& m, const dds_sample_info_t&) { apply(m); });
   }
 
-  void on_stop() override {
-    ctx_.log("stopping at version " + std::to_string(memory_.version()));
-  }
+  void on_stop() override { ctx_.log("stopping at version " + std::to_string(memory_.version())); }
 
  private:
   void apply(const pom_msgs_MemoryUpdate& m) {

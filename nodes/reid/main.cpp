@@ -130,9 +130,8 @@ class Reid : public Node {
     if (!owner_.settled(view_)) return false;
     const Ack& own = *owner_.last_ack();
     const std::optional<Ack>& rel = awaiting_->relations_ack;
-    const bool relations_done =
-        !wait_for_relations_ || own.status == AckStatus::kRejected ||
-        (rel && view_.caught_up(rel->version, rel->changed, rel->removed));
+    const bool relations_done = !wait_for_relations_ || own.status == AckStatus::kRejected ||
+                                (rel && view_.caught_up(rel->version, rel->changed, rel->removed));
     if (!relations_done) return false;
     awaiting_.reset();
     return true;
@@ -166,8 +165,7 @@ class Reid : public Node {
     } else {
       try {
         FrameReport report;
-        u = engine_.compute_reid_update(*s.frame, std::move(s.obs->items), view_.memory(),
-                                        &report);
+        u = engine_.compute_reid_update(*s.frame, std::move(s.obs->items), view_.memory(), &report);
       } catch (const InputError& e) {
         ctx_.health().rejected(e.what());
         u = empty_update(id, s.stamp);

@@ -59,7 +59,8 @@ int main(int argc, char** argv) {
   set.add_cli_only("dataset", dataset, "the dataset folder")->required();
   set.add_cli_only("rate", rate, "publish at HZ without waiting (0: lossless)")
       ->check(CLI::NonNegativeNumber);
-  set.app().add_flag_callback("--lossless", [&rate] { rate = 0; }, "wait for each frame's ack");
+  set.app().add_flag_callback(
+      "--lossless", [&rate] { rate = 0; }, "wait for each frame's ack");
   set.add_cli_only("pace_on", pace, "the role whose acks pace a lossless replay")
       ->check(CLI::IsMember({"reid", "relations"}));
   set.add_cli_only("window", window, "frames in flight in a lossless replay")
@@ -77,7 +78,8 @@ int main(int argc, char** argv) {
   install_stop_handlers();
   try {
     const Dataset ds = Dataset::open(dataset);
-    const std::size_t n = max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
+    const std::size_t n =
+        max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
     Participant p(args.domain);
     const bool lossless = rate == 0;
     Topic t_frame = make_topic(p, topics::kFrame, !lossless);
@@ -91,7 +93,8 @@ int main(int argc, char** argv) {
     const int readers = readers_arg;
     if (!frames.wait_for_readers(readers, std::chrono::seconds(int(timeout_s)))) {
       log("replay", "only " + std::to_string(frames.matched()) + " of " + std::to_string(readers) +
-                        " readers of pom/frame after " + std::to_string(timeout_s) + " s; going on");
+                        " readers of pom/frame after " + std::to_string(timeout_s) +
+                        " s; going on");
     }
     std::map<FrameId, std::int64_t> sent_at;  // frame -> publication time (ns)
     std::vector<double> latency_ms;
@@ -126,7 +129,8 @@ int main(int argc, char** argv) {
         while (!stop_requested() && long(sent_at.size()) >= window) {
           ws.wait(std::chrono::milliseconds(100));
           drain();
-          if (std::chrono::steady_clock::now() - last_progress > std::chrono::duration<double>(timeout_s)) {
+          if (std::chrono::steady_clock::now() - last_progress >
+              std::chrono::duration<double>(timeout_s)) {
             throw std::runtime_error("no ack for " + std::to_string(timeout_s) + " s (frame " +
                                      std::to_string(sent_at.begin()->first) + ")");
           }
@@ -157,23 +161,27 @@ int main(int argc, char** argv) {
     }
     // The last acks.
     while (!stop_requested() && !sent_at.empty() &&
-           std::chrono::steady_clock::now() - last_progress < std::chrono::duration<double>(lossless ? timeout_s : 2.0)) {
+           std::chrono::steady_clock::now() - last_progress <
+               std::chrono::duration<double>(lossless ? timeout_s : 2.0)) {
       ws.wait(std::chrono::milliseconds(100));
       drain();
     }
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     char line[512];
-    std::snprintf(line, sizeof line,
-                  "replay: %zu frames published, %zu acked (%zu rejected) in %.2f s: %.1f acked frames/s; "
-                  "latency to %s ack p50 %.1f ms, p99 %.1f ms; memory version %llu",
-                  published, acked, rejected, secs, double(acked) / secs, pace.c_str(),
-                  percentile(latency_ms, 0.5), percentile(latency_ms, 0.99),
-                  static_cast<unsigned long long>(final_version));
+    std::snprintf(
+        line, sizeof line,
+        "replay: %zu frames published, %zu acked (%zu rejected) in %.2f s: %.1f acked frames/s; "
+        "latency to %s ack p50 %.1f ms, p99 %.1f ms; memory version %llu",
+        published, acked, rejected, secs, double(acked) / secs, pace.c_str(),
+        percentile(latency_ms, 0.5), percentile(latency_ms, 0.99),
+        static_cast<unsigned long long>(final_version));
     std::cout << line << std::endl;
     if (!report_path.empty()) {
       std::ofstream r(report_path);
-      r << "{\"published\": " << published << ", \"acked\": " << acked << ", \"rejected\": " << rejected
-        << ", \"seconds\": " << secs << ", \"fps\": " << double(acked) / secs
+      r << "{\"published\": " << published << ", \"acked\": " << acked
+        << ", \"rejected\": " << rejected << ", \"seconds\": " << secs
+        << ", \"fps\": " << double(acked) / secs
         << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
         << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
         << ", \"memory_version\": " << final_version << "}\n";

@@ -34,7 +34,8 @@ void declare(options::OptionSet& set, Options& o) {
   set.add_positional("file", o.file, "the recording (pom_record's LCM event log)")->required();
   set.add_cli_only("rate", o.rate, "recorded pace scaled by R (0: lossless)")
       ->check(CLI::NonNegativeNumber);
-  set.app().add_flag_callback("--lossless", [&o] { o.rate = 0; }, "as fast as acked (default)");
+  set.app().add_flag_callback(
+      "--lossless", [&o] { o.rate = 0; }, "as fast as acked (default)");
   set.add_flag("loop", o.loop, "start over at the end");
   set.add_cli_only("topics", o.topic_filter, "publish only these topics of the file");
   set.add_cli_only("pace_on", o.pace, "the role whose acks pace a lossless replay")
@@ -44,7 +45,8 @@ void declare(options::OptionSet& set, Options& o) {
   set.add_cli_only("readers", o.readers, "matched readers to wait for on every topic");
   set.add_cli_only("timeout", o.timeout_s, "seconds to wait for readers and for an ack")
       ->check(CLI::PositiveNumber);
-  set.add_cli_only("resend_after", o.resend_after_s, "republish an unacked frame after S (0: never)")
+  set.add_cli_only("resend_after", o.resend_after_s,
+                   "republish an unacked frame after S (0: never)")
       ->check(CLI::NonNegativeNumber);
   set.add_cli_only("report", o.report_path, "write the figures as JSON to FILE");
   set.add_flag("check", o.check_only, "read and validate the file, publish nothing");

@@ -8,12 +8,11 @@
 #include <malloc.h>
 #include <unistd.h>
 
-#include <cstdio>
-#include <memory>
-
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <string>
 
@@ -152,7 +151,8 @@ void run(benchmark::State& state, bool features, bool with_store = false) {
     f.stamp = f.frame_id;
     const auto t0 = std::chrono::steady_clock::now();
     const FrameReport r = updater.process(f, memory, store.get());
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     benchmark::DoNotOptimize(r.version);
   }
   std::sort(ms.begin(), ms.end());
@@ -161,10 +161,10 @@ void run(benchmark::State& state, bool features, bool with_store = false) {
   state.counters["objects"] = double(memory.size());
   state.counters["kB_per_1k_objects"] = (heap1 - heap0) / 1024.0 / (double(n - 20) / 1000.0);
   state.counters["peak_rss_MB"] = double(peak_rss_kb()) / 1024.0;
-  state.counters["in_view"] = double(memory.index()
-                                         .query_frustum(f.intrinsics, f.pose, config.split.min_depth,
-                                                        config.split.max_depth)
-                                         .size());
+  state.counters["in_view"] = double(
+      memory.index()
+          .query_frustum(f.intrinsics, f.pose, config.split.min_depth, config.split.max_depth)
+          .size());
   state.counters["detections"] = double(f.detections.size());
   store.reset();
   for (const char* suffix : {"", "-wal", "-shm"}) std::remove((db + suffix).c_str());
@@ -175,8 +175,17 @@ void BM_FrameUpdateWithFeatures(benchmark::State& state) { run(state, true); }
 // As pom_offline runs it: every batch is also written to SQLite (file in /tmp, WAL).
 void BM_FrameUpdateWithStore(benchmark::State& state) { run(state, true, true); }
 
-BENCHMARK(BM_FrameUpdate)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_FrameUpdateWithFeatures)->Arg(1000)->Arg(100000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FrameUpdate)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+BENCHMARK(BM_FrameUpdateWithFeatures)
+    ->Arg(1000)
+    ->Arg(100000)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 BENCHMARK(BM_FrameUpdateWithStore)->Arg(1000)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace

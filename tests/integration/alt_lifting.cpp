@@ -28,18 +28,21 @@ void lift(const pom_msgs_Frame& f, pom_msgs_Observations& out) {
   out.stamp_ns = f.stamp_ns;
   out.ctx_feat.model = dup("");
   const std::uint32_t n = f.detections._length;
-  out.items._buffer = static_cast<pom_msgs_Observation*>(dds_alloc(sizeof(pom_msgs_Observation) * (n + 1)));
+  out.items._buffer =
+      static_cast<pom_msgs_Observation*>(dds_alloc(sizeof(pom_msgs_Observation) * (n + 1)));
   std::memset(out.items._buffer, 0, sizeof(pom_msgs_Observation) * (n + 1));
   out.items._release = true;
   out.rejected._release = true;
   const int W = int(f.intrinsics.width), H = int(f.intrinsics.height);
   const float* depth = reinterpret_cast<const float*>(f.depth.data._buffer);
-  if (std::strcmp(f.depth.encoding, "32FC1") != 0 || f.depth.data._length != std::size_t(W) * H * 4) return;
+  if (std::strcmp(f.depth.encoding, "32FC1") != 0 || f.depth.data._length != std::size_t(W) * H * 4)
+    return;
   std::uint32_t k = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
     const pom_msgs_Detection& d = f.detections._buffer[i];
     // The engine's border rule, so that the two implementations see the same objects.
-    if (d.x <= 0.06 * W || d.y <= 0.06 * H || d.x + d.w >= 0.94 * W || d.y + d.h >= 0.94 * H) continue;
+    if (d.x <= 0.06 * W || d.y <= 0.06 * H || d.x + d.w >= 0.94 * W || d.y + d.h >= 0.94 * H)
+      continue;
     std::vector<std::array<double, 4>> pts;  // x, y, z (world), depth
     for (int r = 0; r < d.h; ++r) {
       for (int c = 0; c < d.w; ++c) {
@@ -63,12 +66,18 @@ void lift(const pom_msgs_Frame& f, pom_msgs_Observations& out) {
     o.detection = int(i);
     o.category = dup(d.category);
     o.score = d.score;
-    o.x = d.x; o.y = d.y; o.w = d.w; o.h = d.h;
+    o.x = d.x;
+    o.y = d.y;
+    o.w = d.w;
+    o.h = d.h;
     o.box = {1e9, 1e9, 1e9, -1e9, -1e9, -1e9};
     for (std::size_t p = lo; p < hi; ++p) {
-      o.box.min_x = std::min(o.box.min_x, pts[p][0]); o.box.max_x = std::max(o.box.max_x, pts[p][0]);
-      o.box.min_y = std::min(o.box.min_y, pts[p][1]); o.box.max_y = std::max(o.box.max_y, pts[p][1]);
-      o.box.min_z = std::min(o.box.min_z, pts[p][2]); o.box.max_z = std::max(o.box.max_z, pts[p][2]);
+      o.box.min_x = std::min(o.box.min_x, pts[p][0]);
+      o.box.max_x = std::max(o.box.max_x, pts[p][0]);
+      o.box.min_y = std::min(o.box.min_y, pts[p][1]);
+      o.box.max_y = std::max(o.box.max_y, pts[p][1]);
+      o.box.min_z = std::min(o.box.min_z, pts[p][2]);
+      o.box.max_z = std::max(o.box.max_z, pts[p][2]);
     }
     o.obj_feat.model = dup("");
     o.dino_feat.model = dup("");
@@ -90,7 +99,8 @@ int main(int argc, char** argv) {
   dds_qset_history(q, DDS_HISTORY_KEEP_ALL, 0);
   dds_qset_resource_limits(q, 256, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
   const dds_entity_t tf = dds_create_topic(pp, &pom_msgs_Frame_desc, "pom/frame", q, nullptr);
-  const dds_entity_t to = dds_create_topic(pp, &pom_msgs_Observations_desc, "pom/observations", q, nullptr);
+  const dds_entity_t to =
+      dds_create_topic(pp, &pom_msgs_Observations_desc, "pom/observations", q, nullptr);
   const dds_entity_t rf = dds_create_reader(pp, tf, q, nullptr);
   const dds_entity_t wo = dds_create_writer(pp, to, q, nullptr);
   dds_delete_qos(q);

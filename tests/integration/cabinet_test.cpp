@@ -23,8 +23,9 @@ Aabb truth_box() {
   const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   Aabb b{Eigen::Vector3d::Constant(1e9), Eigen::Vector3d::Constant(-1e9)};
   for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d c = R * Eigen::Vector3d((i & 1) ? hx : -hx, (i & 2) ? hy : -hy,
-                                                  (i & 4) ? hz : -hz) + Eigen::Vector3d(x, y, z);
+    const Eigen::Vector3d c =
+        R * Eigen::Vector3d((i & 1) ? hx : -hx, (i & 2) ? hy : -hy, (i & 4) ? hz : -hz) +
+        Eigen::Vector3d(x, y, z);
     b.min = b.min.cwiseMin(c);
     b.max = b.max.cwiseMax(c);
   }

@@ -49,13 +49,14 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
     frames.write(*m);
     std::this_thread::sleep_for(std::chrono::milliseconds(150));
   };
-  send_frame([](pom_msgs_Frame& m) { m.pose.tx = std::nan(""); });              // NaN pose
-  send_frame([](pom_msgs_Frame& m) { m.depth.width = 100; });                   // wrong size
-  send_frame([](pom_msgs_Frame& m) { m.detections._buffer[0].x = 100000; });    // mask out of bounds
-  send_frame([](pom_msgs_Frame& m) {                                             // huge sequence
+  send_frame([](pom_msgs_Frame& m) { m.pose.tx = std::nan(""); });            // NaN pose
+  send_frame([](pom_msgs_Frame& m) { m.depth.width = 100; });                 // wrong size
+  send_frame([](pom_msgs_Frame& m) { m.detections._buffer[0].x = 100000; });  // mask out of bounds
+  send_frame([](pom_msgs_Frame& m) {                                          // huge sequence
     dds_free(m.detections._buffer);
     const std::uint32_t n = 100000;
-    m.detections._buffer = static_cast<pom_msgs_Detection*>(dds_alloc(sizeof(pom_msgs_Detection) * n));
+    m.detections._buffer =
+        static_cast<pom_msgs_Detection*>(dds_alloc(sizeof(pom_msgs_Detection) * n));
     std::memset(m.detections._buffer, 0, sizeof(pom_msgs_Detection) * n);
     for (std::uint32_t i = 0; i < n; ++i) {
       m.detections._buffer[i].category = dds_string_dup("x");
@@ -105,8 +106,10 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
     });
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  EXPECT_NE(reasons["rogue/role"].find("belongs to role state"), std::string::npos) << reasons["rogue/role"];
-  EXPECT_NE(reasons["rogue/ghost"].find("no such object"), std::string::npos) << reasons["rogue/ghost"];
+  EXPECT_NE(reasons["rogue/role"].find("belongs to role state"), std::string::npos)
+      << reasons["rogue/role"];
+  EXPECT_NE(reasons["rogue/ghost"].find("no such object"), std::string::npos)
+      << reasons["rogue/ghost"];
   EXPECT_NE(reasons["rogue/nan"].find("box"), std::string::npos) << reasons["rogue/nan"];
   EXPECT_GE(rejected["lifting"], 4u) << read_file(dir / "lifting.log");
   EXPECT_GE(rejected["reid"], 4u) << read_file(dir / "reid.log");
@@ -117,7 +120,8 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   EXPECT_NE(lifting_log.find("out of the"), std::string::npos) << lifting_log;
   EXPECT_NE(lifting_log.find("100000 detections"), std::string::npos) << lifting_log;
   // Every node is still up, and the memory is what it was.
-  for (Process* n : {&g.owner, &g.detector, &g.lifting, &g.reid, &g.relations}) EXPECT_TRUE(n->running());
+  for (Process* n : {&g.owner, &g.detector, &g.lifting, &g.reid, &g.relations})
+    EXPECT_TRUE(n->running());
   g.stop();
   const MemorySnapshot after = ObjectStore(g.db).load();
   ASSERT_EQ(after.entries.size(), before.entries.size());

@@ -15,7 +15,8 @@ std::uint64_t version_in(const std::string& db) {
   std::uint64_t v = 0;
   if (sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
     sqlite3_stmt* s = nullptr;
-    if (sqlite3_prepare_v2(h, "SELECT value FROM meta WHERE key = 'memory_version'", -1, &s, nullptr) == SQLITE_OK &&
+    if (sqlite3_prepare_v2(h, "SELECT value FROM meta WHERE key = 'memory_version'", -1, &s,
+                           nullptr) == SQLITE_OK &&
         sqlite3_step(s) == SQLITE_ROW) {
       v = std::stoull(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
     }

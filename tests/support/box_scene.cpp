@@ -26,8 +26,7 @@ std::vector<SceneBox> room(double x0, double y0, double x1, double y1, double h)
 namespace {
 
 // Slab test; returns the entry distance along the ray (or +inf) and the hit face axis.
-double intersect(const Aabb& b, const Eigen::Vector3d& o, const Eigen::Vector3d& inv_d,
-                 int& axis) {
+double intersect(const Aabb& b, const Eigen::Vector3d& o, const Eigen::Vector3d& inv_d, int& axis) {
   double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
   axis = -1;
   for (int i = 0; i < 3; ++i) {
@@ -79,8 +78,8 @@ Render render(const std::vector<SceneBox>& scene, const Intrinsics& K, const Pos
       if (s.texture == Texture::kStripes) {
         shade *= (int(std::floor(p[a] / 0.02)) % 2 == 0) ? 1.0 : 0.6;
       } else if (s.texture == Texture::kChecker) {
-        shade *= ((int(std::floor(p[a] / 0.25)) + int(std::floor(p[b] / 0.25))) % 2 == 0) ? 1.0
-                                                                                         : 0.85;
+        shade *=
+            ((int(std::floor(p[a] / 0.25)) + int(std::floor(p[b] / 0.25))) % 2 == 0) ? 1.0 : 0.85;
       }
       cv::Vec3b& px = r.rgb.at<cv::Vec3b>(v, u);
       for (int c = 0; c < 3; ++c) px[c] = cv::saturate_cast<std::uint8_t>(s.colour[c] * shade);

@@ -15,8 +15,8 @@ namespace pom::test {
 enum class Texture { kPlain, kStripes, kChecker };
 
 struct SceneBox {
-  int instance = 0;          //!< > 0 for objects that get detections; 0 = background geometry
-  std::string category;      //!< for detections
+  int instance = 0;      //!< > 0 for objects that get detections; 0 = background geometry
+  std::string category;  //!< for detections
   Aabb box;
   cv::Vec3b colour{128, 128, 128};  //!< BGR
   Texture texture = Texture::kPlain;

@@ -1,13 +1,11 @@
 #include "demo_scene.hpp"
 
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,12 +14,14 @@ namespace {
 
 Aabb on_top(const Aabb& support, double cx, double cy, double sx, double sy, double h) {
   const double z = support.max.z();
-  return {Eigen::Vector3d(cx - sx / 2, cy - sy / 2, z), Eigen::Vector3d(cx + sx / 2, cy + sy / 2, z + h)};
+  return {Eigen::Vector3d(cx - sx / 2, cy - sy / 2, z),
+          Eigen::Vector3d(cx + sx / 2, cy + sy / 2, z + h)};
 }
 
 }  // namespace
 
-std::vector<Detection> oracle_detections(const Render& r, const std::map<int, std::string>& categories,
+std::vector<Detection> oracle_detections(const Render& r,
+                                         const std::map<int, std::string>& categories,
                                          int min_pixels) {
   std::vector<Detection> out;
   for (const auto& [instance, category] : categories) {
@@ -81,8 +81,8 @@ DemoSequence make_demo_sequence(int width, int height, int min_mask_pixels) {
   };
   const std::vector<Key> keys = {
       {{-0.8, -0.6, 1.7}, {1.6, 1.4, 0.5}, 12}, {{-0.7, 3.0, 1.7}, {1.6, 1.4, 0.5}, 10},
-      {{2.6, 1.8, 1.5}, {4.4, 3.0, 0.8}, 12},  {{3.2, 1.6, 1.5}, {4.4, 3.0, 0.8}, 6},
-      {{3.0, 1.6, 1.5}, {3.0, -1.0, 1.0}, 8},  {{1.2, 0.6, 1.5}, {0.0, -1.0, 1.0}, 6},
+      {{2.6, 1.8, 1.5}, {4.4, 3.0, 0.8}, 12},   {{3.2, 1.6, 1.5}, {4.4, 3.0, 0.8}, 6},
+      {{3.0, 1.6, 1.5}, {3.0, -1.0, 1.0}, 8},   {{1.2, 0.6, 1.5}, {0.0, -1.0, 1.0}, 6},
       {{-0.8, -0.2, 1.7}, {1.6, 1.4, 0.5}, 10}, {{2.4, 1.6, 1.5}, {4.4, 3.0, 0.8}, 10},
       {{3.0, 2.0, 1.5}, {4.4, 3.0, 0.8}, 1}};
   std::vector<Pose> path;

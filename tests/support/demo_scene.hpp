@@ -22,15 +22,16 @@ struct DemoSequence {
   Intrinsics intrinsics;
   std::vector<FrameInput> frames;
   std::vector<DemoObject> objects;
-  int moved_instance = 0;   //!< the object carried between the tables
-  int move_frame = 0;       //!< first frame rendered with the object at its new place
+  int moved_instance = 0;  //!< the object carried between the tables
+  int move_frame = 0;      //!< first frame rendered with the object at its new place
 };
 
 //! Renders the sequence (about 60 frames). `min_mask_pixels` drops tiny detections.
 DemoSequence make_demo_sequence(int width = 640, int height = 480, int min_mask_pixels = 150);
 
 //! Oracle detections of a render: one per instance id > 0 with at least `min_pixels` pixels.
-std::vector<Detection> oracle_detections(const Render& r, const std::map<int, std::string>& categories,
+std::vector<Detection> oracle_detections(const Render& r,
+                                         const std::map<int, std::string>& categories,
                                          int min_pixels);
 
 }  // namespace pom::test

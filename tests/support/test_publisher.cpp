@@ -22,7 +22,6 @@ using namespace pom::node;
 
 namespace {
 
-
 void fill_image(pom_msgs_Image& im, std::uint32_t w, std::uint32_t h, const char* enc,
                 std::uint32_t bpp, std::uint32_t seed) {
   im.width = w;

@@ -116,14 +116,15 @@ TEST(BoxSegmentation, SyntheticBoxOnFloorBeforeWall) {
   // points within plane_distance of the floor go with it) inside the 2 cm tolerance.
   cfg.plane_distance = 0.01;
   const pom::BoxSegmentationResult r = pom::segment_box(s.depth, box, s.K, cfg);
-  std::printf("synthetic: box %dx%d at (%d,%d): %d samples, %d support planes removed "
-              "(%d points), %d faces kept, %d clusters, chosen %d samples, mask %d px\n",
-              box.width, box.height, box.x, box.y, r.sampled_points, r.support_planes_removed,
-              r.removed_points, r.object_faces_kept, r.clusters, r.chosen_points, r.mask_pixels);
+  std::printf(
+      "synthetic: box %dx%d at (%d,%d): %d samples, %d support planes removed "
+      "(%d points), %d faces kept, %d clusters, chosen %d samples, mask %d px\n",
+      box.width, box.height, box.x, box.y, r.sampled_points, r.support_planes_removed,
+      r.removed_points, r.object_faces_kept, r.clusters, r.chosen_points, r.mask_pixels);
   ASSERT_FALSE(r.mask.empty());
   EXPECT_EQ(r.mask.type(), CV_8UC1);
   EXPECT_EQ(r.mask.size(), s.depth.size());
-  EXPECT_GE(r.support_planes_removed, 1);  // the floor at least
+  EXPECT_GE(r.support_planes_removed, 1);                   // the floor at least
   EXPECT_EQ(cv::countNonZero(r.mask(box)), r.mask_pixels);  // nothing outside the box
 
   // Every mask pixel is a box pixel: its depth back-projects onto the true box surface.
@@ -143,14 +144,16 @@ TEST(BoxSegmentation, SyntheticBoxOnFloorBeforeWall) {
   lc.trim_fraction = 0.0;
   lc.border_fraction = 0.0;
   std::vector<Eigen::Vector3d> scratch;
-  const pom::LiftResult lifted = pom::lift_detection(s.depth, r.mask, box, s.K, s.pose, lc, scratch);
+  const pom::LiftResult lifted =
+      pom::lift_detection(s.depth, r.mask, box, s.K, s.pose, lc, scratch);
   ASSERT_TRUE(lifted.ok()) << pom::to_string(lifted.status);
   const pom::Aabb& b = lifted.box;
-  std::printf("synthetic: lifted min (%.3f %.3f %.3f) max (%.3f %.3f %.3f), true min (%.3f "
-              "%.3f %.3f) max (%.3f %.3f %.3f), IoU %.3f\n",
-              b.min.x(), b.min.y(), b.min.z(), b.max.x(), b.max.y(), b.max.z(), kTrueBox.min.x(),
-              kTrueBox.min.y(), kTrueBox.min.z(), kTrueBox.max.x(), kTrueBox.max.y(),
-              kTrueBox.max.z(), iou(b, kTrueBox));
+  std::printf(
+      "synthetic: lifted min (%.3f %.3f %.3f) max (%.3f %.3f %.3f), true min (%.3f "
+      "%.3f %.3f) max (%.3f %.3f %.3f), IoU %.3f\n",
+      b.min.x(), b.min.y(), b.min.z(), b.max.x(), b.max.y(), b.max.z(), kTrueBox.min.x(),
+      kTrueBox.min.y(), kTrueBox.min.z(), kTrueBox.max.x(), kTrueBox.max.y(), kTrueBox.max.z(),
+      iou(b, kTrueBox));
   for (int a = 0; a < 3; ++a) {
     EXPECT_NEAR(b.min[a], kTrueBox.min[a], 0.02) << "min axis " << a;
     EXPECT_NEAR(b.max[a], kTrueBox.max[a], 0.02) << "max axis " << a;
@@ -189,10 +192,11 @@ TEST(BoxSegmentation, SyntheticBoxOnFloorBeforeWall) {
     const cv::Mat& m = r2.mask;
     ASSERT_FALSE(m.empty()) << "stride " << stride;
     const int diff = cv::countNonZero(m != r.mask);
-    std::printf("synthetic, stride %d: %d samples, %d support planes, %d faces kept, %d clusters, "
-                "mask %d px, %d px differ from stride %d\n",
-                stride, r2.sampled_points, r2.support_planes_removed, r2.object_faces_kept,
-                r2.clusters, r2.mask_pixels, diff, cfg.pixel_stride);
+    std::printf(
+        "synthetic, stride %d: %d samples, %d support planes, %d faces kept, %d clusters, "
+        "mask %d px, %d px differ from stride %d\n",
+        stride, r2.sampled_points, r2.support_planes_removed, r2.object_faces_kept, r2.clusters,
+        r2.mask_pixels, diff, cfg.pixel_stride);
     EXPECT_LT(double(diff), 0.03 * r.mask_pixels) << "stride " << stride;
   }
 }
@@ -206,9 +210,9 @@ TEST(BoxSegmentation, PicksTheCentralObjectAndHandlesEmptyInput) {
   // it, would look exactly like one).
   pom::Intrinsics K = pom::Intrinsics::from_hfov(200, 150, 70.0 * M_PI / 180.0);
   cv::Mat depth(150, 200, CV_32FC1, cv::Scalar(3.0f));  // the wall, 3 m away
-  depth(cv::Rect(70, 50, 35, 40)).setTo(1.5f);           // object A, centre (87.5, 70)
-  depth(cv::Rect(110, 20, 60, 110)).setTo(2.0f);         // object B, in the box: x 110..129
-  const cv::Rect box(50, 30, 80, 80);                    // centre (90, 70)
+  depth(cv::Rect(70, 50, 35, 40)).setTo(1.5f);          // object A, centre (87.5, 70)
+  depth(cv::Rect(110, 20, 60, 110)).setTo(2.0f);        // object B, in the box: x 110..129
+  const cv::Rect box(50, 30, 80, 80);                   // centre (90, 70)
   pom::BoxSegmentationConfig cfg;
   cfg.max_planes = 1;
   const pom::BoxSegmentationResult r = pom::segment_box(depth, box, K, cfg);
@@ -247,10 +251,9 @@ TEST(OutlierFilter, RemovesFarPoints) {
   std::vector<Eigen::Vector3d> pts;
   const Eigen::Vector3d c(-2.0, 1.0, 0.5);  // world coordinates away from the origin
   for (int i = 0; i < 300; ++i) pts.push_back(c + Eigen::Vector3d(g(rng), g(rng), g(rng)));
-  const std::vector<Eigen::Vector3d> far = {c + Eigen::Vector3d(1, 0, 0),
-                                            c + Eigen::Vector3d(0, -0.8, 0.3),
-                                            c + Eigen::Vector3d(0.5, 0.5, 0.5),
-                                            c + Eigen::Vector3d(0, 0, -2)};
+  const std::vector<Eigen::Vector3d> far = {
+      c + Eigen::Vector3d(1, 0, 0), c + Eigen::Vector3d(0, -0.8, 0.3),
+      c + Eigen::Vector3d(0.5, 0.5, 0.5), c + Eigen::Vector3d(0, 0, -2)};
   pts.insert(pts.begin() + 100, far.begin(), far.end());
   std::vector<Eigen::Vector3d> in = pts;
   pom::remove_statistical_outliers(in, 16, 2.0);
@@ -303,7 +306,8 @@ TEST(BoxSegmentationReal, CabinetKeyframesAgainstGroundTruthCuboid) {
       ++border;
       continue;
     }
-    const pom::BoxSegmentationResult seg = pom::segment_box(f.depth, det.box, f.intrinsics, seg_cfg);
+    const pom::BoxSegmentationResult seg =
+        pom::segment_box(f.depth, det.box, f.intrinsics, seg_cfg);
     const pom::LiftResult raw =
         pom::lift_detection(f.depth, cv::Mat(), det.box, f.intrinsics, f.pose, lift_cfg, scratch);
     const pom::LiftResult nt =
@@ -325,10 +329,11 @@ TEST(BoxSegmentationReal, CabinetKeyframesAgainstGroundTruthCuboid) {
     ious.push_back(v);
     if (dc < 0.25 && v > 0.3) ++good;
     const Eigen::Vector3d e = r.box.extent();
-    std::printf("cabinet kf %2zu: IoU %.3f (no trim %.3f, whole box %.3f), centre off %.3f m, "
-                "extent %.2f x %.2f x %.2f, planes %d, faces kept %d, clusters %d, mask %d px\n",
-                i, v, nt_iou, raw_iou, dc, e.x(), e.y(), e.z(), seg.support_planes_removed,
-                seg.object_faces_kept, seg.clusters, seg.mask_pixels);
+    std::printf(
+        "cabinet kf %2zu: IoU %.3f (no trim %.3f, whole box %.3f), centre off %.3f m, "
+        "extent %.2f x %.2f x %.2f, planes %d, faces kept %d, clusters %d, mask %d px\n",
+        i, v, nt_iou, raw_iou, dc, e.x(), e.y(), e.z(), seg.support_planes_removed,
+        seg.object_faces_kept, seg.clusters, seg.mask_pixels);
   }
   ASSERT_GT(evaluated, 10);
   auto median_of = [](std::vector<double> x) {
@@ -338,11 +343,12 @@ TEST(BoxSegmentationReal, CabinetKeyframesAgainstGroundTruthCuboid) {
   const double median = median_of(ious), raw_median = median_of(raw_ious),
                no_trim_median = median_of(no_trim_ious);
   const double min_iou = *std::min_element(ious.begin(), ious.end());
-  std::printf("cabinet: truth extent %.2f x %.2f x %.2f; %d keyframes evaluated (%d skipped by "
-              "the border rule), %d with centre < 25 cm and IoU > 0.3, IoU median %.3f min %.3f "
-              "(no trim: median %.3f; whole box without segmentation: median %.3f)\n",
-              truth.extent().x(), truth.extent().y(), truth.extent().z(), evaluated, border, good,
-              median, min_iou, no_trim_median, raw_median);
+  std::printf(
+      "cabinet: truth extent %.2f x %.2f x %.2f; %d keyframes evaluated (%d skipped by "
+      "the border rule), %d with centre < 25 cm and IoU > 0.3, IoU median %.3f min %.3f "
+      "(no trim: median %.3f; whole box without segmentation: median %.3f)\n",
+      truth.extent().x(), truth.extent().y(), truth.extent().z(), evaluated, border, good, median,
+      min_iou, no_trim_median, raw_median);
   EXPECT_GE(double(good), 0.8 * evaluated);
   EXPECT_GT(median, 0.5);
   EXPECT_GT(median, raw_median);

@@ -67,10 +67,12 @@ TEST(Config, ValuesAreRead) {
 TEST(Config, BadKeysAndValuesNameTheKey) {
   EXPECT_NE(error_of("split: {methd: depth}").find("'split.methd' is not a known key"),
             std::string::npos);
-  EXPECT_NE(error_of("lifting: {trim_fraction: lots}").find("'lifting.trim_fraction' has the wrong type"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of("lifting: {trim_fraction: lots}").find("'lifting.trim_fraction' has the wrong type"),
+      std::string::npos);
   EXPECT_NE(error_of("merge: {averaging: median}").find("merge.averaging"), std::string::npos);
-  EXPECT_NE(error_of("lifting: {trim_fraction: 0.7}").find("lifting.trim_fraction"), std::string::npos);
+  EXPECT_NE(error_of("lifting: {trim_fraction: 0.7}").find("lifting.trim_fraction"),
+            std::string::npos);
   EXPECT_NE(error_of("up_axis: w").find("up_axis"), std::string::npos);
   EXPECT_NE(error_of("split: [1, 2]").find("'split' must be a map"), std::string::npos);
   EXPECT_NE(error_of("merge: {static_window: 0}").find("static_window"), std::string::npos);

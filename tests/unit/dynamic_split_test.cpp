@@ -66,7 +66,8 @@ TEST(DynamicSplit, ObjectBehindTheCameraIsNotMarkedDynamic) {
   const auto r = test::render(scene(true), K, away);
   const Eigen::Vector3d pc = away.to_camera(kMug.center());
   ASSERT_LT(pc.z(), 0);
-  const double u = K.cx + K.fx * pc.x() / std::abs(pc.z()), v = K.cy + K.fy * pc.y() / std::abs(pc.z());
+  const double u = K.cx + K.fx * pc.x() / std::abs(pc.z()),
+               v = K.cy + K.fy * pc.y() / std::abs(pc.z());
   ASSERT_TRUE(in_image(K, u, v));  // the mirror lands in the image
   EXPECT_EQ(depth_test(kMug, r.depth, K, away, {}), SplitVerdict::kNotTestable);
 }

@@ -77,7 +77,7 @@ TEST(Lifting, TrimProjectsOnTheMeanRayNotTheEuclideanDistance) {
   // behind the object is the one dropped.
   std::vector<Eigen::Vector3d> pts;
   for (int i = 0; i < 9; ++i) pts.emplace_back(2.0, (i - 4) * 0.5, 0.0);
-  pts.emplace_back(5.0, 0.0, 0.0);  // background pixel leaking through the mask
+  pts.emplace_back(5.0, 0.0, 0.0);              // background pixel leaking through the mask
   ray_trim(pts, Eigen::Vector3d::Zero(), 0.1);  // n = 10, k = 1
   for (int i = 0; i < 8; ++i) EXPECT_LT(pts[i].x(), 4.0);
 }
@@ -93,8 +93,8 @@ TEST(Lifting, BorderRule) {
   EXPECT_FALSE(touches_border(cv::Rect(0, 0, 640, 480), 640, 480, 0.0));
   Scene s;
   std::vector<Eigen::Vector3d> scratch;
-  const LiftResult r = lift_detection(s.r.depth, s.mask, cv::Rect(0, 0, 200, 200), s.K, s.pose,
-                                      {}, scratch);
+  const LiftResult r =
+      lift_detection(s.r.depth, s.mask, cv::Rect(0, 0, 200, 200), s.K, s.pose, {}, scratch);
   EXPECT_EQ(r.status, LiftStatus::kBorder);
 }
 

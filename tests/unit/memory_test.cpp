@@ -35,7 +35,8 @@ MemoryUpdate batch(const std::string& id, Role role, std::vector<MemoryOp> ops) 
 
 TEST(Memory, CreatesAssignIdsVersionsAndRevisions) {
   Memory m;
-  const auto r = m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("cup", 1))}));
+  const auto r =
+      m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("cup", 1))}));
   EXPECT_EQ(r.version, 1u);
   ASSERT_EQ(r.assigned.size(), 2u);
   EXPECT_EQ(r.assigned[0], std::make_pair(ObjectId(-1), ObjectId(0)));
@@ -111,7 +112,8 @@ TEST(Memory, BatchIsAllOrNothing) {
   bad.kind = OpKind::kUpdate;
   bad.object_id = 42;  // unknown
   bad.entry = entry("mug", 3);
-  EXPECT_THROW(m.apply(batch("u2", Role::kReid, {create(-1, entry("cup", 2)), bad})), UpdateRejected);
+  EXPECT_THROW(m.apply(batch("u2", Role::kReid, {create(-1, entry("cup", 2)), bad})),
+               UpdateRejected);
   EXPECT_EQ(m.size(), 1u);
   EXPECT_EQ(m.next_id(), 1);
   EXPECT_EQ(m.version(), 1u);
@@ -140,8 +142,9 @@ TEST(Memory, FeatureOfAnotherModelCannotReplaceTheStoredOne) {
 
 TEST(Memory, MergeIntoRemovesAndRepointsFramesAndRelations) {
   Memory m;
-  m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("mug", 0.02)),
-                                    create(-3, entry("table", 0))}));
+  m.apply(batch("u1", Role::kReid,
+                {create(-1, entry("mug", 0)), create(-2, entry("mug", 0.02)),
+                 create(-3, entry("table", 0))}));
   MemoryOp rel;
   rel.kind = OpKind::kSetRelations;
   rel.object_id = 2;
@@ -171,7 +174,8 @@ TEST(Memory, MergeIntoRemovesAndRepointsFramesAndRelations) {
 
 TEST(Memory, EarlierFramesFollowAMerge) {
   Memory m;
-  MemoryUpdate u = batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("mug", 0.02))});
+  MemoryUpdate u =
+      batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("mug", 0.02))});
   FrameRecord f;
   f.frame_id = 1;
   f.visible_ids = {-1, -2};

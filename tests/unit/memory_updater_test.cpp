@@ -68,7 +68,8 @@ TEST(MemoryUpdater, ObjectMovedBetweenTablesKeepsItsId) {
   for (const auto& o : seq.objects) {
     // Each scene object is matched by a memory object of its category with 3D IoU >= 0.25.
     double best = 0;
-    for (const ObjectEntry* e : of_category(r.memory, o.category)) best = std::max(best, iou(e->box, o.box_after));
+    for (const ObjectEntry* e : of_category(r.memory, o.category))
+      best = std::max(best, iou(e->box, o.box_after));
     EXPECT_GE(best, 0.25) << o.category << " " << o.instance;
   }
 }

@@ -42,7 +42,8 @@ TEST(Merge, FixedRatesAreTheAuthorsCode) {
 TEST(Merge, DynamicMergeRestartsTheBoxAndAveragesFeaturesOverTwo) {
   MergeConfig c;
   ObjectEntry e = entry_from_observation(obs("mug", 0, 1.0f), 0, 0);
-  for (int i = 1; i < 5; ++i) merge_observation(e, obs("mug", 0, 1.0f), MergeKind::kStatic, c, i, i);
+  for (int i = 1; i < 5; ++i)
+    merge_observation(e, obs("mug", 0, 1.0f), MergeKind::kStatic, c, i, i);
   e.dynamic = true;
   merge_observation(e, obs("mug", 3, 0.0f), MergeKind::kDynamic, c, 9, 9);
   EXPECT_FALSE(e.dynamic);
@@ -97,8 +98,8 @@ TEST(Dedup, ChainsMergeTransitivelyIntoTheOldest) {
     m[id] = e;
   };
   add(3, 0.0, "mug");
-  add(5, 0.5, "mug");  // IoU with 3 = 1/3 > 0.2
-  add(8, 1.0, "mug");  // IoU with 5 = 1/3, none with 3
+  add(5, 0.5, "mug");         // IoU with 3 = 1/3 > 0.2
+  add(8, 1.0, "mug");         // IoU with 5 = 1/3, none with 3
   add(9, 0.6, "book", true);  // dynamic: never deduplicated
   add(12, 10.0, "mug");
   SpatialIndex index;

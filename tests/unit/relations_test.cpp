@@ -63,10 +63,10 @@ TEST(Relations, ListsAreSymmetricAndSkipDynamicObjects) {
     e.dynamic = dynamic;
     m[id] = e;
   };
-  add(1, box(0, 0, 0, 1, 1, 0.75));                    // table
-  add(2, box(0.4, 0.4, 0.75, 0.5, 0.5, 0.85));         // mug on it
-  add(3, box(0.1, 0.1, 0.75, 0.3, 0.3, 0.8));          // book on it
-  add(4, box(0.6, 0.6, 0.75, 0.7, 0.7, 0.85), true);   // dynamic: stale box
+  add(1, box(0, 0, 0, 1, 1, 0.75));                   // table
+  add(2, box(0.4, 0.4, 0.75, 0.5, 0.5, 0.85));        // mug on it
+  add(3, box(0.1, 0.1, 0.75, 0.3, 0.3, 0.8));         // book on it
+  add(4, box(0.6, 0.6, 0.75, 0.7, 0.7, 0.85), true);  // dynamic: stale box
   SpatialIndex index;
   for (const auto& [id, e] : m) index.insert(id, e.box);
   auto get = [&](ObjectId id) -> const ObjectEntry* {

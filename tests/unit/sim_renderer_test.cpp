@@ -7,8 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "pom/sim/apartment.hpp"
 #include "box_scene.hpp"
+#include "pom/sim/apartment.hpp"
 #include "pom/sim/renderer.hpp"
 #include "pom/sim/scenario.hpp"
 
@@ -213,7 +213,8 @@ TEST(SimRenderer, BoxesRenderAsTheBoxSceneRayCaster) {
   mug.box = {Eigen::Vector3d(1.0, 0, 0.75), Eigen::Vector3d(1.09, 0.09, 0.86)};
   boxes.push_back(mug);
   std::vector<Primitive> prims;
-  for (const test::SceneBox& b : boxes) prims.push_back(Primitive::box(b.box, b.instance, Material{}));
+  for (const test::SceneBox& b : boxes)
+    prims.push_back(Primitive::box(b.box, b.instance, Material{}));
   const Intrinsics K = Intrinsics::from_hfov(160, 120, 70.0 * M_PI / 180.0);
   const Pose pose = look_at(Eigen::Vector3d(-0.5, -0.3, 1.5), Eigen::Vector3d(1.05, 0, 0.8));
   const test::Render a = test::render(boxes, K, pose);

@@ -11,9 +11,9 @@ Aabb box(double x0, double y0, double z0, double x1, double y1, double z1) {
 
 TEST(Spatial, TableInTableFromAppendixC2) {
   // C.2: O2 is 1/10 of O1's volume and inside it: MaxIoS = 1, IoU = 0.1.
-  const Aabb o1 = box(0, 0, 0, 2, 1, 1);    // V = 2
+  const Aabb o1 = box(0, 0, 0, 2, 1, 1);              // V = 2
   const Aabb o2 = box(0.5, 0.2, 0.2, 0.7, 0.7, 0.6);  // a smaller one inside, V = 0.04
-  const Aabb o2b = box(0, 0, 0, 0.2, 1, 1);  // V = 0.2 = V1 / 10, inside
+  const Aabb o2b = box(0, 0, 0, 0.2, 1, 1);           // V = 0.2 = V1 / 10, inside
   EXPECT_NEAR(max_ios(o1, o2b), 1.0, 1e-9);
   EXPECT_NEAR(iou(o1, o2b), 0.1, 1e-9);
   EXPECT_NEAR(vol_sim(o1, o2b), 0.1, 1e-9);

@@ -41,9 +41,12 @@ TEST(StateRules, VerbsSetTheStateOfTheMostRecentlySeenObject) {
   ASSERT_TRUE(pick);
   EXPECT_EQ(pick->first, 1);  // the mug seen at frame 9, not the one at frame 3
   EXPECT_EQ(pick->second, ObjectState::kInHand);
-  EXPECT_EQ(state_from_narration(parse_narration("#C C opens the fridge"), m)->second, ObjectState::kOpen);
-  EXPECT_EQ(state_from_narration(parse_narration("#C C shuts the fridge"), m)->second, ObjectState::kClose);
-  EXPECT_EQ(state_from_narration(parse_narration("#C C puts the books down"), m)->second, ObjectState::kNormal);
+  EXPECT_EQ(state_from_narration(parse_narration("#C C opens the fridge"), m)->second,
+            ObjectState::kOpen);
+  EXPECT_EQ(state_from_narration(parse_narration("#C C shuts the fridge"), m)->second,
+            ObjectState::kClose);
+  EXPECT_EQ(state_from_narration(parse_narration("#C C puts the books down"), m)->second,
+            ObjectState::kNormal);
   EXPECT_FALSE(state_from_narration(parse_narration("#C C looks at the mug"), m));  // no rule
   EXPECT_FALSE(state_from_narration(parse_narration("#C C opens the oven"), m));    // no oven
 }

@@ -8,8 +8,6 @@
 
 #include <cerrno>
 #include <csignal>
-
-#include "pom/options/stop.hpp"
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -20,13 +18,14 @@
 #include <stdexcept>
 #include <thread>
 
+#include "pom/options/stop.hpp"
+
 namespace pom::launch {
 
 namespace fs = std::filesystem;
 using Clock = Supervisor::Clock;
 
 namespace {
-
 
 std::string now_text() {
   const auto t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -98,7 +97,8 @@ int Supervisor::run() {
 void Supervisor::sleep_for(double s) {
   const auto end =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
-  while (!stop_requested() && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  while (!stop_requested() && Clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
 }
 
 fs::path Supervisor::pid_file(const Node& n) const {
@@ -177,7 +177,7 @@ bool Supervisor::reap() {
                     int(pid), n.last_exit.c_str(), lived);
       std::string msg = line;
       const bool again = !stop_requested() && (n.spec.restart == Restart::kAlways ||
-                                     (n.spec.restart == Restart::kOnCrash && crashed));
+                                               (n.spec.restart == Restart::kOnCrash && crashed));
       if (again) {
         const auto now = Clock::now();
         while (!n.recent_restarts.empty() &&

@@ -44,8 +44,7 @@ constexpr const char* kKeyframeBoxSuffix = "_yolo2_0.15.txt";
 constexpr const char* kKeyframeCategory = "cabinet";
 
 [[noreturn]] void fail(const std::string& file, int line, const std::string& what) {
-  throw InputError(line > 0 ? file + ":" + std::to_string(line) + ": " + what
-                            : file + ": " + what);
+  throw InputError(line > 0 ? file + ":" + std::to_string(line) + ": " + what : file + ": " + what);
 }
 
 struct Row {
@@ -200,7 +199,7 @@ Intrinsics read_intrinsics_yaml(const std::string& file, double* depth_scale, bo
     fail(file, e.mark.line + 1, std::string("YAML error: ") + e.msg);
   }
   if (!root.IsMap()) fail(file, 0, "expected a map of intrinsics keys");
-  static const std::set<std::string> allowed = {"fx", "fy",     "cx",       "cy",
+  static const std::set<std::string> allowed = {"fx",    "fy",     "cx",       "cy",
                                                 "width", "height", "hfov_deg", "depth_scale"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
@@ -277,8 +276,7 @@ Intrinsics tum_preset(const std::string& dir) {
     }
   }
   if (!found) {
-    fail(dir, 0,
-         "no intrinsics.yaml and the folder name names no TUM camera (fr1, fr2, fr3)");
+    fail(dir, 0, "no intrinsics.yaml and the folder name names no TUM camera (fr1, fr2, fr3)");
   }
   Intrinsics K;
   K.fx = found->fx;
@@ -298,8 +296,9 @@ cv::Rect rounded_box(const std::string& file, int line, double x, double y, doub
   const cv::Rect box(x1, y1, x2 - x1, y2 - y1);
   if (box.area() <= 0) fail(file, line, "box rounds to an empty rectangle");
   if ((box & cv::Rect(0, 0, K.width, K.height)).area() <= 0) {
-    fail(file, line, "box lies outside the " + std::to_string(K.width) + "x" +
-                         std::to_string(K.height) + " image");
+    fail(file, line,
+         "box lies outside the " + std::to_string(K.width) + "x" + std::to_string(K.height) +
+             " image");
   }
   return box;
 }
@@ -326,8 +325,9 @@ void read_detections_jsonl(const std::string& dir, const std::string& file, cons
     }
     const long long f = j["frame"].get<long long>();
     if (f < 0 || f >= (long long)frames.size()) {
-      fail(file, n, "frame " + std::to_string(f) + " is out of range (" +
-                        std::to_string(frames.size()) + " frames)");
+      fail(file, n,
+           "frame " + std::to_string(f) + " is out of range (" + std::to_string(frames.size()) +
+               " frames)");
     }
     if (!j.contains("detections") || !j["detections"].is_array()) {
       fail(file, n, "'detections' is missing or not an array");
@@ -382,11 +382,11 @@ std::string size_str(const cv::Mat& m) {
   return std::to_string(m.cols) + "x" + std::to_string(m.rows);
 }
 
-void check_size(const std::string& path, const cv::Mat& m, const Intrinsics& K,
-                const char* what) {
+void check_size(const std::string& path, const cv::Mat& m, const Intrinsics& K, const char* what) {
   if (m.cols != K.width || m.rows != K.height) {
-    fail(path, 0, std::string(what) + " is " + size_str(m) + ", the intrinsics say " +
-                      std::to_string(K.width) + "x" + std::to_string(K.height));
+    fail(path, 0,
+         std::string(what) + " is " + size_str(m) + ", the intrinsics say " +
+             std::to_string(K.width) + "x" + std::to_string(K.height));
   }
 }
 
@@ -401,23 +401,25 @@ void open_pom(const std::string& dir, const DatasetConfig& cfg, Intrinsics& K, d
   const auto depth = read_stamped_list(dir, depth_file);
   const auto poses = read_pose_list(pose_file);
   if (depth.size() != rgb.size()) {
-    fail(depth_file, 0, "has " + std::to_string(depth.size()) + " entries, rgb.txt has " +
-                            std::to_string(rgb.size()) + " (entry i of each is frame i)");
+    fail(depth_file, 0,
+         "has " + std::to_string(depth.size()) + " entries, rgb.txt has " +
+             std::to_string(rgb.size()) + " (entry i of each is frame i)");
   }
   if (poses.size() != rgb.size()) {
-    fail(pose_file, 0, "has " + std::to_string(poses.size()) + " entries, rgb.txt has " +
-                           std::to_string(rgb.size()) + " (entry i of each is frame i)");
+    fail(pose_file, 0,
+         "has " + std::to_string(poses.size()) + " entries, rgb.txt has " +
+             std::to_string(rgb.size()) + " (entry i of each is frame i)");
   }
   for (std::size_t i = 0; i < rgb.size(); ++i) {
     if (std::llabs(depth[i].stamp - rgb[i].stamp) > cfg.pom_max_dt_ns) {
-      fail(depth_file, depth[i].line, "stamp differs from rgb.txt line " +
-                                          std::to_string(rgb[i].line) + " (frame " +
-                                          std::to_string(i) + ")");
+      fail(depth_file, depth[i].line,
+           "stamp differs from rgb.txt line " + std::to_string(rgb[i].line) + " (frame " +
+               std::to_string(i) + ")");
     }
     if (std::llabs(poses[i].stamp - rgb[i].stamp) > cfg.pom_max_dt_ns) {
-      fail(pose_file, poses[i].line, "stamp differs from rgb.txt line " +
-                                         std::to_string(rgb[i].line) + " (frame " +
-                                         std::to_string(i) + ")");
+      fail(pose_file, poses[i].line,
+           "stamp differs from rgb.txt line " + std::to_string(rgb[i].line) + " (frame " +
+               std::to_string(i) + ")");
     }
     DatasetFrameSpec s;
     s.frame_id = FrameId(i);
@@ -430,8 +432,7 @@ void open_pom(const std::string& dir, const DatasetConfig& cfg, Intrinsics& K, d
 }
 
 //! Pose at `t` from samples sorted by stamp, or nullopt when no sample is within max_dt.
-std::optional<Pose> interpolate_pose(const std::vector<PoseSample>& gt, StampNs t,
-                                     StampNs max_dt) {
+std::optional<Pose> interpolate_pose(const std::vector<PoseSample>& gt, StampNs t, StampNs max_dt) {
   const auto it = std::lower_bound(gt.begin(), gt.end(), t,
                                    [](const PoseSample& s, StampNs v) { return s.stamp < v; });
   if (it == gt.end()) {
@@ -529,8 +530,8 @@ void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
   std::vector<PoseSample> poses;
   for (const Row& r : read_table(pose_file)) {
     expect_cols(pose_file, r, 8, "timestamp tx ty tz qx qy qz qw");
-    poses.push_back({parse_stamp(pose_file, r.line, r.cols[0]), parse_pose(pose_file, r, 1),
-                     r.line});
+    poses.push_back(
+        {parse_stamp(pose_file, r.line, r.cols[0]), parse_pose(pose_file, r, 1), r.line});
   }
   for (const auto& [idx, entry] : rgb) {
     const auto d = depth_by_index.find(idx);
@@ -538,8 +539,9 @@ void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
       fail(depth_file, 0, "has no entry for keyframe " + std::to_string(idx));
     }
     if (idx >= (long long)poses.size()) {
-      fail(pose_file, 0, "has " + std::to_string(poses.size()) + " poses, keyframe " +
-                             std::to_string(idx) + " needs line " + std::to_string(idx + 1));
+      fail(pose_file, 0,
+           "has " + std::to_string(poses.size()) + " poses, keyframe " + std::to_string(idx) +
+               " needs line " + std::to_string(idx + 1));
     }
     DatasetFrameSpec s;
     s.frame_id = FrameId(frames.size());
@@ -601,8 +603,9 @@ Dataset Dataset::open(const std::string& dir_in, const DatasetConfig& config) {
 
 FrameInput Dataset::load(std::size_t i) const {
   if (i >= frames_.size()) {
-    fail(dir_, 0, "frame " + std::to_string(i) + " is out of range (" +
-                      std::to_string(frames_.size()) + " frames)");
+    fail(dir_, 0,
+         "frame " + std::to_string(i) + " is out of range (" + std::to_string(frames_.size()) +
+             " frames)");
   }
   const DatasetFrameSpec& s = frames_[i];
   const Intrinsics& K = intrinsics_;
@@ -619,7 +622,8 @@ FrameInput Dataset::load(std::size_t i) const {
   const cv::Mat raw = cv::imread(s.depth_path, cv::IMREAD_ANYDEPTH);
   if (raw.empty()) fail(s.depth_path, 0, "cannot be read as an image");
   if (raw.type() != CV_16UC1) {
-    fail(s.depth_path, 0, "depth must be 16-bit single channel, got " + cv::typeToString(raw.type()));
+    fail(s.depth_path, 0,
+         "depth must be 16-bit single channel, got " + cv::typeToString(raw.type()));
   }
   check_size(s.depth_path, raw, K, "depth image");
   f.depth = depth_to_metres(raw, depth_scale_);

@@ -23,8 +23,8 @@ std::string memory_to_json(const Memory& memory, int indent) {
         {"category_votes", e.category_votes},
         {"first_seen_frame", e.first_seen_frame},
         {"last_seen_frame", e.last_seen_frame},
-        {"features", {{"obj", e.obj_feat.model}, {"dino", e.dino_feat.model},
-                      {"ctx", e.ctx_feat.model}}},
+        {"features",
+         {{"obj", e.obj_feat.model}, {"dino", e.dino_feat.model}, {"ctx", e.ctx_feat.model}}},
         {"revision", e.revision},
     });
   }

@@ -5,8 +5,8 @@ namespace pom::options {
 YamlSection::YamlSection(YAML::Node node, std::string path, std::string source)
     : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {
   if (node_ && !node_.IsNull() && !node_.IsMap()) {
-    throw OptionError("config " + source_ + ": " + (path_.empty() ? "the file" : "key '" + path_ + "'") +
-                      " must be a map");
+    throw OptionError("config " + source_ + ": " +
+                      (path_.empty() ? "the file" : "key '" + path_ + "'") + " must be a map");
   }
 }
 

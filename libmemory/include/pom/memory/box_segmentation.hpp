@@ -35,21 +35,21 @@
 namespace pom {
 
 struct BoxSegmentationConfig {
-  int pixel_stride = 2;             //!< sample every n-th pixel of the box in both directions
+  int pixel_stride = 2;  //!< sample every n-th pixel of the box in both directions
   double min_depth = 0.05, max_depth = 20.0;  //!< metres; other readings are holes
-  double plane_distance = 0.02;     //!< RANSAC inlier distance, metres
+  double plane_distance = 0.02;               //!< RANSAC inlier distance, metres
   int plane_max_iterations = 200;
   //! remove the plane only if it holds this share of the points in play (see rule 2 above)
   double min_plane_fraction = 0.15;
   //! Euclidean clustering distance, metres. Must exceed the sample spacing on the most oblique
   //! surface of the object (pixel_stride × z / fx / sin(viewing angle)), or its faces split.
   double cluster_tolerance = 0.04;
-  int min_cluster_points = 30;      //!< sampled points (after the stride)
+  int min_cluster_points = 30;  //!< sampled points (after the stride)
   //! Samples are binned into voxels of this × cluster_tolerance before clustering (speed:
   //! ~10x fewer points); 0 clusters every sample.
   double cluster_leaf_fraction = 0.5;
-  int max_planes = 2;               //!< support planes removed at most (floor + wall)
-  int max_plane_attempts = 4;       //!< plane fits at most (support or object face)
+  int max_planes = 2;          //!< support planes removed at most (floor + wall)
+  int max_plane_attempts = 4;  //!< plane fits at most (support or object face)
   //! A plane is a support when this share of the clearly-off-plane points is on its camera side.
   double support_side_fraction = 0.8;
 
@@ -59,14 +59,14 @@ struct BoxSegmentationConfig {
 
 //! What segment_box() did, for logs and tests.
 struct BoxSegmentationResult {
-  cv::Mat mask;                     //!< as segment_box_from_depth() returns it
-  int sampled_points = 0;           //!< valid-depth samples in the box
+  cv::Mat mask;            //!< as segment_box_from_depth() returns it
+  int sampled_points = 0;  //!< valid-depth samples in the box
   int support_planes_removed = 0;
-  int object_faces_kept = 0;        //!< large planes that were not supports (set aside)
-  int removed_points = 0;           //!< samples removed with the support planes
+  int object_faces_kept = 0;  //!< large planes that were not supports (set aside)
+  int removed_points = 0;     //!< samples removed with the support planes
   int clusters = 0;
-  int chosen_points = 0;            //!< samples of the chosen cluster
-  int mask_pixels = 0;              //!< pixels set in the mask
+  int chosen_points = 0;  //!< samples of the chosen cluster
+  int mask_pixels = 0;    //!< pixels set in the mask
 };
 
 //! segment_box_from_depth() with its counters.

@@ -30,8 +30,7 @@ struct Pose {
 
   //! From TUM's `tx ty tz qx qy qz qw` (Hamilton, scalar last). The quaternion is normalised;
   //! a zero or non-finite quaternion throws InputError.
-  static Pose from_tum(double tx, double ty, double tz, double qx, double qy, double qz,
-                       double qw);
+  static Pose from_tum(double tx, double ty, double tz, double qx, double qy, double qz, double qw);
   //! Throws InputError if any value is not finite or R is not a rotation (|RᵀR − I| > 1e-3 or
   //! det R < 0).
   void validate() const;

@@ -3,10 +3,9 @@
 // docs/algorithms.md, C.3), with the depth test of the authors' implementation fixed and the
 // paper's visual test.
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
-
-#include <opencv2/core.hpp>
 
 #include "pom/memory/aabb.hpp"
 #include "pom/memory/camera.hpp"
@@ -28,8 +27,8 @@ struct SplitConfig {
   //! Dynamic when at least this share of the valid samples see past the object and none sees
   //! its surface.
   double see_through_fraction = 0.5;
-  double min_depth = 0.1;         //!< the object's centre must be this far in front of the camera
-  double max_depth = 8.0;         //!< objects farther than this are not tested (sensor range)
+  double min_depth = 0.1;          //!< the object's centre must be this far in front of the camera
+  double max_depth = 8.0;          //!< objects farther than this are not tested (sensor range)
   double visual_threshold = 0.45;  //!< C.3: Visual(crop, stored) < 0.45 ⇒ dynamic
   int min_crop_pixels = 256;       //!< visual test: smaller crops are not tested
   //! Dynamic objects whose old place is in view and seen again (depth on its surface and, when
@@ -49,8 +48,9 @@ struct DepthEvidence {
   int samples = 0;      //!< in front of the camera and inside the image
   int valid = 0;        //!< of those, with a depth reading
   int see_through = 0;  //!< the sensor sees past the sample and the surface is not the box's
-  int on_surface = 0;   //!< the surface seen lies in the box (within the tolerance), above its support band
-  int occluded = 0;     //!< something is in front of the sample
+  int on_surface =
+      0;  //!< the surface seen lies in the box (within the tolerance), above its support band
+  int occluded = 0;  //!< something is in front of the sample
 };
 
 //! Depth evidence for `box` in this frame (depth CV_32FC1 metres).

@@ -23,9 +23,9 @@ struct FrameInput {
   FrameId frame_id = -1;
   StampNs stamp = 0;
   Intrinsics intrinsics;
-  Pose pose;        //!< camera to world
-  cv::Mat rgb;      //!< CV_8UC3 in BGR order (OpenCV's), may be empty when no features are needed
-  cv::Mat depth;    //!< CV_32FC1 planar depth in metres; 0 or non-finite = no measurement
+  Pose pose;      //!< camera to world
+  cv::Mat rgb;    //!< CV_8UC3 in BGR order (OpenCV's), may be empty when no features are needed
+  cv::Mat depth;  //!< CV_32FC1 planar depth in metres; 0 or non-finite = no measurement
   std::vector<Detection> detections;
 };
 

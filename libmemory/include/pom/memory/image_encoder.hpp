@@ -26,13 +26,13 @@ struct EncoderConfig {
   //! "builtin_texture" (gradient texture descriptor, the DINO-slot default), or "onnx"
   //! (any image model through OpenCV DNN).
   std::string type = "builtin_color";
-  std::string model_path;                  //!< onnx: the .onnx file
-  std::string name;                        //!< onnx: model name for the features (default: file stem)
-  int input_width = 224, input_height = 224;  //!< onnx: network input size
+  std::string model_path;  //!< onnx: the .onnx file
+  std::string name;        //!< onnx: model name for the features (default: file stem)
+  int input_width = 224, input_height = 224;         //!< onnx: network input size
   std::vector<double> mean = {0.485, 0.456, 0.406};  //!< onnx: per-channel, RGB order, 0..1 scale
   std::vector<double> stddev = {0.229, 0.224, 0.225};
-  bool swap_rb = true;                     //!< onnx: feed RGB (true) or BGR
-  std::string output;                      //!< onnx: output layer name (default: the last)
+  bool swap_rb = true;  //!< onnx: feed RGB (true) or BGR
+  std::string output;   //!< onnx: output layer name (default: the last)
   //! onnx: the image is resized so that the input box covers it, then centre-cropped to the box;
   //! the box spans this fraction of the resized shorter side. 1.0 is CLIP's Resize(224) +
   //! CenterCrop(224); 0.875 is DINOv2's Resize(256) + CenterCrop(224). Must be in (0, 1].

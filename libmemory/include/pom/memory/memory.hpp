@@ -23,14 +23,14 @@ namespace pom {
 struct PreparedUpdate {
   std::string update_id;
   Role role = Role::kReid;
-  bool duplicate = false;               //!< update_id was applied before: nothing to do
+  bool duplicate = false;  //!< update_id was applied before: nothing to do
   std::uint64_t new_version = 0;
-  std::vector<ObjectEntry> upserts;     //!< final entries (revision already bumped), by id
+  std::vector<ObjectEntry> upserts;  //!< final entries (revision already bumped), by id
   std::vector<ObjectId> removals;
   std::vector<std::pair<ObjectId, ObjectId>> merged_into;  //!< (removed, survivor)
   std::vector<std::pair<ObjectId, ObjectId>> assigned;     //!< (placeholder, new id)
-  std::optional<FrameRecord> frame;     //!< with placeholders resolved, removed ids re-pointed
-  ObjectId next_id = 0;                 //!< id counter after the batch
+  std::optional<FrameRecord> frame;  //!< with placeholders resolved, removed ids re-pointed
+  ObjectId next_id = 0;              //!< id counter after the batch
 };
 
 struct ApplyResult {

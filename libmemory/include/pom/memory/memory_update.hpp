@@ -41,10 +41,10 @@ struct MemoryOp {
   //! current revision (they touch fields no other role writes), but refused if the object, or
   //! a related object, is gone.
   std::uint64_t base_revision = 0;
-  ObjectEntry entry;                      //!< kCreate / kUpdate: reid-owned fields
-  ObjectId into_id = -1;                  //!< kMergeInto: the surviving object
-  bool dynamic = false;                   //!< kSetDynamic
-  std::vector<RelatedObject> relations;   //!< kSetRelations (other ids may be placeholders)
+  ObjectEntry entry;                         //!< kCreate / kUpdate: reid-owned fields
+  ObjectId into_id = -1;                     //!< kMergeInto: the surviving object
+  bool dynamic = false;                      //!< kSetDynamic
+  std::vector<RelatedObject> relations;      //!< kSetRelations (other ids may be placeholders)
   ObjectState state = ObjectState::kNormal;  //!< kSetState
 };
 
@@ -62,13 +62,13 @@ struct FrameRecord {
   FrameId frame_id = -1;
   StampNs stamp = 0;
   Pose pose;
-  Feature ctx_feat;                  //!< feature of the whole frame
-  std::vector<ObjectId> visible_ids;  //!< may hold placeholders of this batch's creates
+  Feature ctx_feat;                            //!< feature of the whole frame
+  std::vector<ObjectId> visible_ids;           //!< may hold placeholders of this batch's creates
   std::vector<FrameObservation> observations;  //!< lifted detections, by detection index
 };
 
 struct MemoryUpdate {
-  std::string update_id;          //!< unique per update; a repeated id is applied once
+  std::string update_id;  //!< unique per update; a repeated id is applied once
   Role role = Role::kReid;
   std::uint64_t base_version = 0;  //!< memory version the ops were computed against
   std::vector<MemoryOp> ops;
@@ -80,8 +80,8 @@ struct MemoryUpdate {
 //! "<role>/<frame id>/<frame stamp>[/<suffix>]" (e.g. "reid/12/1700000000", "reid/5/0/rejected").
 inline std::string make_update_id(Role role, FrameId frame, StampNs stamp,
                                   std::string_view suffix = {}) {
-  std::string id = std::string(to_string(role)) + "/" + std::to_string(frame) + "/" +
-                   std::to_string(stamp);
+  std::string id =
+      std::string(to_string(role)) + "/" + std::to_string(frame) + "/" + std::to_string(stamp);
   if (!suffix.empty()) (id += "/") += suffix;
   return id;
 }

@@ -17,8 +17,8 @@
 #include "pom/memory/lifting.hpp"
 #include "pom/memory/memory.hpp"
 #include "pom/memory/merge.hpp"
-#include "pom/memory/relations.hpp"
 #include "pom/memory/reid.hpp"
+#include "pom/memory/relations.hpp"
 
 namespace pom {
 
@@ -103,7 +103,6 @@ class MemoryUpdater {
   FrameReport process(const FrameInput& frame, Memory& memory, ObjectStore* store = nullptr);
 
  private:
-
   UpdaterConfig config_;
   std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;
   std::vector<Eigen::Vector3d> scratch_;

@@ -15,11 +15,12 @@ namespace pom {
 
 using ObjectId = std::int64_t;  //!< >= 0 in the memory; < 0 is a placeholder inside one batch
 using FrameId = std::int64_t;
-using StampNs = std::int64_t;   //!< nanoseconds
+using StampNs = std::int64_t;  //!< nanoseconds
 
 enum class ObjectState : std::uint8_t { kNormal = 0, kOpen = 1, kClose = 2, kInHand = 3 };
 std::string_view to_string(ObjectState s);
-//! Accepts "normal", "open", "close" (also "closed"), "in hand" (also "in_hand"). Throws InputError.
+//! Accepts "normal", "open", "close" (also "closed"), "in hand" (also "in_hand"). Throws
+//! InputError.
 ObjectState object_state_from_string(std::string_view s);
 
 //! The relation `relation` holds from the entry to `other_id`: entry ON other, entry UPHOLDS
@@ -42,22 +43,22 @@ struct RelatedObject {
 
 struct ObjectEntry {
   ObjectId id = -1;
-  std::string category;                    //!< majority of category_votes (ties: keep current)
+  std::string category;  //!< majority of category_votes (ties: keep current)
   std::map<std::string, int> category_votes;
   ObjectState state = ObjectState::kNormal;  //!< owned by the STATE updater (Appendix D)
   std::vector<RelatedObject> related;        //!< owned by the relation updater; sorted
   Aabb box;                                  //!< world AABB, moving-averaged
-  Feature obj_feat;   //!< CLIP-kind feature of the object crop
-  Feature dino_feat;  //!< DINOv2-kind feature of the object crop
-  Feature ctx_feat;   //!< CLIP-kind feature of the frames where the object was seen
-  bool dynamic = false;                      //!< in the dynamic list D of Appendix C.3
-  std::uint32_t observation_count = 0;       //!< observations merged into this entry
-  std::uint32_t box_observation_count = 0;   //!< observations since the box was last reset (a move)
+  Feature obj_feat;                          //!< CLIP-kind feature of the object crop
+  Feature dino_feat;                         //!< DINOv2-kind feature of the object crop
+  Feature ctx_feat;      //!< CLIP-kind feature of the frames where the object was seen
+  bool dynamic = false;  //!< in the dynamic list D of Appendix C.3
+  std::uint32_t observation_count = 0;      //!< observations merged into this entry
+  std::uint32_t box_observation_count = 0;  //!< observations since the box was last reset (a move)
   FrameId first_seen_frame = -1;
   FrameId last_seen_frame = -1;
   StampNs first_seen_stamp = 0;
   StampNs last_seen_stamp = 0;
-  std::uint64_t revision = 0;                //!< +1 each time the memory owner changes it
+  std::uint64_t revision = 0;  //!< +1 each time the memory owner changes it
   //! The revision at which the reid-owned fields last changed: what reid ops are checked
   //! against, so that a relations or STATE change does not make reid's next op stale.
   std::uint64_t reid_revision = 0;

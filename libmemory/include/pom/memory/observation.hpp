@@ -14,11 +14,11 @@ struct Observation {
   std::string category;
   double score = 1.0;
   cv::Rect box2d;
-  Aabb box;            //!< lifted world box
-  Feature obj_feat;    //!< of the unpadded crop (the authors' implementation)
+  Aabb box;          //!< lifted world box
+  Feature obj_feat;  //!< of the unpadded crop (the authors' implementation)
   Feature dino_feat;
-  Feature ctx_feat;    //!< of the whole frame
-  int points = 0;      //!< points kept by the trim
+  Feature ctx_feat;  //!< of the whole frame
+  int points = 0;    //!< points kept by the trim
 };
 
 }  // namespace pom

@@ -19,13 +19,13 @@ struct StaticReidConfig {
 struct DynamicReidConfig {
   //! Alg. 3: Visual >= 0.45 (non-strict, as in the authors' implementation).
   double visual_gate = 0.45;
-  double volsim_gate = 0.7;   //!< Alg. 3: VolSim >= 0.7
+  double volsim_gate = 0.7;  //!< Alg. 3: VolSim >= 0.7
   //! Ours (not in Alg. 3): the observation's category must be one the object was detected as
   //! at least once (its category votes), so a moved mug cannot become a book of the same size.
   //! The built-in features make this matter: the texture descriptor, which carries 0.85 of the
   //! visual score, hardly sees colour.
   bool require_known_category = true;
-  VisualConfig visual;        //!< C.1 weights
+  VisualConfig visual;  //!< C.1 weights
 };
 
 //! Algorithm 2 edge: max(0, IoU − g) + [same category] · max(0, MaxIoS − g), or nullopt when

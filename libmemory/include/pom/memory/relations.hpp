@@ -21,7 +21,6 @@ struct RelationConfig {
   void validate() const;
 };
 
-
 //! A in B: A's centre strictly inside B and A smaller than B (a container holds smaller things).
 bool is_in(const Aabb& a, const Aabb& b);
 //! A on B: not A in B; A's footprint centre strictly inside B's footprint; |bottom A − top B|

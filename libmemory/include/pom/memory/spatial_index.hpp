@@ -23,7 +23,10 @@ class SpatialIndex {
 
   void insert(ObjectId id, const Aabb& box);
   void erase(ObjectId id);
-  void update(ObjectId id, const Aabb& box) { erase(id); insert(id, box); }
+  void update(ObjectId id, const Aabb& box) {
+    erase(id);
+    insert(id, box);
+  }
   void clear();
   std::size_t size() const { return boxes_.size(); }
 
@@ -36,7 +39,9 @@ class SpatialIndex {
 
  private:
   using CellKey = std::uint64_t;
-  struct CellRange { Eigen::Vector3i lo, hi; };
+  struct CellRange {
+    Eigen::Vector3i lo, hi;
+  };
   CellRange cells_of(const Aabb& box) const;
   static CellKey key(int x, int y, int z);
 

@@ -7,8 +7,8 @@
 namespace pom {
 
 struct VisualConfig {
-  double clip_weight = 0.15;          //!< C.1
-  double dino_weight = 0.85;          //!< C.1
+  double clip_weight = 0.15;           //!< C.1
+  double dino_weight = 0.85;           //!< C.1
   double clip_sigmoid_center = 0.925;  //!< authors' implementation (VideoAgent's CLIP sigmoid)
   double clip_sigmoid_slope = 20.0;    //!< authors' implementation; argument clipped to [−30, 30]
 };

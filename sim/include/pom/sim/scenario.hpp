@@ -13,8 +13,8 @@
 #include <string_view>
 #include <vector>
 
-#include "pom/sim/apartment.hpp"
 #include "pom/memory/object_entry.hpp"
+#include "pom/sim/apartment.hpp"
 #include "pom/sim/trajectory.hpp"
 
 namespace pom::sim {

@@ -22,11 +22,11 @@
 #include <optional>
 #include <string>
 
-#include "pom/sim/apartment.hpp"
-#include "pom/sim/renderer.hpp"
-#include "pom/sim/noise.hpp"
-#include "pom/memory/frame.hpp"
 #include "pom/eval/ground_truth.hpp"
+#include "pom/memory/frame.hpp"
+#include "pom/sim/apartment.hpp"
+#include "pom/sim/noise.hpp"
+#include "pom/sim/renderer.hpp"
 #include "pom/sim/scenario.hpp"
 
 namespace pom::sim {

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "pom/sim/apartment.hpp"
 #include "pom/memory/camera.hpp"
+#include "pom/sim/apartment.hpp"
 
 namespace pom::sim {
 

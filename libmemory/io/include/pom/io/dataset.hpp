@@ -12,7 +12,8 @@
 //    category "cabinet" (the source repository's loader hard-codes it); a missing or empty file
 //    means no detection. Intrinsics: intrinsics.yaml if present, else the TUM fr3 preset
 //    (the images are undistorted). Depth scale 5000.
-//  - "pom" (poses.txt present, or intrinsics.yaml without groundtruth.txt): our own layout, what the simulator writes.
+//  - "pom" (poses.txt present, or intrinsics.yaml without groundtruth.txt): our own layout, what
+//  the simulator writes.
 //    intrinsics.yaml (required): width, height, depth_scale and either fx, fy, cx, cy or
 //    hfov_deg (Intrinsics::from_hfov: fx = fy = (W/2)/tan(hfov/2), cx = W/2, cy = H/2); any other
 //    key is an error (a typo must not fall back to a default silently).

@@ -7,9 +7,9 @@
 // value of the wrong type, a bad enum value or a bad/unknown YAML key, each named in the
 // message on stderr), or nothing when the program should run.
 
-#include <CLI/CLI.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <iosfwd>
 #include <memory>
