@@ -39,6 +39,7 @@ foreach(name camera_test config_test dynamic_split_test image_encoder_test lifti
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)
+pom_add_test(option_set_test unit/option_set_test.cpp pom_options)
 # Needs the real TUM fixtures (read with pom::io).
 pom_add_test(box_segmentation_test unit/box_segmentation_test.cpp pom_memory pom_io)
 # pom::io, pom::eval, pom::sim.
@@ -57,6 +58,7 @@ set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_det
     pom_launch pom_vlm_state pom_sim)
 foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
+             node_options_are_checked_test
              launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
              offline_cli_test owner_restart_loses_nothing_test
              recording_round_trip_is_byte_exact_test swap_lifting_node_test)
