@@ -20,7 +20,7 @@ add_executable(pom_test_publisher support/test_publisher.cpp)
 target_link_libraries(pom_test_publisher PRIVATE pom_recording pom_warnings)
 # A lifting node written only against the IDL (swap_lifting_node_test).
 add_executable(alt_lifting integration/alt_lifting.cpp)
-target_link_libraries(alt_lifting PRIVATE pom_idl)
+target_link_libraries(alt_lifting PRIVATE pom_idl pom_warnings)
 
 # pom_add_test(NAME SOURCE LIBS...): one gtest executable per test file.
 function(pom_add_test name src)

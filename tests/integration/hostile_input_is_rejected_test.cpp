@@ -25,10 +25,10 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   }
   setenv("CYCLONEDDS_URI", "file://" POM_SOURCE_DIR "/config/dds.xml", 1);
   Participant p(kDomain);
-  Topic t_frame(p, &pom_msgs_Frame_desc, topics::kFrame, QosProfile::kStream);
-  Topic t_update(p, &pom_msgs_MemoryUpdate_desc, topics::kMemoryUpdate, QosProfile::kEvents);
-  Topic t_ack(p, &pom_msgs_UpdateAck_desc, topics::kUpdateAck, QosProfile::kEvents);
-  Topic t_health(p, &pom_msgs_Health_desc, topics::kHealth, QosProfile::kHealth);
+  Topic t_frame = make_topic(p, topics::kFrame);
+  Topic t_update = make_topic(p, topics::kMemoryUpdate);
+  Topic t_ack = make_topic(p, topics::kUpdateAck);
+  Topic t_health = make_topic(p, topics::kHealth);
   Writer<pom_msgs_Frame> frames(p, t_frame);
   Writer<pom_msgs_MemoryUpdate> updates(p, t_update);
   Reader<pom_msgs_UpdateAck> acks(p, t_ack);
@@ -99,7 +99,8 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
          (reasons.size() < 3 || rejected["lifting"] < 4 || rejected["memory_owner"] < 3)) {
     acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
       const std::string id = str(m.update_id);
-      if (id.rfind("rogue/", 0) == 0 && m.status == 2) reasons[id] = str(m.reason);
+      if (id.rfind("rogue/", 0) == 0 && m.status == pom_msgs_ACK_REJECTED)
+        reasons[id] = str(m.reason);
     });
     health.take([&](const pom_msgs_Health& m, const dds_sample_info_t&) {
       rejected[str(m.node)] = m.rejected;
