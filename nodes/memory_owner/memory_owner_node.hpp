@@ -1,0 +1,118 @@
+#pragma once
+// pom_memory_owner: the single writer of the memory (docs/protocol.md). Applies MemoryUpdates
+// in one total order, all or nothing, in one SQLite transaction each; publishes the changed
+// entries on the keyed transient-local pom/object topic (dispose on removal), the frame
+// records, and an UpdateAck for every update. On start it reloads the database and republishes.
+
+#include "convert.hpp"
+#include "pom/memory/errors.hpp"
+#include "pom/memory/memory.hpp"
+#include "pom/memory/object_store.hpp"
+#include "runner.hpp"
+
+namespace pom::node {
+
+class MemoryOwner : public Node {
+ public:
+  struct Options {
+    std::string db;  //!< the SQLite file of the memory
+  };
+  static void declare(options::OptionSet& set, Options& o) {
+    set.add("db", o.db, "SQLite file of the memory (created when missing)");
+    set.check([&o] {
+      if (o.db.empty()) throw options::OptionError("--db is required");
+    });
+  }
+
+  MemoryOwner(NodeContext& ctx, const Options& o)
+      : ctx_(ctx),
+        store_(o.db),
+        updates_(ctx.reader<pom_msgs_MemoryUpdate>(topics::kMemoryUpdate)),
+        acks_(ctx.writer<pom_msgs_UpdateAck>(topics::kUpdateAck)),
+        objects_(ctx.writer<pom_msgs_ObjectEntry>(topics::kObject)),
+        records_(ctx.writer<pom_msgs_FrameRecord>(topics::kFrameRecord)) {
+    memory_.load(store_.load());
+    for (const auto& [id, e] : memory_.entries()) publish_entry(e, memory_.version());
+    ctx.health().set_memory_version(memory_.version());
+    ctx.log("serving " + std::to_string(memory_.size()) + " objects at version " +
+            std::to_string(memory_.version()) + " from " + o.db + " on domain " +
+            std::to_string(ctx.options().domain));
+  }
+
+  void spin_once() override {
+    updates_.take([&](const pom_msgs_MemoryUpdate& m, const dds_sample_info_t&) { apply(m); });
+  }
+
+  void on_stop() override { ctx_.log("stopping at version " + std::to_string(memory_.version())); }
+
+ private:
+  void apply(const pom_msgs_MemoryUpdate& m) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Msg<pom_msgs_UpdateAck> ack(&pom_msgs_UpdateAck_desc);
+    ack->update_id = dup(str(m.update_id));
+    ack->role = m.role;
+    ack->frame_id = m.frame_id;
+    ack->stamp_ns = m.stamp_ns;
+    ack->reason = dup("");
+    try {
+      ack->status = commit(from_msg(m), *ack);
+    } catch (const StoreError& e) {  // valid, not persisted: the writer resends
+      refuse(*ack, pom_msgs_ACK_STORE_FAILED, e.what());
+    } catch (const std::exception& e) {  // InputError, UpdateRejected
+      refuse(*ack, pom_msgs_ACK_REJECTED, e.what());
+    }
+    ack->memory_version = memory_.version();
+    acks_.write(*ack);
+    ctx_.health().set_memory_version(memory_.version());
+    ctx_.health().processed(since_ms(t0));
+  }
+
+  //! Applies `u` (store first: it throws before the memory changes) and publishes what
+  //! changed; fills the ack's assigned, changed and removed ids.
+  pom_msgs_AckStatus commit(const MemoryUpdate& u, pom_msgs_UpdateAck& ack) {
+    if (u.ops.empty() && !u.frame) return pom_msgs_ACK_APPLIED;  // e.g. no relation changed
+    const PreparedUpdate prepared = memory_.prepare(u);
+    if (prepared.duplicate) return pom_msgs_ACK_DUPLICATE;
+    store_.commit(prepared);
+    const ApplyResult r = memory_.commit(prepared);
+    for (ObjectId id : r.changed) publish_entry(*memory_.find(id), r.version);
+    for (ObjectId id : r.removed) {
+      Msg<pom_msgs_ObjectEntry> key(&pom_msgs_ObjectEntry_desc);
+      to_msg(ObjectEntry{}, r.version, *key);
+      key->id = id;
+      objects_.dispose(*key);
+    }
+    if (prepared.frame) {
+      Msg<pom_msgs_FrameRecord> rec(&pom_msgs_FrameRecord_desc);
+      to_msg(*prepared.frame, *rec);
+      records_.write(*rec);
+    }
+    to_msg(r, ack);
+    return pom_msgs_ACK_APPLIED;
+  }
+
+  void refuse(pom_msgs_UpdateAck& ack, pom_msgs_AckStatus status, const std::string& why) {
+    ack.status = status;
+    dds_free(ack.reason);
+    ack.reason = dup(why);
+    ctx_.health().rejected(why);
+    ctx_.log(std::string(status == pom_msgs_ACK_STORE_FAILED ? "could not store" : "rejected") +
+             " update '" + str(ack.update_id) + "': " + why);
+  }
+
+  void publish_entry(const ObjectEntry& e, std::uint64_t version) {
+    Msg<pom_msgs_ObjectEntry> m(&pom_msgs_ObjectEntry_desc);
+    to_msg(e, version, *m);
+    objects_.write(*m);
+  }
+
+  NodeContext& ctx_;
+  ObjectStore store_;
+  Memory memory_;
+  Reader<pom_msgs_MemoryUpdate> updates_;
+  Writer<pom_msgs_UpdateAck> acks_;
+  Writer<pom_msgs_ObjectEntry> objects_;
+  Writer<pom_msgs_FrameRecord> records_;
+};
+
+}  // namespace pom::node
