@@ -52,7 +52,7 @@ void DatasetWriter::write(const FrameInput& f, const std::vector<int>* instances
   dets_ << "{\"frame\": " << f.frame_id << ", \"detections\": [";
   for (std::size_t i = 0; i < f.detections.size(); ++i) {
     const Detection& d = f.detections[i];
-    char mask_name[48];
+    char mask_name[64];  // "masks/" + a frame name (< 32) + "_" + index + ".png"
     std::snprintf(mask_name, sizeof mask_name, "masks/%s_%02zu.png", name, i);
     if (!cv::imwrite((fs::path(dir_) / mask_name).string(), d.mask, png_params_)) {
       throw std::runtime_error("cannot write " + std::string(mask_name) + " in " + dir_);
