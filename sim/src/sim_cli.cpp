@@ -48,7 +48,6 @@ struct Text {
 };
 
 void declare(pom::options::OptionSet& opts, SimCli& c, Text& t) {
-  opts.app().option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   std::string names;
   for (const ScenarioInfo& s : scenarios()) names += "  " + s.name + "\n";
   opts.app().footer("Scenarios:\n" + names);

@@ -38,8 +38,6 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
       "a table; --json writes every figure. A match needs an IoU of --iou and the same\n"
       "category unless --any-category; evaluated at the last GT frame unless --at-frame.\n"
       "Exit codes: 0 scored, 1 bad ground truth or memory, 2 bad arguments.");
-  opts.app().option_defaults()->multi_option_policy(
-      CLI::MultiOptionPolicy::TakeLast);  // as before: the last one wins
   // Numbers are read as text and converted as before (base 10, the whole text).
   std::string at_frame, iou, move_threshold, radius;
   bool any_category = false;

@@ -37,7 +37,6 @@ std::optional<int> parse(int argc, char** argv, std::string& config, Overrides& 
       "Starts the node graph of a launch description (config/graph.yaml) as separate\n"
       "processes, restarts crashed nodes the description marks restart: true, stops them all\n"
       "on SIGINT/SIGTERM (launch_scripts/stop.sh). Run dir: launch.pid, pids/, logs/, status.");
-  opts.app().option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   std::string run_dir;
   int domain = 0;
   std::vector<std::string> sets;

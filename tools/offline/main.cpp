@@ -59,8 +59,6 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
       "Runs the persistent object memory over a dataset folder (POM, TUM RGB-D or TUM keyframe\n"
       "layout) and writes OUT/memory.db and OUT/memory.json. Without --config the paper's\n"
       "values are used (config/memory.yaml lists them). --print lists the final memory.");
-  opts.app().option_defaults()->multi_option_policy(
-      CLI::MultiOptionPolicy::TakeLast);  // as before: the last one wins
   std::string max_frames;
   opts.add_cli_only("dataset", a.dataset, "dataset folder (required)")->type_name("DIR");
   opts.add_cli_only("config", a.config, "engine config (config/memory.yaml's keys)")

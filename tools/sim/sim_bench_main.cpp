@@ -26,8 +26,6 @@ int main(int argc, char** argv) {
   pom::options::OptionSet opts("pom_sim_bench",
                                "Rendering speed of the apartment simulator on one core (run it "
                                "under taskset -c 0).");
-  opts.app().option_defaults()->multi_option_policy(
-      CLI::MultiOptionPolicy::TakeLast);  // as before: the last one wins
   opts.add_cli_only("frames", frames, "frames of the camera path to render (>= 1)");
   opts.add_cli_only("width", width, "image width, pixels (>= 32)");
   opts.add_cli_only("height", height, "image height, pixels (>= 24)");
