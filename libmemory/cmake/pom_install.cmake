@@ -8,7 +8,7 @@ install(TARGETS ${POM_PACKAGE_TARGETS} EXPORT pomTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS pom_memory_owner pom_detector pom_lifting pom_reid pom_relations pom_vlm_state
-                pom_monitor pom_record pom_replay pom_offline pom_eval pom_sim pom_sim_bench
+                pom_monitor pom_record pom_replay pom_offline pom_eval pom_sim_eval pom_sim pom_sim_bench
                 pom_launch
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -1,3 +1,7 @@
 # pom_eval: scores a memory (SQLite or memory.json) against a simulator's ground_truth.json.
 add_executable(pom_eval main.cpp)
 target_link_libraries(pom_eval PRIVATE pom_evaluation pom_options pom_warnings)
+# pom_sim_eval: the scenario table over many seeds in one process (mean and worst seed).
+add_executable(pom_sim_eval sim_eval_main.cpp)
+target_link_libraries(pom_sim_eval PRIVATE pom_simulator pom_evaluation pom_memory pom_options
+                                           pom_warnings)

@@ -225,6 +225,12 @@ void score_detection(Scoring& s, Evaluation& ev) {
   ev.matched = int(m.pairs.size());
   ev.precision = ratio(ev.matched, ev.memory_objects);
   ev.recall = ratio(ev.matched, ev.gt_detected);
+  for (const GtObject* g : s.det) {
+    if (g->kind != "receptacle") continue;
+    ++ev.gt_receptacles;
+    ev.matched_receptacles += s.result_of.at(g->id)->matched_id >= 0;
+  }
+  ev.receptacle_recall = ratio(ev.matched_receptacles, ev.gt_receptacles);
   ev.centre_error_m = ratio(centre_sum, ev.matched);
   ev.mean_iou = ratio(iou_sum, ev.matched);
   {

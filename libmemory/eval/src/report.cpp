@@ -35,6 +35,7 @@ std::string evaluation_to_json(const Evaluation& e, int indent) {
   ojson j;
   j["precision"] = opt(e.precision);
   j["recall"] = opt(e.recall);
+  j["receptacle_recall"] = opt(e.receptacle_recall);
   j["purity"] = opt(e.purity);
   j["fragmentation"] = opt(e.fragmentation);
   j["id_switches"] = opt(e.id_switches);
@@ -59,6 +60,8 @@ std::string evaluation_to_json(const Evaluation& e, int indent) {
       {"memory_objects", e.memory_objects},
       {"memory_frames", e.memory_frames},
       {"matched", e.matched},
+      {"gt_receptacles", e.gt_receptacles},
+      {"matched_receptacles", e.matched_receptacles},
       {"category_pairs", e.category_pairs},
       {"observations", e.observations},
       {"spurious_observations", e.spurious_observations},
@@ -129,6 +132,8 @@ std::string evaluation_table(const Evaluation& e, bool per_object) {
       << e.eval_frame << ")\n";
   row("precision", fmt(e.precision), of(e.matched, e.memory_objects, "memory objects matched"));
   row("recall", fmt(e.recall), of(e.matched, e.gt_detected, "GT objects ever detected matched"));
+  row("receptacle_recall", fmt(e.receptacle_recall),
+      of(e.matched_receptacles, e.gt_receptacles, "receptacles ever detected matched"));
   row("centre_error_m", fmt(e.centre_error_m), "mean over matched pairs");
   row("mean_iou", fmt(e.mean_iou), "mean over matched pairs");
   row("category_accuracy", fmt(e.category_accuracy),

@@ -18,6 +18,8 @@
 // IoU (the most pairs, then the largest total IoU).
 //   precision      = matched pairs / |M|                      (null when M is empty)
 //   recall         = matched pairs / |G_det|                  (null when G_det is empty)
+//   receptacle_recall = the same over the G_det objects of kind "receptacle" (tables, counters,
+//                    shelves, beds, ...): what "on" relations need (null when there are none)
 //   centre_error_m = mean ‖centre(g) − centre(m)‖ over matched pairs (null without pairs)
 //   mean_iou       = mean IoU over matched pairs
 //   category_accuracy = share of the pairs of the same matching built WITHOUT the category rule
@@ -123,6 +125,8 @@ struct Evaluation {
   // detection
   int matched = 0;
   std::optional<double> precision, recall, centre_error_m, mean_iou, category_accuracy;
+  int gt_receptacles = 0, matched_receptacles = 0;
+  std::optional<double> receptacle_recall;
   int category_pairs = 0;  //!< pairs of the category-blind matching
   // identity
   int observations = 0, spurious_observations = 0, gt_observed = 0;
