@@ -66,6 +66,16 @@ merge:                      # C: moving averages
   dynamic_rate: 1.0
   reset_box_on_move: true   # ours: after a dynamic re-ID the box restarts at the new place
 
+tracks:                     # ours (docs/algorithms.md, Tracks): track life and carried objects
+  confirm_observations: 3   # a new object is tentative until seen 3 times (1 = the paper)
+  confirm_window_s: 2.0     # ... within 2 s of its first observation, else it is dropped
+  follow_carried: true      # objects moving with the camera are followed frame to frame
+  carry_max_gap_s: 0.7      # only objects seen this recently are followed
+  carry_gate_m: 0.12        # centre gate: max(carry_gate_m, carry_gate_size x box diagonal)
+  carry_gate_size: 0.5
+  carry_volsim_gate: 0.5    # a hand hides part of a carried object
+  absent_after_frames: 3    # place seen empty in 3 frames -> absent (0 = never)
+
 dedup:                      # duplicate removal (union-find, as in the authors' implementation)
   iou_gate: 0.2
   ios_gate: 0.2

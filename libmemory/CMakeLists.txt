@@ -16,6 +16,7 @@ add_library(pom_memory STATIC
   src/matching.cpp
   src/memory.cpp
   src/memory_updater.cpp
+  src/tracks.cpp
   src/merge.cpp
   src/object_entry.cpp
   src/object_store.cpp

@@ -121,6 +121,18 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     s.finish();
   }
   {
+    Section s = top.child("tracks");
+    s.get("confirm_observations", c.tracks.confirm_observations);
+    s.get("confirm_window_s", c.tracks.confirm_window_s);
+    s.get("follow_carried", c.tracks.follow_carried);
+    s.get("carry_max_gap_s", c.tracks.carry_max_gap_s);
+    s.get("carry_gate_m", c.tracks.carry_gate_m);
+    s.get("carry_gate_size", c.tracks.carry_gate_size);
+    s.get("carry_volsim_gate", c.tracks.carry_volsim_gate);
+    s.get("absent_after_frames", c.tracks.absent_after_frames);
+    s.finish();
+  }
+  {
     Section s = top.child("dedup");
     s.get("iou_gate", c.dedup.iou_gate);
     s.get("ios_gate", c.dedup.ios_gate);

@@ -85,6 +85,11 @@ void assign_reid_fields(ObjectEntry& dst, const ObjectEntry& src) {
   dst.dino_feat = src.dino_feat;
   dst.ctx_feat = src.ctx_feat;
   dst.dynamic = src.dynamic;
+  dst.status = src.status;
+  dst.carried = src.carried;
+  dst.seen_from_camera = src.seen_from_camera;
+  dst.camera_velocity = src.camera_velocity;
+  dst.absent_evidence = src.absent_evidence;
   dst.observation_count = src.observation_count;
   dst.box_observation_count = src.box_observation_count;
   dst.first_seen_frame = src.first_seen_frame;
@@ -456,6 +461,7 @@ void Memory::erase_entry(ObjectId id) {
   }
   entries_.erase(it);
   dynamic_.erase(id);
+  tentative_.erase(id);
   index_.erase(id);
 }
 
@@ -480,6 +486,11 @@ void Memory::set_entry(ObjectEntry e) {
   } else {
     dynamic_.erase(e.id);
   }
+  if (e.status == TrackStatus::kTentative) {
+    tentative_.insert(e.id);
+  } else {
+    tentative_.erase(e.id);
+  }
   const ObjectId id = e.id;
   entries_[id] = std::move(e);
 }
@@ -498,6 +509,7 @@ void Memory::replicate_removal(ObjectId id, std::uint64_t version) {
 void Memory::load(MemorySnapshot s) {
   entries_.clear();
   dynamic_.clear();
+  tentative_.clear();
   index_.clear();
   referenced_by_.clear();
   next_id_ = 0;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/matching.hpp"
 #include "pom/memory/object_store.hpp"
 
 namespace pom {
@@ -24,6 +25,7 @@ void UpdaterConfig::validate() const {
   if (segmentation.pixel_stride < 1) throw InputError("segmentation.pixel_stride must be >= 1");
   split.validate();
   merge.validate();
+  tracks.validate();
   relations.validate();
   if (!(index.cell_size > 0)) throw InputError("index.cell_size must be > 0");
 }
@@ -122,7 +124,26 @@ struct ReidFrame {
   std::vector<int> pending;             // observations not matched yet
   std::vector<ObjectId> updated;        // U of the authors' implementation
   std::map<int, ObjectId> observed_as;  // observation -> memory id
+  std::set<ObjectId> observed;          // memory ids observed in this frame
   std::map<ObjectId, ObjectId> merged_into;
+  std::vector<ObjectId> expired;  // tentative entries dropped unconfirmed
+
+  double seconds_since_seen(const ObjectEntry& e) const {
+    return double(f.stamp - e.last_seen_stamp) * 1e-9;
+  }
+  // Moving with the camera and seen a moment ago: its old place says nothing about it.
+  bool followed(const ObjectEntry& e) const {
+    return (e.carried || e.state == ObjectState::kInHand) &&
+           seconds_since_seen(e) <= config.tracks.carry_max_gap_s;
+  }
+  // Records that observation `o` became entry `id` (merged or created).
+  void observe_as(int o, ObjectId id) {
+    observed_as[o] = id;
+    observed.insert(id);
+    const ObjectEntry* before = memory.find(id);
+    note_observation(edit(id), obs[o], f.pose, f.stamp, before ? before->last_seen_stamp : 0,
+                     config.tracks);
+  }
 
   const ObjectEntry* get(ObjectId id) const {
     const auto w = work.find(id);
@@ -158,6 +179,13 @@ struct ReidFrame {
   }
 };
 
+// Whether a and b differ in nothing reid owns except the dynamic flag.
+bool same_reid_fields_but_dynamic(const ObjectEntry& a, const ObjectEntry& b) {
+  return a.observation_count == b.observation_count && a.box == b.box &&
+         a.category_votes == b.category_votes && a.status == b.status && a.carried == b.carried &&
+         a.absent_evidence == b.absent_evidence && a.seen_from_camera == b.seen_from_camera;
+}
+
 // Step 4 (C.3): split the memory in view into static and dynamic objects.
 void split_memory(ReidFrame& s) {
   const FrameInput& f = s.f;
@@ -167,18 +195,32 @@ void split_memory(ReidFrame& s) {
   for (ObjectId id :
        s.memory.index().query_frustum(f.intrinsics, f.pose, sc.min_depth, sc.max_depth)) {
     const ObjectEntry& e = *s.memory.find(id);
+    if (e.status == TrackStatus::kTentative || s.followed(e)) continue;
     if (e.dynamic) {
-      // Re-validation of D: the old place is in view and shows the object again.
-      if (!sc.revalidate) continue;
       const auto centre = project(f.intrinsics, f.pose, e.box.center(), sc.min_depth);
       if (!centre || !in_image(f.intrinsics, centre->u, centre->v)) continue;
       const DepthEvidence ev = depth_evidence(e.box, f.depth, f.intrinsics, f.pose, sc);
+      // Absence: the place is seen empty again.
+      if (e.status == TrackStatus::kConfirmed && s.config.tracks.absent_after_frames > 0 &&
+          depth_test(e.box, f.depth, f.intrinsics, f.pose, sc) == SplitVerdict::kDynamic) {
+        ObjectEntry& x = s.edit(id);
+        if (++x.absent_evidence >= std::uint32_t(s.config.tracks.absent_after_frames)) {
+          x.status = TrackStatus::kAbsent;
+          ++s.report.became_absent;
+        }
+        continue;
+      }
+      // Re-validation of D: the old place is in view and shows the object again.
+      if (!sc.revalidate) continue;
       if (ev.valid == 0 || 2 * ev.on_surface <= ev.valid) continue;
       if (visual_ok && !e.obj_feat.empty()) {
         const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc);
         if (!crop || s.visual_of_crop(e, *crop) < sc.visual_threshold) continue;
       }
-      s.edit(id).dynamic = false;
+      ObjectEntry& x = s.edit(id);
+      x.dynamic = false;
+      x.absent_evidence = 0;
+      if (x.status == TrackStatus::kAbsent) x.status = TrackStatus::kConfirmed;
       ++s.report.revalidated;
       continue;
     }
@@ -195,11 +237,63 @@ void split_memory(ReidFrame& s) {
       }
     }
     if (dynamic) {
-      s.edit(id).dynamic = true;
+      ObjectEntry& x = s.edit(id);
+      x.dynamic = true;
+      x.absent_evidence = 1;
+      if (s.config.tracks.absent_after_frames == 1) {
+        x.status = TrackStatus::kAbsent;
+        ++s.report.became_absent;
+      }
       s.newly_dynamic.push_back(id);
       ++s.report.newly_dynamic;
     }
   }
+}
+
+// Step 4b / 5b (ours): follow objects that move with the camera. With `followed_only`, before
+// static re-ID, the entries carried or in hand a moment ago (so that the static average does not
+// drag them back to where they were); otherwise, after it, every entry seen a moment ago near the
+// camera that no observation matched yet (an object being picked up). Candidates are looked up
+// in the index around the camera, where a carried object is.
+void follow_carried(ReidFrame& s, bool followed_only) {
+  const TrackConfig& tc = s.config.tracks;
+  if (!tc.follow_carried || s.pending.empty()) return;
+  const Eigen::Vector3d reach = Eigen::Vector3d::Constant(2.5);
+  const Aabb around{s.f.pose.t - reach, s.f.pose.t + reach};
+  std::vector<const ObjectEntry*> candidates;
+  for (ObjectId id : s.neighbours(around)) {
+    const ObjectEntry* e = s.get(id);
+    if (!e || s.observed.count(id) || s.merged_into.count(id)) continue;
+    if (e->status == TrackStatus::kAbsent) continue;
+    if (s.seconds_since_seen(*e) > tc.carry_max_gap_s || s.seconds_since_seen(*e) <= 0) continue;
+    if (followed_only && !s.followed(*e)) continue;
+    candidates.push_back(e);
+  }
+  if (candidates.empty()) return;
+  std::vector<MatchEdge> edges;
+  for (int l = 0; l < int(s.pending.size()); ++l) {
+    for (int r = 0; r < int(candidates.size()); ++r) {
+      const auto w = carry_edge_weight(s.obs[s.pending[l]], *candidates[r], s.f.pose, s.f.stamp, tc,
+                                       s.config.dynamic_reid);
+      if (w) edges.push_back({l, r, *w});
+    }
+  }
+  std::vector<ReidMatch> matches;
+  for (const auto& [l, r] :
+       max_cardinality_matching(int(s.pending.size()), int(candidates.size()), edges)) {
+    matches.push_back({s.pending[l], candidates[r]->id, 0.0});
+  }
+  for (const ReidMatch& m : matches) {
+    ObjectEntry& e = s.edit(m.object);
+    // Carried: the box is where the object is now (the dynamic merge restarts it).
+    merge_observation(e, s.obs[m.observation], MergeKind::kDynamic, s.config.merge, s.f.frame_id,
+                      s.f.stamp);
+    e.carried = true;
+    s.updated.push_back(m.object);
+    s.observe_as(m.observation, m.object);
+  }
+  s.report.carried_matches += int(matches.size());
+  s.take(matches);
 }
 
 // Step 5 (Alg. 2): static re-ID against the static objects near each observation.
@@ -213,14 +307,16 @@ void reid_static(ReidFrame& s) {
   std::vector<const ObjectEntry*> candidates;
   for (ObjectId id : ids) {
     const ObjectEntry* e = s.get(id);
-    if (e && !e->dynamic) candidates.push_back(e);
+    if (e && !e->dynamic && !s.observed.count(id)) candidates.push_back(e);
   }
   const auto matches = static_reid(s.obs, s.pending, candidates, s.config.static_reid);
   for (const ReidMatch& m : matches) {
-    merge_observation(s.edit(m.object), s.obs[m.observation], MergeKind::kStatic, s.config.merge,
-                      s.f.frame_id, s.f.stamp);
+    ObjectEntry& e = s.edit(m.object);
+    merge_observation(e, s.obs[m.observation], MergeKind::kStatic, s.config.merge, s.f.frame_id,
+                      s.f.stamp);
+    e.carried = false;  // found where it was: at rest
     s.updated.push_back(m.object);
-    s.observed_as[m.observation] = m.object;
+    s.observe_as(m.observation, m.object);
   }
   s.report.static_matches = int(matches.size());
   s.take(matches);
@@ -238,14 +334,18 @@ void reid_dynamic(ReidFrame& s) {
     }
   }
   std::vector<const ObjectEntry*> candidates;
-  for (ObjectId id : dyn) candidates.push_back(s.get(id));
+  for (ObjectId id : dyn) {
+    if (!s.observed.count(id)) candidates.push_back(s.get(id));
+  }
   const auto matches = dynamic_reid(s.obs, s.pending, candidates, s.config.dynamic_reid);
   for (const ReidMatch& m : matches) {
-    merge_observation(s.edit(m.object), s.obs[m.observation], MergeKind::kDynamic, s.config.merge,
-                      s.f.frame_id, s.f.stamp);
+    ObjectEntry& e = s.edit(m.object);
+    merge_observation(e, s.obs[m.observation], MergeKind::kDynamic, s.config.merge, s.f.frame_id,
+                      s.f.stamp);
+    e.carried = false;
     // Unlike the authors' implementation, moved objects are deduplicated too.
     s.updated.push_back(m.object);
-    s.observed_as[m.observation] = m.object;
+    s.observe_as(m.observation, m.object);
   }
   s.report.dynamic_matches = int(matches.size());
   s.take(matches);
@@ -257,9 +357,11 @@ void create_new_objects(ReidFrame& s) {
   for (int o : s.pending) {
     ObjectEntry e = entry_from_observation(s.obs[o], s.f.frame_id, s.f.stamp);
     e.id = next;
+    // A new object is believed once it has been seen often enough (k = 1: at once, the paper).
+    e.status = TrackStatus::kTentative;
     s.work[next] = std::move(e);
     s.updated.push_back(next);
-    s.observed_as[o] = next;
+    s.observe_as(o, next);
     ++next;
   }
   s.report.created = int(s.pending.size());
@@ -272,7 +374,19 @@ void remove_duplicates(ReidFrame& s) {
   for (const auto& group : find_duplicate_groups(s.updated, get, neighbours, s.config.dedup)) {
     const ObjectId survivor = group.front();
     for (std::size_t k = 1; k < group.size(); ++k) {
-      merge_duplicate(s.edit(survivor), *s.get(group[k]), s.config.merge);
+      const ObjectEntry& dup = *s.get(group[k]);
+      ObjectEntry& into = s.edit(survivor);
+      const bool confirmed =
+          into.status != TrackStatus::kTentative || dup.status != TrackStatus::kTentative;
+      const bool carried = into.carried || dup.carried;
+      merge_duplicate(into, dup, s.config.merge);
+      into.carried = carried;
+      if (confirmed && into.status == TrackStatus::kTentative) {
+        into.status = TrackStatus::kConfirmed;
+      }
+      if (into.observation_count >= std::uint32_t(s.config.tracks.confirm_observations)) {
+        if (into.status == TrackStatus::kTentative) into.status = TrackStatus::kConfirmed;
+      }
       s.merged_into[group[k]] = survivor;
       ++s.report.duplicates_merged;
     }
@@ -315,11 +429,43 @@ void late_dynamic_reid(ReidFrame& s) {
     }
     if (best < 0) continue;
     ObjectEntry copy = *s.get(best);
-    absorb_moved_copy(s.edit(x), copy, s.config.merge);
+    ObjectEntry& moved = s.edit(x);
+    absorb_moved_copy(moved, copy, s.config.merge);
+    moved.status = TrackStatus::kConfirmed;
+    moved.absent_evidence = 0;
+    moved.carried = copy.carried;
+    moved.seen_from_camera = copy.seen_from_camera;
     s.merged_into[best] = x;
     taken.insert(best);
     ++s.report.dynamic_matches;
     ++s.report.late_dynamic_matches;
+  }
+}
+
+// Step 8c (ours): tentative entries not confirmed within their window are dropped; entries
+// confirmed this frame are counted.
+void settle_tentative(ReidFrame& s) {
+  for (const auto& [id, e] : s.work) {
+    if (id >= s.first_new || s.merged_into.count(id)) continue;
+    const ObjectEntry* before = s.memory.find(id);
+    if (before && before->status == TrackStatus::kTentative &&
+        e.status == TrackStatus::kConfirmed) {
+      ++s.report.confirmed;
+    }
+  }
+  for (auto& [id, e] : s.work) {
+    if (id >= s.first_new && s.config.tracks.confirm_observations <= 1) {
+      e.status = TrackStatus::kConfirmed;
+    }
+  }
+  for (ObjectId id : s.memory.tentative_ids()) {
+    if (s.observed.count(id) || s.merged_into.count(id)) continue;
+    const ObjectEntry* e = s.get(id);
+    if (!e || e->status != TrackStatus::kTentative) continue;
+    if (!tentative_expired(*e, s.f.stamp, s.config.tracks)) continue;
+    s.expired.push_back(id);
+    s.work.erase(id);
+    ++s.report.dropped_tentative;
   }
 }
 
@@ -344,6 +490,13 @@ MemoryUpdate build_batch(ReidFrame& s) {
     op.into_id = into;
     u.ops.push_back(std::move(op));
   }
+  for (ObjectId id : s.expired) {
+    MemoryOp op;
+    op.kind = OpKind::kRemove;
+    op.object_id = id;
+    op.base_revision = memory.find(id)->reid_revision;
+    u.ops.push_back(std::move(op));
+  }
   for (const auto& [id, e] : s.work) {
     if (merged_into.count(id)) continue;
     MemoryOp op;
@@ -355,10 +508,7 @@ MemoryUpdate build_batch(ReidFrame& s) {
     } else {
       const ObjectEntry& before = *memory.find(id);
       op.base_revision = before.reid_revision;
-      ObjectEntry probe = before;
-      probe.dynamic = e.dynamic;
-      if (probe.observation_count == e.observation_count && probe.box == e.box &&
-          probe.category_votes == e.category_votes) {
+      if (same_reid_fields_but_dynamic(before, e)) {
         if (before.dynamic == e.dynamic) continue;
         op.kind = OpKind::kSetDynamic;
         op.dynamic = e.dynamic;
@@ -409,11 +559,14 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, std::vector
   for (int i = 0; i < int(obs.size()); ++i) s.pending[i] = i;
 
   split_memory(s);
+  follow_carried(s, true);
   reid_static(s);
+  follow_carried(s, false);
   reid_dynamic(s);
   create_new_objects(s);
   remove_duplicates(s);
   late_dynamic_reid(s);
+  settle_tentative(s);
   // New objects folded into another one are not created after all.
   report.created -= int(std::count_if(s.merged_into.begin(), s.merged_into.end(),
                                       [&](const auto& kv) { return kv.first >= s.first_new; }));

@@ -29,6 +29,26 @@ ObjectState object_state_from_string(std::string_view s) {
                    "' (expected normal, open, close or in hand)");
 }
 
+std::string_view to_string(TrackStatus s) {
+  switch (s) {
+    case TrackStatus::kTentative:
+      return "tentative";
+    case TrackStatus::kConfirmed:
+      return "confirmed";
+    case TrackStatus::kAbsent:
+      return "absent";
+  }
+  return "confirmed";
+}
+
+TrackStatus track_status_from_string(std::string_view s) {
+  if (s == "tentative") return TrackStatus::kTentative;
+  if (s == "confirmed") return TrackStatus::kConfirmed;
+  if (s == "absent") return TrackStatus::kAbsent;
+  throw InputError("unknown track status '" + std::string(s) +
+                   "' (expected tentative, confirmed or absent)");
+}
+
 std::string_view to_string(Relation r) {
   switch (r) {
     case Relation::kOn:

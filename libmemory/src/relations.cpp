@@ -32,13 +32,18 @@ std::vector<RelatedObject> relations_of(
     const std::function<std::vector<ObjectId>(const Aabb&)>& neighbours,
     const RelationConfig& config) {
   std::vector<RelatedObject> out;
+  // Only objects resting where the memory believes they are take part: not dynamic (not where
+  // last seen), not tentative or absent, not carried.
+  auto resting = [](const ObjectEntry* e) {
+    return e && !e->dynamic && !e->carried && e->status == TrackStatus::kConfirmed;
+  };
   const ObjectEntry* a = get(id);
-  if (!a || a->dynamic) return out;
+  if (!resting(a)) return out;
   const UpAxis up = UpAxis::parse(config.up_axis);
   for (ObjectId j : neighbours(a->box.grown(config.contact_tolerance))) {
     if (j == id) continue;
     const ObjectEntry* b = get(j);
-    if (!b || b->dynamic) continue;
+    if (!resting(b)) continue;
     if (is_in(a->box, b->box)) {
       out.push_back({Relation::kIn, j});
     } else if (is_in(b->box, a->box)) {

@@ -45,8 +45,10 @@ ObjectStore::Statements::Statements(sqlite3* d, const std::string& p) : db(d), p
       "INSERT OR REPLACE INTO object_details(object_id, state, dynamic, revision, "
       "observation_count, box_observation_count, first_seen_frame, last_seen_frame, "
       "first_seen_stamp_ns, last_seen_stamp_ns, min_x, min_y, min_z, max_x, max_y, max_z, "
-      "reid_revision) "
-      "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)");
+      "reid_revision, status, carried, camera_x, camera_y, camera_z, absent_evidence, "
+      "camera_vx, camera_vy, camera_vz) "
+      "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
+      "?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26)");
   delete_votes = prep("DELETE FROM object_category_votes WHERE object_id = ?1");
   insert_vote =
       prep("INSERT INTO object_category_votes(object_id, category, votes) VALUES(?1, ?2, ?3)");

@@ -59,7 +59,9 @@ const char* const kEntrySelectSql =
     "d.observation_count, d.box_observation_count, d.first_seen_frame, "
     "d.last_seen_frame, d.first_seen_stamp_ns, d.last_seen_stamp_ns, "
     "d.min_x, d.min_y, d.min_z, d.max_x, d.max_y, d.max_z, "
-    "d.object_id IS NULL, d.reid_revision FROM Objects o LEFT JOIN object_details d "
+    "d.object_id IS NULL, d.reid_revision, d.status, d.carried, d.camera_x, d.camera_y, "
+    "d.camera_z, d.absent_evidence, d.camera_vx, d.camera_vy, d.camera_vz FROM Objects o LEFT JOIN "
+    "object_details d "
     "ON d.object_id = o.object_id ORDER BY o.object_id";
 
 ObjectEntry read_entry_row(sqlite3_stmt* s, const std::string& where) {
@@ -83,6 +85,11 @@ ObjectEntry read_entry_row(sqlite3_stmt* s, const std::string& where) {
     e.box.max[k] = sqlite3_column_double(s, 14 + k);
   }
   e.reid_revision = static_cast<std::uint64_t>(sqlite3_column_int64(s, 18));
+  e.status = track_status_from_string(column_string(s, 19));
+  e.carried = sqlite3_column_int64(s, 20) != 0;
+  for (int k = 0; k < 3; ++k) e.seen_from_camera[k] = sqlite3_column_double(s, 21 + k);
+  e.absent_evidence = static_cast<std::uint32_t>(sqlite3_column_int64(s, 24));
+  for (int k = 0; k < 3; ++k) e.camera_velocity[k] = sqlite3_column_double(s, 25 + k);
   return e;
 }
 
@@ -142,6 +149,11 @@ void ObjectStore::Statements::write_entry(const ObjectEntry& e) {
     bind(s, 14 + k, e.box.max[k], w, id);
   }
   bind(s, 17, static_cast<std::int64_t>(e.reid_revision), w, id);
+  bind(s, 18, to_string(e.status), w, id);
+  bind(s, 19, std::int64_t{e.carried ? 1 : 0}, w, id);
+  for (int k = 0; k < 3; ++k) bind(s, 20 + k, e.seen_from_camera[k], w, id);
+  bind(s, 23, std::int64_t{e.absent_evidence}, w, id);
+  for (int k = 0; k < 3; ++k) bind(s, 24 + k, e.camera_velocity[k], w, id);
   run(s, w, id);
 
   bind(delete_votes.get(), 1, std::int64_t{id}, "object_category_votes", id);

@@ -78,6 +78,11 @@ void to_msg(const ObjectEntry& e, pom_msgs_EntryFields& m) {
   to_msg(e.dino_feat, m.dino_feat);
   to_msg(e.ctx_feat, m.ctx_feat);
   m.dynamic = e.dynamic;
+  m.status = static_cast<std::uint8_t>(e.status);
+  m.carried = e.carried;
+  for (int k = 0; k < 3; ++k) m.seen_from_camera[k] = e.seen_from_camera[k];
+  for (int k = 0; k < 3; ++k) m.camera_velocity[k] = e.camera_velocity[k];
+  m.absent_evidence = e.absent_evidence;
   m.observation_count = e.observation_count;
   m.box_observation_count = e.box_observation_count;
   m.first_seen_frame = e.first_seen_frame;
@@ -97,6 +102,14 @@ void from_msg(const pom_msgs_EntryFields& m, ObjectEntry& e) {
   e.dino_feat = from_msg(m.dino_feat);
   e.ctx_feat = from_msg(m.ctx_feat);
   e.dynamic = m.dynamic;
+  if (m.status > static_cast<std::uint8_t>(TrackStatus::kAbsent)) {
+    throw InputError("entry fields: unknown track status " + std::to_string(int(m.status)));
+  }
+  e.status = static_cast<TrackStatus>(m.status);
+  e.carried = m.carried;
+  for (int k = 0; k < 3; ++k) e.seen_from_camera[k] = m.seen_from_camera[k];
+  for (int k = 0; k < 3; ++k) e.camera_velocity[k] = m.camera_velocity[k];
+  e.absent_evidence = m.absent_evidence;
   e.observation_count = m.observation_count;
   e.box_observation_count = m.box_observation_count;
   e.first_seen_frame = m.first_seen_frame;

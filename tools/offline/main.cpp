@@ -31,6 +31,7 @@ struct Args {
   long max_frames = -1;
   bool quiet = false;
   bool print = false;
+  bool trace = false;
 };
 
 void print_memory(const pom::Memory& memory) {
@@ -68,6 +69,7 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
       ->type_name("N");
   opts.add_flag("quiet", a.quiet, "no progress lines");
   opts.add_flag("print", a.print, "list the final memory");
+  opts.add_flag("trace", a.trace, "one line per frame: what re-ID did with its observations");
   opts.plain_messages([](const std::string& arg) { return "unknown option " + arg; });
   opts.check([&] {
     if (opts.given("max_frames")) {
@@ -149,6 +151,16 @@ int main(int argc, char** argv) {
         dynamic_matches += r.dynamic_matches;
         duplicates += r.duplicates_merged;
         for (const auto& [why, count] : r.rejected) rejected[why] += count;
+        if (args.trace) {
+          std::fprintf(stderr,
+                       "frame %lld: lifted %d, static %d, carried %d, dynamic %d (late %d), "
+                       "created %d, duplicates %d, newly dynamic %d, revalidated %d, "
+                       "confirmed %d, dropped %d, absent %d\n",
+                       static_cast<long long>(r.frame_id), r.lifted, r.static_matches,
+                       r.carried_matches, r.dynamic_matches, r.late_dynamic_matches, r.created,
+                       r.duplicates_merged, r.newly_dynamic, r.revalidated, r.confirmed,
+                       r.dropped_tentative, r.became_absent);
+        }
         const auto range = narrations.equal_range(frame.frame_id);
         for (auto it = range.first; it != range.second; ++it) {
           const pom::MemoryUpdate u = pom::state_update_from_narration(it->second, memory);

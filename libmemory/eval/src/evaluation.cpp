@@ -435,10 +435,26 @@ void score_where_is(const Scoring& s, Evaluation& ev) {
 
 }  // namespace
 
-Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& memory, bool has_observations,
+Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& all, bool has_observations,
                     const EvaluationConfig& config) {
   check_config(config);
+  // Only what the memory claims is there now: tentative entries (unless asked) and absent ones
+  // are left out of M; their observations still count for identity.
+  MemorySnapshot memory;
+  memory.frames = all.frames;
+  memory.version = all.version;
+  memory.next_id = all.next_id;
+  int tentative = 0, absent = 0;
+  for (const ObjectEntry& e : all.entries) {
+    tentative += e.status == TrackStatus::kTentative;
+    absent += e.status == TrackStatus::kAbsent;
+    if (e.status == TrackStatus::kAbsent) continue;
+    if (e.status == TrackStatus::kTentative && !config.include_tentative) continue;
+    memory.entries.push_back(e);
+  }
   Evaluation ev;
+  ev.tentative_objects = tentative;
+  ev.absent_objects = absent;
   ev.config = config;
   ev.has_observations = has_observations;
   ev.gt_objects = int(gt.objects.size());

@@ -94,6 +94,13 @@ MemorySnapshot read_memory_json(const std::string& path) {
       }
       std::sort(e.related.begin(), e.related.end());
     }
+    try {
+      if (j.contains("status")) {
+        e.status = track_status_from_string(string(j["status"], p + ".status"));
+      }
+    } catch (const InputError& x) {
+      fail(p + ".status", x.what());
+    }
     if (j.contains("dynamic")) {
       if (!j["dynamic"].is_boolean()) fail(p + ".dynamic", "expected true or false");
       e.dynamic = j["dynamic"].get<bool>();

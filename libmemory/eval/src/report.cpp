@@ -59,6 +59,8 @@ std::string evaluation_to_json(const Evaluation& e, int indent) {
       {"gt_detected", e.gt_detected},
       {"memory_objects", e.memory_objects},
       {"memory_frames", e.memory_frames},
+      {"tentative_objects", e.tentative_objects},
+      {"absent_objects", e.absent_objects},
       {"matched", e.matched},
       {"gt_receptacles", e.gt_receptacles},
       {"matched_receptacles", e.matched_receptacles},

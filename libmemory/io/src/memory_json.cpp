@@ -4,9 +4,10 @@
 
 namespace pom {
 
-std::string memory_to_json(const Memory& memory, int indent) {
+std::string memory_to_json(const Memory& memory, int indent, bool include_tentative) {
   nlohmann::ordered_json list = nlohmann::ordered_json::array();
   for (const auto& [id, e] : memory.entries()) {
+    if (e.status == TrackStatus::kTentative && !include_tentative) continue;
     nlohmann::ordered_json rel = nlohmann::ordered_json::array();
     for (const RelatedObject& r : e.related) {
       rel.push_back({{"relation", std::string(to_string(r.relation))}, {"id", r.other_id}});
@@ -19,6 +20,8 @@ std::string memory_to_json(const Memory& memory, int indent) {
         {"max", {e.box.max.x(), e.box.max.y(), e.box.max.z()}},
         {"relations", rel},
         {"dynamic", e.dynamic},
+        {"status", std::string(to_string(e.status))},
+        {"carried", e.carried},
         {"observations", e.observation_count},
         {"category_votes", e.category_votes},
         {"first_seen_frame", e.first_seen_frame},

@@ -63,6 +63,8 @@ class Memory {
   const std::vector<FrameRecord>& frames() const { return frames_; }
   //! The dynamic list D, in id order.
   const std::set<ObjectId>& dynamic_ids() const { return dynamic_; }
+  //! Entries not confirmed yet (TrackStatus::kTentative), in id order.
+  const std::set<ObjectId>& tentative_ids() const { return tentative_; }
   const SpatialIndex& index() const { return index_; }
   bool was_applied(const std::string& update_id) const;
 
@@ -90,6 +92,7 @@ class Memory {
  private:
   std::map<ObjectId, ObjectEntry> entries_;
   std::set<ObjectId> dynamic_;
+  std::set<ObjectId> tentative_;
   std::vector<FrameRecord> frames_;
   std::set<FrameId> frame_ids_;
   std::set<std::string> applied_;

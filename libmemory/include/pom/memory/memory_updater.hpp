@@ -19,6 +19,7 @@
 #include "pom/memory/merge.hpp"
 #include "pom/memory/reid.hpp"
 #include "pom/memory/relations.hpp"
+#include "pom/memory/tracks.hpp"
 
 namespace pom {
 
@@ -40,6 +41,8 @@ struct UpdaterConfig {
   DynamicReidConfig dynamic_reid;
   MergeConfig merge;
   DedupConfig dedup;
+  //! Tentative / confirmed / absent entries and following carried objects (ours).
+  TrackConfig tracks;
   bool relations_enabled = true;
   RelationConfig relations;
   //! Feature backends (Appendix A: OBJ = CLIP of the crop, DINO, CTX = CLIP of the frame).
@@ -61,6 +64,10 @@ struct FrameReport {
   int static_matches = 0;
   int dynamic_matches = 0;
   int late_dynamic_matches = 0;  //!< of those, copies folded into an object found dynamic
+  int carried_matches = 0;       //!< observations followed with the camera (carried objects)
+  int confirmed = 0;             //!< tentative entries confirmed
+  int dropped_tentative = 0;     //!< tentative entries dropped unconfirmed
+  int became_absent = 0;         //!< objects whose place was seen empty often enough
   int created = 0;
   int duplicates_merged = 0;
   int newly_dynamic = 0;

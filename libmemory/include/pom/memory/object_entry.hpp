@@ -17,6 +17,16 @@ using ObjectId = std::int64_t;  //!< >= 0 in the memory; < 0 is a placeholder in
 using FrameId = std::int64_t;
 using StampNs = std::int64_t;  //!< nanoseconds
 
+//! Where an entry is in its life (docs/algorithms.md, Tracks). A tentative entry has been seen too
+//! few times to be believed; it is stored and replicated like the others but the tools, the
+//! memory file and the evaluation leave it out unless asked. An absent entry was confirmed, and
+//! its place has since been seen empty: it keeps its history, is not where it was, and comes back
+//! through dynamic re-ID when it is seen elsewhere.
+enum class TrackStatus : std::uint8_t { kTentative = 0, kConfirmed = 1, kAbsent = 2 };
+std::string_view to_string(TrackStatus s);
+//! "tentative", "confirmed", "absent". Throws InputError.
+TrackStatus track_status_from_string(std::string_view s);
+
 enum class ObjectState : std::uint8_t { kNormal = 0, kOpen = 1, kClose = 2, kInHand = 3 };
 std::string_view to_string(ObjectState s);
 //! Accepts "normal", "open", "close" (also "closed"), "in hand" (also "in_hand"). Throws
@@ -52,6 +62,18 @@ struct ObjectEntry {
   Feature dino_feat;                         //!< DINOv2-kind feature of the object crop
   Feature ctx_feat;      //!< CLIP-kind feature of the frames where the object was seen
   bool dynamic = false;  //!< in the dynamic list D of Appendix C.3
+  TrackStatus status = TrackStatus::kConfirmed;
+  //! Moving with the camera at its last observation (carried, or held in hand): re-identified
+  //! frame to frame by where it was in the camera, before static re-ID (docs/algorithms.md,
+  //! Tracks).
+  bool carried = false;
+  //! Centre of the last observation's box in that frame's camera (optical) frame, metres.
+  Eigen::Vector3d seen_from_camera = Eigen::Vector3d::Zero();
+  //! How fast that centre moved in the camera frame between its last two observations, m/s
+  //! (zero after a gap): a picked object travels to the hand.
+  Eigen::Vector3d camera_velocity = Eigen::Vector3d::Zero();
+  //! Frames in which its place was seen empty since it was last seen (the absence test).
+  std::uint32_t absent_evidence = 0;
   std::uint32_t observation_count = 0;      //!< observations merged into this entry
   std::uint32_t box_observation_count = 0;  //!< observations since the box was last reset (a move)
   FrameId first_seen_frame = -1;

@@ -45,7 +45,7 @@ class ObjectStore {
   //! How long a write waits for another connection's lock before failing (default 2000 ms).
   void set_busy_timeout_ms(int ms);
 
-  static constexpr int kSchemaVersion = 1;             //!< meta.schema_version of this code
+  static constexpr int kSchemaVersion = 2;             //!< meta.schema_version of this code
   static constexpr std::size_t kMaxQueryRows = 10000;  //!< cap of query() (without the header)
   static constexpr double kMaxQuerySeconds = 10.0;     //!< query() is interrupted after this
 

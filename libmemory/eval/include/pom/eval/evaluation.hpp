@@ -11,6 +11,9 @@
 // final box, category, state, related list and dynamic flag (the memory keeps no history of
 // any of them).
 //
+// M holds the confirmed entries only: tentative ones (seen too few times; unless
+// include_tentative) and absent ones (their place was seen empty) are not claimed to be there.
+//
 // DETECTION (needs only the final memory). Edges (g, m) for g in G_det, m in M with
 // IoU(final box of g, box of m) >= match_iou (0.25; IoU = V∩ / (V₁ + V₂ − V∩), without the
 // 1e-10 of spatial.hpp's Spatial_IoU, so that equal boxes give exactly 1) and, when
@@ -86,6 +89,7 @@ struct EvaluationConfig {
   double move_threshold_m = 0.3;    //!< dynamic: centre displacement that makes a move, metres
   double where_is_radius_m = 0.5;   //!< "where is X": success radius, metres
   FrameId at_frame = -1;            //!< evaluation frame T; -1 = the last GT frame
+  bool include_tentative = false;   //!< M also holds tentative entries (not yet confirmed)
 };
 
 //! What the evaluation found for one GT object (every GT object is listed).
@@ -121,6 +125,7 @@ struct Evaluation {
   FrameId eval_frame = -1;        //!< T actually used (-1 when the GT has no frames)
   bool has_observations = false;  //!< the memory had per-frame observations (SQLite input)
   int gt_objects = 0, gt_detected = 0, memory_objects = 0, memory_frames = 0;
+  int tentative_objects = 0, absent_objects = 0;  //!< in the memory, left out of M (see above)
 
   // detection
   int matched = 0;

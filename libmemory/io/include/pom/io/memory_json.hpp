@@ -8,7 +8,8 @@
 
 namespace pom {
 
-//! `indent` < 0 gives one line.
-std::string memory_to_json(const Memory& memory, int indent = 2);
+//! `indent` < 0 gives one line. Tentative entries (seen too few times to be believed) are left
+//! out unless `include_tentative`; absent ones are listed with "status": "absent".
+std::string memory_to_json(const Memory& memory, int indent = 2, bool include_tentative = false);
 
 }  // namespace pom
