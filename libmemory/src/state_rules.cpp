@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 namespace pom {
 namespace {
@@ -81,27 +83,28 @@ std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narra
   const auto rule = rules().find(base_verb(n.verb));
   if (rule == rules().end() || n.objects.empty()) return std::nullopt;
   const std::string noun = lower(n.objects.front());
-  // The object of that category seen most recently; ties go to the nearest to that camera.
-  std::vector<const ObjectEntry*> latest;
+  const ObjectState to = rule->second;
+  // Rank of a candidate, smaller is better: what the action can apply to first (a pick takes an
+  // object not in hand yet, a put-down the one in hand), confirmed before tentative, then seen
+  // most recently, then nearest to the optical axis at its last observation (the wearer looks
+  // at what they handle), then nearest to that camera. Everything comes from the entries, so a
+  // replica without frames decides as the owner does.
+  auto rank = [&](const ObjectEntry& e) {
+    const bool held = e.state == ObjectState::kInHand || e.carried;
+    const bool fits = to == ObjectState::kInHand ? !held : to == ObjectState::kNormal ? held : true;
+    const Eigen::Vector3d& c = e.seen_from_camera;
+    const double off_axis = c.z() > 0 ? std::hypot(c.x(), c.y()) / c.z() : 1e9;
+    return std::make_tuple(!fits, e.status != TrackStatus::kConfirmed, -e.last_seen_frame, off_axis,
+                           c.norm(), e.id);
+  };
+  const ObjectEntry* best = nullptr;
   for (const auto& [id, e] : memory.entries()) {
     if (lower(e.category) != noun && singular(lower(e.category)) != singular(noun)) continue;
-    if (!latest.empty() && e.last_seen_frame < latest.front()->last_seen_frame) continue;
-    if (!latest.empty() && e.last_seen_frame > latest.front()->last_seen_frame) latest.clear();
-    latest.push_back(&e);
-  }
-  const ObjectEntry* best = latest.empty() ? nullptr : latest.front();
-  if (latest.size() > 1) {  // one lookup of that frame's camera, only when there is a tie
-    const FrameId frame = best->last_seen_frame;
-    const auto f = std::find_if(memory.frames().rbegin(), memory.frames().rend(),
-                                [&](const FrameRecord& r) { return r.frame_id == frame; });
-    if (f != memory.frames().rend()) {
-      best = *std::min_element(latest.begin(), latest.end(), [&](const auto* a, const auto* b) {
-        return (a->box.center() - f->pose.t).norm() < (b->box.center() - f->pose.t).norm();
-      });
-    }
+    if (e.status == TrackStatus::kAbsent) continue;
+    if (!best || rank(e) < rank(*best)) best = &e;
   }
   if (!best) return std::nullopt;
-  return std::make_pair(best->id, rule->second);
+  return std::make_pair(best->id, to);
 }
 
 MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory) {

@@ -64,5 +64,31 @@ TEST(StateRules, UpdateGoesThroughTheMemoryAsTheStateRole) {
   EXPECT_TRUE(state_update_from_narration(n, m).ops.empty());  // already open
 }
 
+TEST(StateRules, TwoMugsInViewThePickTakesTheOneLookedAtAndThePutDownTheOneInHand) {
+  // Both seen in the same frame: one near the middle of the view, one at its edge.
+  Memory m;
+  MemoryUpdate u;
+  u.update_id = "u";
+  u.ops = {create(-1, "mug", 0, 9), create(-2, "mug", 2, 9)};
+  u.ops[0].entry.seen_from_camera = {0.6, 0.1, 1.0};    // off to the right
+  u.ops[1].entry.seen_from_camera = {0.02, 0.05, 1.2};  // in the middle
+  m.apply(u);
+  const auto pick = state_from_narration(parse_narration("#C C picks the mug from the table"), m);
+  ASSERT_TRUE(pick);
+  EXPECT_EQ(pick->first, 1);
+  EXPECT_EQ(pick->second, ObjectState::kInHand);
+  m.apply(state_update_from_narration(parse_narration("#C C picks the mug from the table"), m));
+  ASSERT_EQ(m.find(1)->state, ObjectState::kInHand);
+  // The next pick cannot be the mug already in hand; the put-down is the one in hand, even when
+  // the other one is nearer the middle of the view.
+  const auto second = state_from_narration(parse_narration("#C C picks the mug"), m);
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->first, 0);
+  const auto put = state_from_narration(parse_narration("#C C places the mug on the shelf"), m);
+  ASSERT_TRUE(put);
+  EXPECT_EQ(put->first, 1);
+  EXPECT_EQ(put->second, ObjectState::kNormal);
+}
+
 }  // namespace
 }  // namespace pom
