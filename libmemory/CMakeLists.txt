@@ -17,6 +17,7 @@ add_library(pom_memory STATIC
   src/memory.cpp
   src/memory_updater.cpp
   src/tracks.cpp
+  src/history.cpp
   src/merge.cpp
   src/object_entry.cpp
   src/object_store.cpp

@@ -395,6 +395,22 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   if (update.frame) out.frame = frame_record(b, *update.frame);
   out.new_version = version_ + 1;
   out.next_id = b.next;
+  const FrameId at_frame = out.frame ? std::max(out.frame->frame_id, clock_frame_) : clock_frame_;
+  const StampNs at_stamp = out.frame ? std::max(out.frame->stamp, clock_stamp_) : clock_stamp_;
+  for (ObjectId r : out.removals) {
+    std::string as = "removed";
+    for (const auto& [gone, into] : out.merged_into) {
+      if (gone == r) as = "merged into " + std::to_string(into);
+    }
+    for (HistoryEvent& e : history_.changes(find(r), nullptr, at_frame, at_stamp, as)) {
+      out.history.push_back(std::move(e));
+    }
+  }
+  for (const ObjectEntry& e : out.upserts) {
+    for (HistoryEvent& h : history_.changes(find(e.id), &e, at_frame, at_stamp)) {
+      out.history.push_back(std::move(h));
+    }
+  }
   return out;
 }
 
@@ -442,7 +458,10 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
   if (p.frame) {
     frames_.push_back(*p.frame);
     frame_ids_.insert(p.frame->frame_id);
+    clock_frame_ = std::max(clock_frame_, p.frame->frame_id);
+    clock_stamp_ = std::max(clock_stamp_, p.frame->stamp);
   }
+  for (const HistoryEvent& h : p.history) history_.add(h);
   applied_.insert(p.update_id);
   version_ = p.new_version;
   next_id_ = p.next_id;
@@ -510,6 +529,14 @@ void Memory::load(MemorySnapshot s) {
   entries_.clear();
   dynamic_.clear();
   tentative_.clear();
+  history_.clear();
+  for (const HistoryEvent& h : s.history) history_.add(h);
+  clock_frame_ = -1;
+  clock_stamp_ = 0;
+  for (const FrameRecord& f : s.frames) {
+    clock_frame_ = std::max(clock_frame_, f.frame_id);
+    clock_stamp_ = std::max(clock_stamp_, f.stamp);
+  }
   index_.clear();
   referenced_by_.clear();
   next_id_ = 0;
@@ -532,6 +559,7 @@ MemorySnapshot Memory::snapshot() const {
   s.version = version_;
   s.next_id = next_id_;
   s.applied_update_ids.assign(applied_.begin(), applied_.end());
+  s.history = history_.events();
   return s;
 }
 

@@ -80,6 +80,7 @@ void ObjectStore::commit(const PreparedUpdate& prepared) {
   }
   for (ObjectId id : prepared.removals) s.remove_object(id);
   if (prepared.frame) s.write_frame(*prepared.frame);
+  for (const HistoryEvent& h : prepared.history) s.write_history(h);
   s.record_update(prepared.update_id, prepared.new_version);
   s.write_meta(prepared.new_version, prepared.next_id);
   tx.commit();
@@ -91,11 +92,13 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   Statements::Transaction tx(s);
   exec(
       "DELETE FROM Objects_Frames; DELETE FROM frame_observations; DELETE FROM frames; "
+      "DELETE FROM object_history; "
       "DELETE FROM applied_updates; "
       "DELETE FROM object_relations; DELETE FROM object_features; "
       "DELETE FROM object_category_votes; DELETE FROM object_details; DELETE FROM Objects;");
   for (const ObjectEntry& e : snapshot.entries) s.write_entry(e);
   for (const FrameRecord& f : snapshot.frames) s.write_frame(f);
+  for (const HistoryEvent& h : snapshot.history) s.write_history(h);
   // A snapshot does not say at which version each update was applied; the rowid keeps the order.
   for (const std::string& id : snapshot.applied_update_ids) s.record_update(id, snapshot.version);
   s.write_meta(snapshot.version, snapshot.next_id);
@@ -226,6 +229,21 @@ MemorySnapshot ObjectStore::load() const {
         } catch (const std::exception&) {
           throw StoreError(where + ": meta." + key + " = '" + value + "' is not an integer");
         }
+      }
+    }
+    {
+      // In the order they were written (rowid), which is the order they were made.
+      Stmt st = prepare(db_, path_,
+                        "SELECT object_id, field, frame_id, stamp_ns, value FROM object_history "
+                        "ORDER BY rowid");
+      while (step(st.get())) {
+        HistoryEvent h;
+        h.object_id = sqlite3_column_int64(st.get(), 0);
+        h.field = history_field_from_string(column_string(st.get(), 1));
+        h.frame = sqlite3_column_int64(st.get(), 2);
+        h.stamp = sqlite3_column_int64(st.get(), 3);
+        h.value = column_string(st.get(), 4);
+        out.history.push_back(std::move(h));
       }
     }
     {

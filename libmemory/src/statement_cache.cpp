@@ -69,6 +69,9 @@ ObjectStore::Statements::Statements(sqlite3* d, const std::string& p) : db(d), p
       "ctx) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
   insert_object_frame =
       prep("INSERT OR IGNORE INTO Objects_Frames(object_id, frame_id) VALUES(?1, ?2)");
+  insert_history = prep(
+      "INSERT INTO object_history(object_id, field, frame_id, stamp_ns, value) "
+      "VALUES(?1, ?2, ?3, ?4, ?5)");
   insert_observation =
       prep("INSERT INTO frame_observations(frame_id, detection, object_id) VALUES(?1, ?2, ?3)");
   repoint_observations = prep("UPDATE frame_observations SET object_id = ?2 WHERE object_id = ?1");
@@ -156,6 +159,17 @@ void ObjectStore::Statements::record_update(const std::string& update_id, std::u
   bind(insert_applied.get(), 1, std::string_view(update_id), "applied_updates", kNoId);
   bind(insert_applied.get(), 2, static_cast<std::int64_t>(version), "applied_updates", kNoId);
   run(insert_applied.get(), "recording the update_id in applied_updates");
+}
+
+void ObjectStore::Statements::write_history(const HistoryEvent& e) {
+  sqlite3_stmt* s = insert_history.get();
+  const char* w = "writing object_history";
+  bind(s, 1, std::int64_t{e.object_id}, w, e.object_id);
+  bind(s, 2, to_string(e.field), w, e.object_id);
+  bind(s, 3, std::int64_t{e.frame}, w, e.object_id);
+  bind(s, 4, std::int64_t{e.stamp}, w, e.object_id);
+  bind(s, 5, std::string_view(e.value), w, e.object_id);
+  run(s, w, e.object_id);
 }
 
 }  // namespace pom

@@ -47,6 +47,7 @@ struct ObjectStore::Statements {
   Stmt insert_frame, insert_object_frame;
   Stmt insert_observation, repoint_observations, delete_object_observations;
   Stmt insert_applied, set_meta;
+  Stmt insert_history;
 
   Statements(sqlite3* d, const std::string& p);
 
@@ -64,6 +65,7 @@ struct ObjectStore::Statements {
 
   // Rows of an entry and of a frame record (store_codec.cpp).
   void write_entry(const ObjectEntry& e);
+  void write_history(const HistoryEvent& e);
   void write_frame(const FrameRecord& f);
 
   void remove_object(ObjectId id);

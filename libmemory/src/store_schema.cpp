@@ -71,6 +71,13 @@ CREATE TABLE frame_observations(
   object_id INTEGER NOT NULL,
   PRIMARY KEY(frame_id, detection));
 CREATE INDEX frame_observations_by_object ON frame_observations(object_id);
+CREATE TABLE object_history(
+  object_id INTEGER NOT NULL,
+  field TEXT NOT NULL CHECK(field IN ('box', 'state', 'relations', 'presence', 'dynamic')),
+  frame_id INTEGER NOT NULL,
+  stamp_ns INTEGER NOT NULL,
+  value TEXT NOT NULL);
+CREATE INDEX object_history_by_object ON object_history(object_id, field, stamp_ns);
 )sql";
 
 constexpr const char* kPomTables[] = {"meta",
@@ -82,7 +89,8 @@ constexpr const char* kPomTables[] = {"meta",
                                       "object_relations",
                                       "frames",
                                       "applied_updates",
-                                      "frame_observations"};
+                                      "frame_observations",
+                                      "object_history"};
 
 }  // namespace
 

@@ -393,6 +393,44 @@ void score_state(const Scoring& s, Evaluation& ev) {
     ev.state_correct += *r.memory_state == *r.gt_state;
   }
   ev.state_accuracy = ratio(ev.state_correct, ev.state_evaluated);
+  // Over time: the STATE of the majority memory id, from the memory's history, at every GT frame
+  // from the first at which that id exists to T.
+  if (!s.memory.history.empty()) {
+    std::map<ObjectId, std::vector<std::pair<FrameId, ObjectState>>> changes;
+    std::map<ObjectId, FrameId> born;
+    for (const HistoryEvent& h : s.memory.history) {
+      if (!born.count(h.object_id)) born[h.object_id] = h.frame;
+      if (h.field == HistoryField::kState) {
+        changes[h.object_id].emplace_back(h.frame, object_state_from_string(h.value));
+      }
+    }
+    double sum = 0;
+    int objects = 0;
+    for (const GtObject* o : s.det) {
+      const GtObjectEvaluation& r = *s.result_of.at(o->id);
+      if (!r.state_changed || r.majority_id < 0 || !born.count(r.majority_id)) continue;
+      const auto& ch = changes[r.majority_id];
+      int right = 0, frames = 0;
+      for (const GtFrame& f : s.gt.frames) {
+        if (f.frame > s.t || f.frame < born[r.majority_id]) continue;
+        const auto truth = o->state_at(f.frame);
+        if (!truth) continue;
+        ObjectState m = ObjectState::kNormal;
+        for (const auto& [at, st] : ch) {
+          if (at > f.frame) break;
+          m = st;
+        }
+        ++frames;
+        right += m == *truth;
+      }
+      if (frames == 0) continue;
+      sum += double(right) / frames;
+      ++objects;
+    }
+    ev.state_accuracy_over_time = ratio(sum, objects);
+  } else if (ev.state_changed_objects > 0) {
+    ev.notes.push_back("the memory has no history: state_accuracy_over_time is null");
+  }
   if (ev.state_changed_objects == 0) {
     ev.notes.push_back("no detected GT object changes state: state_accuracy is null");
   } else if (ev.state_evaluated < ev.state_changed_objects) {
@@ -442,6 +480,7 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& all, bool has_o
   // are left out of M; their observations still count for identity.
   MemorySnapshot memory;
   memory.frames = all.frames;
+  memory.history = all.history;
   memory.version = all.version;
   memory.next_id = all.next_id;
   int tentative = 0, absent = 0;
@@ -477,8 +516,8 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& all, bool has_o
   score_state(s, ev);
   score_where_is(s, ev);
   ev.notes.push_back(
-      "state, relations and dynamic flags are judged on the final memory only: it keeps no "
-      "history of them");
+      "relations and dynamic flags are judged on the final memory only; STATE also over time "
+      "(state_accuracy_over_time)");
   return ev;
 }
 

@@ -44,6 +44,7 @@ std::string evaluation_to_json(const Evaluation& e, int indent) {
   j["false_dynamic"] = opt(e.false_dynamic);
   j["relation_precision"] = opt(e.relation_precision);
   j["relation_recall"] = opt(e.relation_recall);
+  j["state_accuracy_over_time"] = opt(e.state_accuracy_over_time);
   j["state_accuracy"] = opt(e.state_accuracy);
   j["centre_error_m"] = opt(e.centre_error_m);
   j["mean_iou"] = opt(e.mean_iou);
@@ -160,6 +161,8 @@ std::string evaluation_table(const Evaluation& e, bool per_object) {
   row("state_accuracy", fmt(e.state_accuracy),
       of(e.state_correct, e.state_evaluated, "right") + " (" +
           std::to_string(e.state_changed_objects) + " GT objects change state)");
+  row("state_accuracy_over_time", fmt(e.state_accuracy_over_time),
+      "share of frames right, from the memory's history");
   out << "where is X (centre of the majority memory object)\n";
   row("where_is_l2_m", fmt(e.where_is_l2_m),
       "mean, median " + fmt(e.where_is_l2_median_m) + ", " +

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "pom/memory/history.hpp"
 #include "pom/memory/memory_update.hpp"
 #include "pom/memory/spatial_index.hpp"
 
@@ -31,6 +32,8 @@ struct PreparedUpdate {
   std::vector<std::pair<ObjectId, ObjectId>> assigned;     //!< (placeholder, new id)
   std::optional<FrameRecord> frame;  //!< with placeholders resolved, removed ids re-pointed
   ObjectId next_id = 0;              //!< id counter after the batch
+  //! Change points of the batch, at its frame (a reid batch) or the memory's latest frame.
+  std::vector<HistoryEvent> history;
 };
 
 struct ApplyResult {
@@ -48,6 +51,7 @@ struct MemorySnapshot {
   std::uint64_t version = 0;
   ObjectId next_id = 0;
   std::vector<std::string> applied_update_ids;
+  std::vector<HistoryEvent> history;  //!< in the order they were made
 };
 
 class Memory {
@@ -66,6 +70,9 @@ class Memory {
   //! Entries not confirmed yet (TrackStatus::kTentative), in id order.
   const std::set<ObjectId>& tentative_ids() const { return tentative_; }
   const SpatialIndex& index() const { return index_; }
+  //! Per-object change points of box, STATE, relations, presence and the dynamic flag (the
+  //! owner's memory; a replica fed by replicate() keeps none).
+  const History& history() const { return history_; }
   bool was_applied(const std::string& update_id) const;
 
   //! Validates `update` against the current memory and computes its result. Throws
@@ -101,6 +108,9 @@ class Memory {
   void set_entry(ObjectEntry e);
   void erase_entry(ObjectId id);
   SpatialIndex index_;
+  History history_;
+  FrameId clock_frame_ = -1;  //!< the latest frame applied: when a non-reid batch happens
+  StampNs clock_stamp_ = 0;
   std::uint64_t version_ = 0;
   ObjectId next_id_ = 0;
 };

@@ -8,8 +8,8 @@
 // that vanished before T is judged where it was last). G_det is the set of GT objects that are
 // "ever detected": named by some GtFrame::detections entry at a frame <= T (objects that were only
 // visible could not have entered a memory). M is the set of memory entries, each judged by its
-// final box, category, state, related list and dynamic flag (the memory keeps no history of
-// any of them).
+// final box, category, state, related list and dynamic flag (STATE is also scored over time from
+// the memory's history; the others only at the end).
 //
 // M holds the confirmed entries only: tentative ones (seen too few times; unless
 // include_tentative) and absent ones (their place was seen empty) are not claimed to be there.
@@ -62,8 +62,8 @@
 //
 // STATE (needs only the final memory). Over g in G_det whose GT state takes two or more values
 // at frames <= T and that the detection matching matched: state_accuracy = share whose memory
-// state equals the GT state at T_g (null when there are none). The memory has no state history,
-// so "accuracy over time" is the accuracy at the end.
+// state equals the GT state at T_g (null when there are none). state_accuracy_over_time scores
+// it frame by frame from the memory's history (see the field).
 //
 // WHERE IS X (VQ3D-style, needs observations). For every g in G_det, the answer is the centre
 // of the memory entry of its majority memory id (unanswered when g has no observation or that
@@ -149,6 +149,10 @@ struct Evaluation {
   // state
   int state_changed_objects = 0, state_evaluated = 0, state_correct = 0;
   std::optional<double> state_accuracy;
+  //! Mean over the GT objects whose state changes, with a majority memory id, of the share of GT
+  //! frames (from the one where that id first exists to T) at which the id's STATE in the
+  //! memory's history equals the GT state. Needs the history (SQLite or an in-process memory).
+  std::optional<double> state_accuracy_over_time;
   // where is X
   int where_is_queries = 0, where_is_answered = 0;
   std::optional<double> where_is_l2_m, where_is_l2_median_m, where_is_success,
