@@ -82,21 +82,24 @@ std::vector<HistoryEvent> History::changes(const ObjectEntry* before, const Obje
   }
   for (HistoryField f : {HistoryField::kBox, HistoryField::kState, HistoryField::kRelations,
                          HistoryField::kPresence, HistoryField::kDynamic}) {
-    std::string v = history_value(*after, f);
     const HistoryEvent* prev = last(after->id, f);
-    if (prev && prev->value == v) continue;
     if (prev && f == HistoryField::kBox) {
-      const Aabb was = box_from_history_value(prev->value);
-      const double moved = (was.center() - after->box.center()).norm();
-      const double resized = (was.extent() - after->box.extent()).norm();
-      if (moved <= config.box_step_m && resized <= config.box_step_m) continue;
+      // Within the step of the last recorded box: nothing to format or record.
+      const Aabb& was = last_box_.at(after->id);
+      if ((was.center() - after->box.center()).norm() <= config.box_step_m &&
+          (was.extent() - after->box.extent()).norm() <= config.box_step_m) {
+        continue;
+      }
     }
+    std::string v = history_value(*after, f);
+    if (prev && prev->value == v) continue;
     out.push_back({after->id, f, frame, stamp, std::move(v)});
   }
   return out;
 }
 
 void History::add(const HistoryEvent& e) {
+  if (e.field == HistoryField::kBox) last_box_[e.object_id] = box_from_history_value(e.value);
   by_key_[{e.object_id, e.field}].push_back(events_.size());
   events_.push_back(e);
 }
@@ -104,6 +107,7 @@ void History::add(const HistoryEvent& e) {
 void History::clear() {
   events_.clear();
   by_key_.clear();
+  last_box_.clear();
 }
 
 std::vector<HistorySegment> History::segments(ObjectId id, HistoryField field) const {

@@ -136,6 +136,15 @@ struct ReidFrame {
     return (e.carried || e.state == ObjectState::kInHand) &&
            seconds_since_seen(e) <= config.tracks.carry_max_gap_s;
   }
+  // Merges the observation of `m` into its object (`carried`: whether it moves with the camera)
+  // and records it, for the re-ID steps.
+  void merge(const ReidMatch& m, MergeKind kind, bool carried) {
+    ObjectEntry& e = edit(m.object);
+    merge_observation(e, obs[m.observation], kind, config.merge, f.frame_id, f.stamp);
+    e.carried = carried;
+    updated.push_back(m.object);
+    observe_as(m.observation, m.object);
+  }
   // Records that observation `o` became entry `id` (merged or created).
   void observe_as(int o, ObjectId id) {
     observed_as[o] = id;
@@ -283,15 +292,8 @@ void follow_carried(ReidFrame& s, bool followed_only) {
        max_cardinality_matching(int(s.pending.size()), int(candidates.size()), edges)) {
     matches.push_back({s.pending[l], candidates[r]->id, 0.0});
   }
-  for (const ReidMatch& m : matches) {
-    ObjectEntry& e = s.edit(m.object);
-    // Carried: the box is where the object is now (the dynamic merge restarts it).
-    merge_observation(e, s.obs[m.observation], MergeKind::kDynamic, s.config.merge, s.f.frame_id,
-                      s.f.stamp);
-    e.carried = true;
-    s.updated.push_back(m.object);
-    s.observe_as(m.observation, m.object);
-  }
+  // Carried: the box is where the object is now (the dynamic merge restarts it).
+  for (const ReidMatch& m : matches) s.merge(m, MergeKind::kDynamic, true);
   s.report.carried_matches += int(matches.size());
   s.take(matches);
 }
@@ -310,14 +312,7 @@ void reid_static(ReidFrame& s) {
     if (e && !e->dynamic && !s.observed.count(id)) candidates.push_back(e);
   }
   const auto matches = static_reid(s.obs, s.pending, candidates, s.config.static_reid);
-  for (const ReidMatch& m : matches) {
-    ObjectEntry& e = s.edit(m.object);
-    merge_observation(e, s.obs[m.observation], MergeKind::kStatic, s.config.merge, s.f.frame_id,
-                      s.f.stamp);
-    e.carried = false;  // found where it was: at rest
-    s.updated.push_back(m.object);
-    s.observe_as(m.observation, m.object);
-  }
+  for (const ReidMatch& m : matches) s.merge(m, MergeKind::kStatic, false);  // at rest
   s.report.static_matches = int(matches.size());
   s.take(matches);
 }
@@ -338,15 +333,8 @@ void reid_dynamic(ReidFrame& s) {
     if (!s.observed.count(id)) candidates.push_back(s.get(id));
   }
   const auto matches = dynamic_reid(s.obs, s.pending, candidates, s.config.dynamic_reid);
-  for (const ReidMatch& m : matches) {
-    ObjectEntry& e = s.edit(m.object);
-    merge_observation(e, s.obs[m.observation], MergeKind::kDynamic, s.config.merge, s.f.frame_id,
-                      s.f.stamp);
-    e.carried = false;
-    // Unlike the authors' implementation, moved objects are deduplicated too.
-    s.updated.push_back(m.object);
-    s.observe_as(m.observation, m.object);
-  }
+  // Unlike the authors' implementation, moved objects are deduplicated too (merge adds to U).
+  for (const ReidMatch& m : matches) s.merge(m, MergeKind::kDynamic, false);
   s.report.dynamic_matches = int(matches.size());
   s.take(matches);
 }
@@ -381,11 +369,10 @@ void remove_duplicates(ReidFrame& s) {
       const bool carried = into.carried || dup.carried;
       merge_duplicate(into, dup, s.config.merge);
       into.carried = carried;
-      if (confirmed && into.status == TrackStatus::kTentative) {
+      const bool enough =
+          into.observation_count >= std::uint32_t(s.config.tracks.confirm_observations);
+      if (into.status == TrackStatus::kTentative && (confirmed || enough)) {
         into.status = TrackStatus::kConfirmed;
-      }
-      if (into.observation_count >= std::uint32_t(s.config.tracks.confirm_observations)) {
-        if (into.status == TrackStatus::kTentative) into.status = TrackStatus::kConfirmed;
       }
       s.merged_into[group[k]] = survivor;
       ++s.report.duplicates_merged;
@@ -451,11 +438,6 @@ void settle_tentative(ReidFrame& s) {
     if (before && before->status == TrackStatus::kTentative &&
         e.status == TrackStatus::kConfirmed) {
       ++s.report.confirmed;
-    }
-  }
-  for (auto& [id, e] : s.work) {
-    if (id >= s.first_new && s.config.tracks.confirm_observations <= 1) {
-      e.status = TrackStatus::kConfirmed;
     }
   }
   for (ObjectId id : s.memory.tentative_ids()) {

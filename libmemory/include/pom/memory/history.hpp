@@ -83,6 +83,8 @@ class History {
   std::vector<HistoryEvent> events_;
   //! (object, field) -> indices into events_, in order
   std::map<std::pair<ObjectId, HistoryField>, std::vector<std::size_t>> by_key_;
+  //! The last recorded box of each object, parsed once (compared with every update's box).
+  std::map<ObjectId, Aabb> last_box_;
   const HistoryEvent* last(ObjectId id, HistoryField field) const;
 };
 
