@@ -4,8 +4,16 @@
 # Unknown keys are an error. Units: metres, pixels.
 
 lifting:                    # Appendix B (docs/algorithms.md, B)
-  border_fraction: 0.06     # the authors' implementation: drop boxes with x1 <= 0.06 W,
-                            #   y1 <= 0.06 H, x2 >= 0.94 W or y2 >= 0.94 H
+  border_fraction: 0.06     # the authors' implementation: boxes with x1 <= 0.06 W, y1 <= 0.06 H,
+                            #   x2 >= 0.94 W or y2 >= 0.94 H are cut by the border
+  border_policy: partial    # drop = the paper (cut detections are dropped); partial = ours: lifted,
+                            #   the faces at the cut marked unseen (they only widen the box)
+  partial_min_pixels: 400   # ours: a border-cut detection needs this many mask pixels
+  depth_gap: 0.15           # ours: split the points at gaps >= this (m) along the camera ray and
+                            #   keep the biggest part (mask spill onto the wall); 0 = off
+  occlusion_margin: 0.05    # ours: a mask pixel next to one nearer by more than this (m) is occluded
+  unseen_face_fraction: 0.3 # ours: a face is unseen when this share of its points is at a cut
+  face_tolerance: 0.02      # ours: points within this (m) of a face belong to it
   trim_fraction: 0.1        # B: drop the nearest and farthest 10 % of points along the camera ray
   min_points: 10            # the authors' implementation (implicit): fewer valid points
                             #   drops the detection
@@ -45,6 +53,10 @@ split:                      # C.3 (docs/algorithms.md, C.3)
 static_reid:                # Algorithm 2 as in the authors' implementation
   iou_gate: 0.2             # IoU > 0.2, or
   ios_gate: 0.2             # MaxIoS > 0.2 with the same category
+  swap_veto: true           # ours: undo a static match whose visual score is below the dynamic
+                            #   gate when another object of the category looks like the observation
+  swap_margin: 0.2          #   by at least the dynamic gate and this much more (a swap)
+  swap_min_observations: 3  #   both objects seen at least this often
 
 dynamic_reid:               # Algorithm 3
   visual_gate: 0.45         # Visual >= 0.45 (the authors' implementation: non-strict)

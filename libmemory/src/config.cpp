@@ -51,6 +51,12 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
   {
     Section s = top.child("lifting");
     s.get("border_fraction", c.lifting.border_fraction);
+    s.get("border_policy", c.lifting.border_policy);
+    s.get("partial_min_pixels", c.lifting.partial_min_pixels);
+    s.get("depth_gap", c.lifting.depth_gap);
+    s.get("occlusion_margin", c.lifting.occlusion_margin);
+    s.get("unseen_face_fraction", c.lifting.unseen_face_fraction);
+    s.get("face_tolerance", c.lifting.face_tolerance);
     s.get("trim_fraction", c.lifting.trim_fraction);
     s.get("min_points", c.lifting.min_points);
     s.get("min_depth", c.lifting.min_depth);
@@ -93,6 +99,9 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     Section s = top.child("static_reid");
     s.get("iou_gate", c.static_reid.iou_gate);
     s.get("ios_gate", c.static_reid.ios_gate);
+    s.get("swap_veto", c.static_reid.swap_veto);
+    s.get("swap_margin", c.static_reid.swap_margin);
+    s.get("swap_min_observations", c.static_reid.swap_min_observations);
     s.finish();
   }
   {

@@ -1,12 +1,15 @@
 #include "pom/memory/memory_updater.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 #include <string>
 
 #include "pom/memory/errors.hpp"
 #include "pom/memory/matching.hpp"
 #include "pom/memory/object_store.hpp"
+#include "pom/memory/spatial.hpp"
+#include "pom/memory/visual.hpp"
 
 namespace pom {
 
@@ -17,12 +20,35 @@ void UpdaterConfig::validate() const {
   if (!(lifting.border_fraction >= 0 && lifting.border_fraction < 0.5)) {
     throw InputError("lifting.border_fraction must be in [0, 0.5)");
   }
+  if (lifting.border_policy != "drop" && lifting.border_policy != "partial") {
+    throw InputError("lifting.border_policy must be 'drop' or 'partial', got '" +
+                     lifting.border_policy + "'");
+  }
+  if (lifting.partial_min_pixels < 0) throw InputError("lifting.partial_min_pixels must be >= 0");
+  if (!(lifting.depth_gap >= 0 && std::isfinite(lifting.depth_gap))) {
+    throw InputError("lifting.depth_gap must be >= 0 (0 disables the cut)");
+  }
+  if (!(lifting.occlusion_margin >= 0 && std::isfinite(lifting.occlusion_margin))) {
+    throw InputError("lifting.occlusion_margin must be >= 0 (0 disables occlusion faces)");
+  }
+  if (!(lifting.unseen_face_fraction > 0 && lifting.unseen_face_fraction <= 1)) {
+    throw InputError("lifting.unseen_face_fraction must be in (0, 1]");
+  }
+  if (!(lifting.face_tolerance > 0 && std::isfinite(lifting.face_tolerance))) {
+    throw InputError("lifting.face_tolerance must be > 0");
+  }
   if (lifting.min_points < 1) throw InputError("lifting.min_points must be >= 1");
   if (lifting.pixel_stride < 1) throw InputError("lifting.pixel_stride must be >= 1");
   if (!(lifting.min_depth >= 0 && lifting.max_depth > lifting.min_depth)) {
     throw InputError("lifting.min_depth/max_depth must satisfy 0 <= min_depth < max_depth");
   }
   if (segmentation.pixel_stride < 1) throw InputError("segmentation.pixel_stride must be >= 1");
+  if (!(static_reid.swap_margin >= 0 && static_reid.swap_margin <= 1)) {
+    throw InputError("static_reid.swap_margin must be in [0, 1]");
+  }
+  if (static_reid.swap_min_observations < 1) {
+    throw InputError("static_reid.swap_min_observations must be >= 1");
+  }
   split.validate();
   merge.validate();
   tracks.validate();
@@ -55,8 +81,10 @@ std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport
   for (int i = 0; i < int(f.detections.size()); ++i) {
     const Detection& d = f.detections[i];
     cv::Mat mask = d.mask;
-    if (mask.empty() && config_.segment_boxes &&
-        !touches_border(d.box, image.width, image.height, config_.lifting.border_fraction)) {
+    const bool dropped_at_border =
+        border_policy_drops(config_.lifting) &&
+        touches_border(d.box, image.width, image.height, config_.lifting.border_fraction);
+    if (mask.empty() && config_.segment_boxes && !dropped_at_border) {
       mask = segment_box_from_depth(f.depth, d.box, f.intrinsics, config_.segmentation);
       if (mask.empty()) {
         ++report.rejected["no object segmented in the box"];
@@ -76,6 +104,8 @@ std::vector<Observation> MemoryUpdater::observe(const FrameInput& f, FrameReport
     o.box2d = d.box & image;
     o.box = lr.box;
     o.points = lr.kept_points;
+    o.unseen_faces = lr.unseen_faces;
+    if (lr.border_cut) ++report.partial;
     // Only for kept detections (the authors' implementation encodes dropped ones too).
     if (features) {
       const cv::Mat crop = f.rgb(o.box2d);
@@ -126,7 +156,8 @@ struct ReidFrame {
   std::map<int, ObjectId> observed_as;  // observation -> memory id
   std::set<ObjectId> observed;          // memory ids observed in this frame
   std::map<ObjectId, ObjectId> merged_into;
-  std::vector<ObjectId> expired;  // tentative entries dropped unconfirmed
+  std::vector<ObjectId> expired;       // tentative entries dropped unconfirmed
+  std::set<ObjectId> swap_candidates;  // static objects that a vetoed observation looks like
 
   double seconds_since_seen(const ObjectEntry& e) const {
     return double(f.stamp - e.last_seen_stamp) * 1e-9;
@@ -298,6 +329,69 @@ void follow_carried(ReidFrame& s, bool followed_only) {
   s.take(matches);
 }
 
+double visual_of(const Observation& o, const ObjectEntry& e, const VisualConfig& c) {
+  if (o.obj_feat.empty() || e.obj_feat.empty() || o.obj_feat.model != e.obj_feat.model ||
+      o.dino_feat.model != e.dino_feat.model) {
+    return -1;
+  }
+  return visual_similarity(o.obj_feat, o.dino_feat, e.obj_feat, e.dino_feat, c);
+}
+
+// Step 5b (ours): the swap veto of StaticReidConfig. Returns the matches that stand; the objects
+// of vetoed ones are marked moved and the objects the observations look like are remembered as
+// dynamic re-ID candidates.
+std::vector<ReidMatch> veto_swaps(ReidFrame& s, std::vector<ReidMatch> matches) {
+  const StaticReidConfig& sc = s.config.static_reid;
+  const DynamicReidConfig& dc = s.config.dynamic_reid;
+  if (!sc.swap_veto || !s.config.dynamic_mode || !s.have_features) return matches;
+  std::set<ObjectId> suspect;
+  for (const ReidMatch& m : matches) {
+    const ObjectEntry& e = *s.get(m.object);
+    if (e.observation_count < std::uint32_t(sc.swap_min_observations)) continue;
+    const double v = visual_of(s.obs[m.observation], e, dc.visual);
+    if (v >= 0 && v < dc.visual_gate) suspect.insert(m.object);
+  }
+  if (suspect.empty()) return matches;
+  std::set<ObjectId> matched;
+  for (const ReidMatch& m : matches) matched.insert(m.object);
+  std::vector<ReidMatch> kept;
+  for (const ReidMatch& m : matches) {
+    if (!suspect.count(m.object)) {
+      kept.push_back(m);
+      continue;
+    }
+    const Observation& o = s.obs[m.observation];
+    const double here = visual_of(o, *s.get(m.object), dc.visual);
+    ObjectId best = -1;
+    double best_v = std::max(dc.visual_gate, here + sc.swap_margin);
+    auto consider = [&](const ObjectEntry& y) {
+      if (y.id == m.object || y.status != TrackStatus::kConfirmed || s.merged_into.count(y.id)) {
+        return;
+      }
+      if (s.observed.count(y.id) || (matched.count(y.id) && !suspect.count(y.id))) return;
+      if (y.observation_count < std::uint32_t(sc.swap_min_observations)) return;
+      if (!y.category_votes.count(o.category) || vol_sim(o.box, y.box) < dc.volsim_gate) return;
+      const double v = visual_of(o, y, dc.visual);
+      if (v >= best_v) {
+        best = y.id;
+        best_v = v;
+      }
+    };
+    for (const auto& [id, e] : s.memory.entries()) consider(*s.get(id));
+    if (best < 0) {
+      kept.push_back(m);
+      continue;
+    }
+    ObjectEntry& x = s.edit(m.object);
+    x.dynamic = true;
+    s.newly_dynamic.push_back(m.object);
+    ++s.report.newly_dynamic;
+    ++s.report.swaps;
+    s.swap_candidates.insert(best);
+  }
+  return kept;
+}
+
 // Step 5 (Alg. 2): static re-ID against the static objects near each observation.
 void reid_static(ReidFrame& s) {
   std::vector<ObjectId> ids;
@@ -311,7 +405,8 @@ void reid_static(ReidFrame& s) {
     const ObjectEntry* e = s.get(id);
     if (e && !e->dynamic && !s.observed.count(id)) candidates.push_back(e);
   }
-  const auto matches = static_reid(s.obs, s.pending, candidates, s.config.static_reid);
+  const auto matches =
+      veto_swaps(s, static_reid(s.obs, s.pending, candidates, s.config.static_reid));
   for (const ReidMatch& m : matches) s.merge(m, MergeKind::kStatic, false);  // at rest
   s.report.static_matches = int(matches.size());
   s.take(matches);
@@ -328,6 +423,7 @@ void reid_dynamic(ReidFrame& s) {
       dyn.erase(id);
     }
   }
+  dyn.insert(s.swap_candidates.begin(), s.swap_candidates.end());
   std::vector<const ObjectEntry*> candidates;
   for (ObjectId id : dyn) {
     if (!s.observed.count(id)) candidates.push_back(s.get(id));

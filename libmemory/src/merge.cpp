@@ -47,6 +47,18 @@ void blend_box(Aabb& box, const Aabb& obs, double r) {
   box.max = (1 - r) * box.max + r * obs.max;
 }
 
+//! blend_box, except on the faces the observation did not bound: there the object reaches at
+//! least as far as the observation says, and nothing says where it ends, so the box is widened
+//! to the observation's face and never pulled in.
+void blend_box(Aabb& box, const Aabb& obs, double r, BoxFaces unseen) {
+  const Aabb before = box;
+  blend_box(box, obs, r);
+  for (int a = 0; a < 3; ++a) {
+    if (unseen & face_bit(a, false)) box.min[a] = std::min(before.min[a], obs.min[a]);
+    if (unseen & face_bit(a, true)) box.max[a] = std::max(before.max[a], obs.max[a]);
+  }
+}
+
 }  // namespace
 
 void merge_observation(ObjectEntry& e, const Observation& obs, MergeKind kind, const MergeConfig& c,
@@ -56,7 +68,7 @@ void merge_observation(ObjectEntry& e, const Observation& obs, MergeKind kind, c
     e.box = obs.box;
     e.box_observation_count = 1;
   } else {
-    blend_box(e.box, obs.box, rate(c, kind, e.box_observation_count));
+    blend_box(e.box, obs.box, rate(c, kind, e.box_observation_count), obs.unseen_faces);
     ++e.box_observation_count;
   }
   blend_into(e.obj_feat, obs.obj_feat, r_feat);

@@ -328,6 +328,7 @@ void to_msg(const ObservationSet& o, pom_msgs_Observations& m) {
     to_msg(s.obj_feat, b[i].obj_feat);
     to_msg(s.dino_feat, b[i].dino_feat);
     b[i].points = s.points;
+    b[i].unseen_faces = s.unseen_faces;
   }
   char** r = alloc_seq(m.rejected, o.rejected.size());
   for (std::size_t i = 0; i < o.rejected.size(); ++i) r[i] = dup(o.rejected[i]);
@@ -352,6 +353,11 @@ ObservationSet from_msg(const pom_msgs_Observations& m) {
     x.dino_feat = from_msg(s.dino_feat);
     x.ctx_feat = o.ctx_feat;
     x.points = s.points;
+    if (s.unseen_faces & ~kAllFaces) {
+      throw InputError("observation " + std::to_string(i) +
+                       ": unseen_faces has bits beyond the 6 faces");
+    }
+    x.unseen_faces = s.unseen_faces;
     o.items.push_back(std::move(x));
   }
   for (std::uint32_t i = 0; i < m.rejected._length; ++i)

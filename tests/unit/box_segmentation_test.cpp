@@ -143,7 +143,7 @@ TEST(BoxSegmentation, SyntheticBoxOnFloorBeforeWall) {
   pom::LiftingConfig lc;
   lc.trim_fraction = 0.0;
   lc.border_fraction = 0.0;
-  std::vector<Eigen::Vector3d> scratch;
+  pom::LiftScratch scratch;
   const pom::LiftResult lifted =
       pom::lift_detection(s.depth, r.mask, box, s.K, s.pose, lc, scratch);
   ASSERT_TRUE(lifted.ok()) << pom::to_string(lifted.status);
@@ -293,7 +293,7 @@ TEST(BoxSegmentationReal, CabinetKeyframesAgainstGroundTruthCuboid) {
   const pom::Dataset ds = pom::Dataset::open(dir);
   const pom::BoxSegmentationConfig seg_cfg;  // defaults
   const pom::LiftingConfig lift_cfg;         // defaults: border rule, 10 % trim
-  std::vector<Eigen::Vector3d> scratch;
+  pom::LiftScratch scratch;
   int evaluated = 0, border = 0, good = 0;
   std::vector<double> ious, raw_ious;
   pom::LiftingConfig no_trim = lift_cfg;

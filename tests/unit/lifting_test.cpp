@@ -37,7 +37,7 @@ TEST(Lifting, RecoversARenderedBoxWithinOneCentimetre) {
   ASSERT_GT(cv::countNonZero(s.mask), 1000);
   LiftingConfig c;
   c.trim_fraction = 0.0;  // the trim deliberately eats 10 % at each end; checked below
-  std::vector<Eigen::Vector3d> scratch;
+  LiftScratch scratch;
   const LiftResult r = lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, c, scratch);
   ASSERT_TRUE(r.ok()) << to_string(r.status);
   // Seen from above a corner, the top and two sides span the whole box.
@@ -48,7 +48,7 @@ TEST(Lifting, RecoversARenderedBoxWithinOneCentimetre) {
 
 TEST(Lifting, DefaultTrimKeepsTheBoxInsideTheTruth) {
   Scene s;
-  std::vector<Eigen::Vector3d> scratch;
+  LiftScratch scratch;
   const LiftResult r = lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, {}, scratch);
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r.kept_points, r.valid_points - 2 * (r.valid_points / 10));
@@ -91,16 +91,166 @@ TEST(Lifting, BorderRule) {
   EXPECT_TRUE(touches_border(cv::Rect(500, 100, 102, 50), 640, 480, 0.06));  // x2 = 601
   EXPECT_FALSE(touches_border(cv::Rect(500, 100, 101, 50), 640, 480, 0.06));
   EXPECT_FALSE(touches_border(cv::Rect(0, 0, 640, 480), 640, 480, 0.0));
+  EXPECT_EQ(cut_sides(cv::Rect(0, 100, 50, 380), 640, 480, 3), 1u | 8u);
+  EXPECT_EQ(cut_sides(cv::Rect(4, 4, 632, 472), 640, 480, 3), 0u);
   Scene s;
-  std::vector<Eigen::Vector3d> scratch;
+  LiftScratch scratch;
+  LiftingConfig paper;
+  paper.border_policy = "drop";
   const LiftResult r =
-      lift_detection(s.r.depth, s.mask, cv::Rect(0, 0, 200, 200), s.K, s.pose, {}, scratch);
+      lift_detection(s.r.depth, s.mask, cv::Rect(0, 0, 200, 200), s.K, s.pose, paper, scratch);
   EXPECT_EQ(r.status, LiftStatus::kBorder);
+}
+
+// The object of Scene with the principal point moved so that the left image border cuts it.
+struct CutScene : Scene {
+  CutScene() {
+    K.cx -= 360;  // everything moves 360 px to the left: most of the object is out
+    auto scene = test::room(-1, -2, 3, 2);
+    test::SceneBox table;
+    table.box = {Eigen::Vector3d(0.5, -0.6, 0.0), Eigen::Vector3d(1.5, 0.6, 0.7)};
+    scene.push_back(table);
+    test::SceneBox obj;
+    obj.instance = 7;
+    obj.box = truth;
+    scene.push_back(obj);
+    r = test::render(scene, K, pose);
+    mask = r.instance == 7;
+    box = cv::boundingRect(mask);
+  }
+};
+
+TEST(Lifting, ADetectionCutByTheBorderBoundsOnlyWhatItSees) {
+  CutScene s;
+  ASSERT_EQ(s.box.x, 0) << "the object must reach the left border";
+  ASSERT_GT(cv::countNonZero(s.mask), 500);
+  LiftScratch scratch;
+  LiftingConfig c;
+  c.trim_fraction = 0.0;
+  const LiftResult r = lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, c, scratch);
+  ASSERT_TRUE(r.ok()) << to_string(r.status);
+  EXPECT_TRUE(r.border_cut);
+  EXPECT_NE(r.unseen_faces, kNoFaces);
+  // Every face where the box falls short of the truth is unseen; the top is seen whole.
+  for (int a = 0; a < 3; ++a) {
+    if (s.truth.max[a] - r.box.max[a] > 0.03) {
+      EXPECT_TRUE(r.unseen_faces & face_bit(a, true))
+          << a << " " << faces_to_string(r.unseen_faces);
+    }
+    if (r.box.min[a] - s.truth.min[a] > 0.03) {
+      EXPECT_TRUE(r.unseen_faces & face_bit(a, false))
+          << a << " " << faces_to_string(r.unseen_faces);
+    }
+  }
+  EXPECT_FALSE(r.unseen_faces & face_bit(2, true)) << faces_to_string(r.unseen_faces);
+  EXPECT_NEAR(r.box.max.z(), s.truth.max.z(), 0.01);
+  EXPECT_LT(r.box.volume(), 0.8 * s.truth.volume())
+      << r.box.min.transpose() << " / " << r.box.max.transpose() << " "
+      << faces_to_string(r.unseen_faces);  // really cut
+  EXPECT_TRUE(s.truth.grown(0.01).contains(r.box.min));
+  EXPECT_TRUE(s.truth.grown(0.01).contains(r.box.max));
+  // The paper's rule drops it; a sliver is dropped too.
+  c.border_policy = "drop";
+  EXPECT_EQ(lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, c, scratch).status,
+            LiftStatus::kBorder);
+  c.border_policy = "partial";
+  c.partial_min_pixels = cv::countNonZero(s.mask) + 1;
+  EXPECT_EQ(lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, c, scratch).status,
+            LiftStatus::kBorderSliver);
+}
+
+TEST(Lifting, AWholeViewHasNoUnseenFaces) {
+  Scene s;
+  LiftScratch scratch;
+  const LiftResult r = lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, {}, scratch);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r.border_cut);
+  EXPECT_EQ(r.unseen_faces, kNoFaces) << faces_to_string(r.unseen_faces);
+}
+
+TEST(Lifting, AnOccludedObjectHasItsHiddenFacesUnseen) {
+  // A taller box between the camera and the object hides the object's lower part.
+  Scene s;
+  auto scene = test::room(-1, -2, 3, 2);
+  test::SceneBox table;
+  table.box = {Eigen::Vector3d(0.5, -0.6, 0.0), Eigen::Vector3d(1.5, 0.6, 0.7)};
+  scene.push_back(table);
+  test::SceneBox obj;
+  obj.instance = 7;
+  obj.box = s.truth;
+  scene.push_back(obj);
+  test::SceneBox occluder;
+  occluder.instance = 8;
+  occluder.box = {Eigen::Vector3d(0.72, -0.7, 0.7), Eigen::Vector3d(0.78, 0.25, 1.05)};
+  scene.push_back(occluder);
+  const test::Render r = test::render(scene, s.K, s.pose);
+  const cv::Mat mask = r.instance == 7;
+  ASSERT_GT(cv::countNonZero(mask), 500);
+  LiftScratch scratch;
+  LiftingConfig c;
+  c.trim_fraction = 0.0;
+  const LiftResult lr =
+      lift_detection(r.depth, mask, cv::boundingRect(mask), s.K, s.pose, c, scratch);
+  ASSERT_TRUE(lr.ok()) << to_string(lr.status);
+  EXPECT_FALSE(lr.border_cut);
+  EXPECT_TRUE(lr.unseen_faces & face_bit(2, false)) << faces_to_string(lr.unseen_faces);
+  EXPECT_FALSE(lr.unseen_faces & face_bit(2, true)) << faces_to_string(lr.unseen_faces);
+  EXPECT_NEAR(lr.box.max.z(), s.truth.max.z(), 0.01);
+  EXPECT_GT(lr.box.min.z(), s.truth.min.z() + 0.05);  // the hidden part is not in the box
+  c.occlusion_margin = 0;
+  EXPECT_EQ(
+      lift_detection(r.depth, mask, cv::boundingRect(mask), s.K, s.pose, c, scratch).unseen_faces,
+      kNoFaces);
+}
+
+TEST(Lifting, DepthGapCutKeepsThePartWithMostPoints) {
+  // 60 points 2 m along x, 30 on a "wall" 0.5 m behind, 2 mixed pixels in between.
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 60; ++i) pts.emplace_back(2.0 + 0.001 * (i % 10), 0.01 * (i % 7), 0.0);
+  for (int i = 0; i < 30; ++i) pts.emplace_back(2.5, 0.01 * i, 0.0);
+  pts.emplace_back(2.2, 0.0, 0.0);
+  pts.emplace_back(2.3, 0.0, 0.0);
+  const std::size_t kept = depth_gap_cut(pts, Eigen::Vector3d::Zero(), 0.15);
+  ASSERT_EQ(kept, 60u);
+  for (std::size_t i = 0; i < kept; ++i) EXPECT_LT(pts[i].x(), 2.05);
+  // Without a gap of 0.15 m nothing is cut; gap 0 disables.
+  std::vector<Eigen::Vector3d> ramp;
+  for (int i = 0; i < 100; ++i) ramp.emplace_back(1.0 + 0.01 * i, 0.0, 0.0);
+  EXPECT_EQ(depth_gap_cut(ramp, Eigen::Vector3d::Zero(), 0.15), 100u);
+  EXPECT_EQ(depth_gap_cut(pts, Eigen::Vector3d::Zero(), 0.0), pts.size());
+}
+
+TEST(Lifting, AMaskSpillingOntoTheWallDoesNotGrowTheBox) {
+  // The object stands 0.4 m in front of a wall; its mask is dilated by 6 px onto the wall.
+  Scene s;
+  auto scene = test::room(-1, -2, 1.5, 2);  // wall at x = 1.5
+  test::SceneBox obj;
+  obj.instance = 7;
+  obj.box = s.truth;
+  scene.push_back(obj);
+  const test::Render r = test::render(scene, s.K, s.pose);
+  cv::Mat mask = r.instance == 7;
+  const int truth_pixels = cv::countNonZero(mask);
+  cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(13, 13)));
+  ASSERT_GT(cv::countNonZero(mask), truth_pixels + 200);
+  LiftScratch scratch;
+  LiftingConfig c;
+  c.depth_gap = 0;
+  const LiftResult grown =
+      lift_detection(r.depth, mask, cv::boundingRect(mask), s.K, s.pose, c, scratch);
+  c.depth_gap = 0.15;
+  const LiftResult cut =
+      lift_detection(r.depth, mask, cv::boundingRect(mask), s.K, s.pose, c, scratch);
+  ASSERT_TRUE(grown.ok() && cut.ok());
+  EXPECT_GT(grown.box.max.x(), s.truth.max.x() + 0.2);  // stretched to the wall
+  EXPECT_GT(cut.gap_dropped, 0);
+  EXPECT_TRUE(s.truth.grown(0.02).contains(cut.box.min));
+  EXPECT_TRUE(s.truth.grown(0.02).contains(cut.box.max));
 }
 
 TEST(Lifting, MinimumPointsAndHoles) {
   Scene s;
-  std::vector<Eigen::Vector3d> scratch;
+  LiftScratch scratch;
   cv::Mat tiny = cv::Mat::zeros(s.mask.size(), CV_8UC1);
   const cv::Point c(s.box.x + s.box.width / 2, s.box.y + s.box.height / 2);
   tiny(cv::Rect(c.x, c.y, 3, 3)) = 255;  // 9 pixels < 10
@@ -124,7 +274,7 @@ TEST(Lifting, MinimumPointsAndHoles) {
 
 TEST(Lifting, MaskOfTheWrongSizeIsAnError) {
   Scene s;
-  std::vector<Eigen::Vector3d> scratch;
+  LiftScratch scratch;
   const cv::Mat small = cv::Mat::ones(240, 320, CV_8UC1);
   try {
     lift_detection(s.r.depth, small, s.box, s.K, s.pose, {}, scratch);
@@ -147,7 +297,8 @@ TEST(Lifting, OutlierRemovalDropsStrayPoints) {
       }
   LiftingConfig c;
   c.trim_fraction = 0.0;
-  std::vector<Eigen::Vector3d> scratch;
+  c.depth_gap = 0.0;  // the gap cut would take these too; this checks the PCL filter alone
+  LiftScratch scratch;
   const LiftResult raw = lift_detection(depth, s.mask, s.box, s.K, s.pose, c, scratch);
   c.outlier_removal = true;
   const LiftResult clean = lift_detection(depth, s.mask, s.box, s.K, s.pose, c, scratch);

@@ -183,71 +183,97 @@ TEST(MemoryUpdater, SameFramesGiveTheSameMemory) {
   }
 }
 
-}  // namespace
-}  // namespace pom
+// Two mugs of different colours on one table exchange places while the camera looks away; the
+// camera then looks at the table again from the other side.
+struct SwapRun {
+  ObjectId red_before = -1, blue_before = -1;  // ids at the places before the swap
+  ObjectId red_after = -1, blue_after = -1;    // ids where each colour is after it
+  int swaps = 0;                               // vetoed static matches
+  int mugs = 0;                                // non-tentative mugs at the end
+};
 
-namespace pom {
-namespace {
-
-// Step 8b: an object seen at its new place before its old place came into view exists twice;
-// when the old place is found empty, the copy is folded into the old object.
-TEST(MemoryUpdater, ObjectSeenAtItsNewPlaceFirstIsFoldedBackIntoItsOldId) {
+SwapRun run_swap(const UpdaterConfig& config) {
   const Intrinsics K = Intrinsics::from_hfov(320, 240, 70 * M_PI / 180);
-  const Aabb table_a{Eigen::Vector3d(1.0, -0.5, 0.0), Eigen::Vector3d(2.0, 0.5, 0.75)};
-  const Aabb mug_a{Eigen::Vector3d(1.45, -0.05, 0.75), Eigen::Vector3d(1.55, 0.05, 0.86)};
-  const Aabb mug_b{Eigen::Vector3d(1.45, 2.95, 0.75), Eigen::Vector3d(1.55, 3.05, 0.86)};
-  Memory m;
-  MemoryUpdate u;
-  u.update_id = "setup";
-  auto create = [&](ObjectId ph, const Aabb& box, FrameId first, FrameId last) {
-    MemoryOp op;
-    op.kind = OpKind::kCreate;
-    op.object_id = ph;
-    op.entry.category = "mug";
-    op.entry.category_votes["mug"] = 3;
-    op.entry.box = box;
-    op.entry.obj_feat = {"builtin_color_v1", {1, 0, 0}};
-    op.entry.dino_feat = {"builtin_texture_v1", {0, 1, 0}};
-    op.entry.observation_count = op.entry.box_observation_count = 3;
-    op.entry.first_seen_frame = first;
-    op.entry.last_seen_frame = last;
-    u.ops.push_back(op);
+  const Aabb table{Eigen::Vector3d(1.0, -0.6, 0.0), Eigen::Vector3d(2.0, 0.6, 0.75)};
+  const Aabb left{Eigen::Vector3d(1.45, -0.35, 0.75), Eigen::Vector3d(1.55, -0.25, 0.86)};
+  const Aabb right{Eigen::Vector3d(1.45, 0.25, 0.75), Eigen::Vector3d(1.55, 0.35, 0.86)};
+  const cv::Vec3b red(40, 40, 200), blue(200, 60, 30);  // BGR
+  auto scene_with = [&](const Aabb& red_at, const Aabb& blue_at) {
+    auto scene = test::room(-2, -3, 4, 3);
+    test::SceneBox t;
+    t.box = table;
+    t.colour = cv::Vec3b(90, 120, 150);
+    scene.push_back(t);
+    test::SceneBox a;
+    a.instance = 1;
+    a.category = "mug";
+    a.box = red_at;
+    a.colour = red;
+    scene.push_back(a);
+    test::SceneBox b = a;
+    b.instance = 2;
+    b.box = blue_at;
+    b.colour = blue;
+    scene.push_back(b);
+    return scene;
   };
-  create(-1, mug_a, 0, 5);  // id 0: the mug, last seen on table A at frame 5
-  create(-2, mug_b, 8, 9);  // id 1: the same mug, first seen at its new place at frame 8
-  m.apply(u);
-  // Frame 10 looks at table A: the mug is gone.
-  auto scene = test::room(-2, -2, 4, 5);
-  test::SceneBox t;
-  t.box = table_a;
-  scene.push_back(t);
-  const Pose pose = look_at(Eigen::Vector3d(-0.5, 0, 1.5), Eigen::Vector3d(1.5, 0, 0.8));
-  const test::Render r = test::render(scene, K, pose);
-  FrameInput f;
-  f.frame_id = 10;
-  f.intrinsics = K;
-  f.pose = pose;
-  f.rgb = r.rgb;
-  f.depth = r.depth;
-  UpdaterConfig config;
-  config.compute_features = false;  // the stored features decide the gate
+  Memory m;
   MemoryUpdater updater(config);
-  const FrameReport rep = updater.process(f, m);
-  EXPECT_EQ(rep.late_dynamic_matches, 1);
-  ASSERT_EQ(m.size(), 1u);
-  const ObjectEntry& mug = m.entries().begin()->second;
-  EXPECT_EQ(mug.id, 0);  // the old id
-  EXPECT_FALSE(mug.dynamic);
-  EXPECT_EQ(mug.box, mug_b);  // at the new place
-  EXPECT_EQ(mug.observation_count, 6u);
-  // With the step off, the paper's algorithm keeps both.
-  Memory m2;
-  m2.apply(u);
-  config.late_dynamic_reid = false;
-  MemoryUpdater paper(config);
-  paper.process(f, m2);
-  EXPECT_EQ(m2.size(), 2u);
-  EXPECT_TRUE(m2.find(0)->dynamic);
+  SwapRun out;
+  FrameId id = 0;
+  auto look = [&](const std::vector<test::SceneBox>& scene, const Eigen::Vector3d& eye) {
+    const Pose pose = look_at(eye, Eigen::Vector3d(1.5, 0, 0.8));
+    const test::Render r = test::render(scene, K, pose);
+    FrameInput f;
+    f.frame_id = id;
+    f.stamp = id * 100'000'000;  // 10 Hz
+    ++id;
+    f.intrinsics = K;
+    f.pose = pose;
+    f.rgb = r.rgb;
+    f.depth = r.depth;
+    f.detections = test::oracle_detections(r, {{1, "mug"}, {2, "mug"}}, 50);
+    out.swaps += updater.process(f, m).swaps;
+  };
+  auto mug_at = [&](const Aabb& place) -> ObjectId {
+    for (const auto& [oid, e] : m.entries()) {
+      if (e.category == "mug" && e.status == TrackStatus::kConfirmed && !e.dynamic &&
+          iou(e.box, place) > 0.3) {
+        return oid;
+      }
+    }
+    return -1;
+  };
+  const auto before = scene_with(left, right);
+  for (int i = 0; i < 8; ++i) look(before, Eigen::Vector3d(0.2, -0.1 + 0.03 * i, 1.5));
+  out.red_before = mug_at(left);
+  out.blue_before = mug_at(right);
+  out.swaps = 0;
+  const auto after = scene_with(right, left);
+  for (int i = 0; i < 8; ++i) look(after, Eigen::Vector3d(2.9, 0.1 - 0.03 * i, 1.5));
+  out.red_after = mug_at(right);
+  out.blue_after = mug_at(left);
+  for (const auto& [oid, e] : m.entries()) {
+    out.mugs += e.category == "mug" && e.status != TrackStatus::kTentative;
+  }
+  return out;
+}
+
+TEST(MemoryUpdater, SwappedLookAlikesKeepTheirIds) {
+  const SwapRun r = run_swap(UpdaterConfig{});
+  ASSERT_GE(r.red_before, 0);
+  ASSERT_GE(r.blue_before, 0);
+  EXPECT_GE(r.swaps, 1);
+  EXPECT_EQ(r.red_after, r.red_before);
+  EXPECT_EQ(r.blue_after, r.blue_before);
+  EXPECT_EQ(r.mugs, 2);
+  // With the veto off, static re-ID keeps the ids at their places: the ids are exchanged.
+  UpdaterConfig paper;
+  paper.static_reid.swap_veto = false;
+  const SwapRun p = run_swap(paper);
+  EXPECT_EQ(p.swaps, 0);
+  EXPECT_EQ(p.red_after, p.blue_before);
+  EXPECT_EQ(p.blue_after, p.red_before);
 }
 
 }  // namespace

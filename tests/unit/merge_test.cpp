@@ -29,6 +29,31 @@ TEST(Merge, WindowAverageIsARunningMeanUpToTheWindow) {
   EXPECT_EQ(e.last_seen_frame, 10);
 }
 
+TEST(Merge, UnseenFacesOnlyWidenTheBox) {
+  // A table seen whole (x 0..2), then cut by the image border at x = 1.2: the cut view says
+  // nothing about where the table ends in +x, but it does bound the other faces.
+  MergeConfig c;
+  Observation whole = obs("table", 0);
+  whole.box.max.x() = 2.0;
+  ObjectEntry e = entry_from_observation(whole, 0, 0);
+  Observation cut = obs("table", 0);
+  cut.box.max.x() = 1.2;
+  cut.box.max.z() = 1.1;  // the top, which it does see, a little higher
+  cut.unseen_faces = face_bit(0, true);
+  merge_observation(e, cut, MergeKind::kStatic, c, 1, 1);
+  EXPECT_EQ(e.box.max.x(), 2.0);            // not pulled in to 1.6
+  EXPECT_NEAR(e.box.max.z(), 1.05, 1e-12);  // averaged (window: the mean of two)
+  // A cut view that reaches further than the memory widens it.
+  cut.box.max.x() = 2.4;
+  merge_observation(e, cut, MergeKind::kStatic, c, 2, 2);
+  EXPECT_EQ(e.box.max.x(), 2.4);
+  // The same view with every face seen averages as before.
+  cut.unseen_faces = kNoFaces;
+  cut.box.max.x() = 1.2;
+  merge_observation(e, cut, MergeKind::kStatic, c, 3, 3);
+  EXPECT_NEAR(e.box.max.x(), 0.75 * 2.4 + 0.25 * 1.2, 1e-12);
+}
+
 TEST(Merge, FixedRatesAreTheAuthorsCode) {
   MergeConfig c;
   c.averaging = "fixed";

@@ -101,12 +101,22 @@ struct Metric {
 
 const std::vector<Metric>& metrics() {
   static const std::vector<Metric> m = {
-      {"precision", true},          {"recall", true},
-      {"receptacle_recall", true},  {"purity", true},
-      {"fragmentation", false},     {"id_switches_per_moved", false},
-      {"dynamic_reid_rate", true},  {"state_accuracy", true},
-      {"relation_precision", true}, {"relation_recall", true},
-      {"where_is_success", true},   {"false_dynamic", false},
+      {"precision", true},
+      {"recall", true},
+      {"receptacle_recall", true},
+      {"purity", true},
+      {"fragmentation", false},
+      {"id_switches_per_moved", false},
+      {"dynamic_reid_rate", true},
+      {"dynamic_accuracy_over_time", true},
+      {"state_accuracy", true},
+      {"state_accuracy_over_time", true},
+      {"relation_precision", true},
+      {"relation_recall", true},
+      {"relation_precision_over_time", true},
+      {"relation_recall_over_time", true},
+      {"where_is_success", true},
+      {"false_dynamic", false},
   };
   return m;
 }

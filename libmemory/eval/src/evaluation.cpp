@@ -5,12 +5,14 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <sstream>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "final_frame.hpp"
 #include "pom/memory/errors.hpp"
+#include "pom/memory/history.hpp"
 #include "pom/memory/matching.hpp"
 #include "pom/memory/spatial.hpp"
 
@@ -348,6 +350,110 @@ void score_dynamic(Scoring& s, Evaluation& ev) {
   }
 }
 
+// The memory's history as per-object, per-field change points in frame order.
+using FieldChanges = std::map<std::pair<ObjectId, HistoryField>, std::vector<const HistoryEvent*>>;
+
+FieldChanges field_changes(const MemorySnapshot& m) {
+  FieldChanges out;
+  for (const HistoryEvent& h : m.history) out[{h.object_id, h.field}].push_back(&h);
+  for (auto& [k, v] : out) {
+    std::stable_sort(v.begin(), v.end(), [](const HistoryEvent* a, const HistoryEvent* b) {
+      return a->frame < b->frame;
+    });
+  }
+  return out;
+}
+
+// The value of a field at `frame`: the last change at or before it, or nullptr.
+const std::string* value_at(const FieldChanges& ch, ObjectId id, HistoryField field,
+                            FrameId frame) {
+  const auto it = ch.find({id, field});
+  if (it == ch.end()) return nullptr;
+  const std::string* v = nullptr;
+  for (const HistoryEvent* h : it->second) {
+    if (h->frame > frame) break;
+    v = &h->value;
+  }
+  return v;
+}
+
+// RELATIONS and DYNAMIC FLAGS over time, frame by frame from the memory's history (see the
+// fields of Evaluation).
+void score_over_time(const Scoring& s, Evaluation& ev) {
+  if (s.memory.history.empty()) {
+    ev.notes.push_back("the memory has no history: relations and dynamic flags over time are null");
+    return;
+  }
+  const FieldChanges ch = field_changes(s.memory);
+  // Where each memory id maps (the final detection matching) and which id stands for each GT
+  // object (its majority memory id).
+  auto mapped = [&](ObjectId id) -> long long {
+    const auto it = s.gt_of_entry.find(id);
+    return it != s.gt_of_entry.end() ? it->second : -1 - id;
+  };
+  std::set<ObjectId> ids;
+  for (const HistoryEvent& h : s.memory.history) ids.insert(h.object_id);
+  // First frame at which each GT object of G_det is detected.
+  std::map<int, FrameId> first_detected;
+  for (const GtFrame& f : s.gt.frames) {
+    for (int g : f.detections) {
+      if (g > 0 && s.det_index.count(g) && !first_detected.count(g)) first_detected[g] = f.frame;
+    }
+  }
+  long long correct = 0, claimed_total = 0, truth_total = 0;
+  long long dyn_right = 0, dyn_frames = 0;
+  for (const GtFrame& f : s.gt.frames) {
+    if (f.frame > s.t) break;
+    std::set<CanonicalRelation> truth, claimed;
+    for (const GtObject* o : s.det) {
+      const auto fd = first_detected.find(o->id);
+      if (fd == first_detected.end() || fd->second > f.frame) continue;
+      for (const RelatedObject& r : o->relations_at(f.frame)) {
+        const auto other = first_detected.find(int(r.other_id));
+        if (other != first_detected.end() && other->second <= f.frame) {
+          truth.insert(canonical(o->id, r.relation, r.other_id));
+        }
+      }
+    }
+    for (ObjectId id : ids) {
+      const std::string* presence = value_at(ch, id, HistoryField::kPresence, f.frame);
+      if (!presence || *presence != "confirmed") continue;
+      const std::string* rel = value_at(ch, id, HistoryField::kRelations, f.frame);
+      if (!rel || rel->empty()) continue;
+      std::istringstream in(*rel);
+      std::string word, other;
+      while (in >> word >> other) {
+        if (!other.empty() && other.back() == ',') other.pop_back();
+        claimed.insert(
+            canonical(mapped(id), relation_from_string(word), mapped(std::stoll(other))));
+      }
+    }
+    for (const CanonicalRelation& r : claimed) correct += truth.count(r);
+    claimed_total += static_cast<long long>(claimed.size());
+    truth_total += static_cast<long long>(truth.size());
+    // Dynamic flags: the majority id of each detected GT object, from the frame it exists.
+    for (const GtObject* o : s.det) {
+      const GtObjectEvaluation& r = *s.result_of.at(o->id);
+      if (r.majority_id < 0) continue;
+      const std::string* presence = value_at(ch, r.majority_id, HistoryField::kPresence, f.frame);
+      const std::string* box = value_at(ch, r.majority_id, HistoryField::kBox, f.frame);
+      const auto gt_box = o->box_at(f.frame);
+      if (!presence || !box || !gt_box || *presence == "tentative" || *presence == "removed") {
+        continue;
+      }
+      const std::string* dyn = value_at(ch, r.majority_id, HistoryField::kDynamic, f.frame);
+      const bool flagged = (dyn && *dyn == "true") || *presence == "absent";
+      const Aabb b = box_from_history_value(*box);
+      const bool stale = (b.center() - gt_box->center()).norm() > s.config.move_threshold_m;
+      ++dyn_frames;
+      dyn_right += flagged == stale;
+    }
+  }
+  ev.relation_precision_over_time = ratio(double(correct), double(claimed_total));
+  ev.relation_recall_over_time = ratio(double(correct), double(truth_total));
+  ev.dynamic_accuracy_over_time = ratio(double(dyn_right), double(dyn_frames));
+}
+
 // RELATIONS at the final frames, through the detection matching.
 void score_relations(const Scoring& s, Evaluation& ev) {
   std::set<CanonicalRelation> truth, claimed;
@@ -514,10 +620,8 @@ Evaluation evaluate(const GroundTruth& gt, const MemorySnapshot& all, bool has_o
   score_dynamic(s, ev);
   score_relations(s, ev);
   score_state(s, ev);
+  score_over_time(s, ev);
   score_where_is(s, ev);
-  ev.notes.push_back(
-      "relations and dynamic flags are judged on the final memory only; STATE also over time "
-      "(state_accuracy_over_time)");
   return ev;
 }
 

@@ -45,6 +45,9 @@ std::string evaluation_to_json(const Evaluation& e, int indent) {
   j["relation_precision"] = opt(e.relation_precision);
   j["relation_recall"] = opt(e.relation_recall);
   j["state_accuracy_over_time"] = opt(e.state_accuracy_over_time);
+  j["relation_precision_over_time"] = opt(e.relation_precision_over_time);
+  j["relation_recall_over_time"] = opt(e.relation_recall_over_time);
+  j["dynamic_accuracy_over_time"] = opt(e.dynamic_accuracy_over_time);
   j["state_accuracy"] = opt(e.state_accuracy);
   j["centre_error_m"] = opt(e.centre_error_m);
   j["mean_iou"] = opt(e.mean_iou);
@@ -163,6 +166,13 @@ std::string evaluation_table(const Evaluation& e, bool per_object) {
           std::to_string(e.state_changed_objects) + " GT objects change state)");
   row("state_accuracy_over_time", fmt(e.state_accuracy_over_time),
       "share of frames right, from the memory's history");
+  out << "over time (frame by frame, from the memory's history)\n";
+  row("relation_precision_over_time", fmt(e.relation_precision_over_time),
+      "memory relations right, summed over frames");
+  row("relation_recall_over_time", fmt(e.relation_recall_over_time),
+      "GT relations found, summed over frames");
+  row("dynamic_accuracy_over_time", fmt(e.dynamic_accuracy_over_time),
+      "dynamic / absent flag equals \"the memory's place is stale\"");
   out << "where is X (centre of the majority memory object)\n";
   row("where_is_l2_m", fmt(e.where_is_l2_m),
       "mean, median " + fmt(e.where_is_l2_median_m) + ", " +

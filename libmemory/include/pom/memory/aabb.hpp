@@ -2,8 +2,18 @@
 // Axis-aligned boxes in the world frame (metres), the 3D box of Appendix A.
 
 #include <Eigen/Core>
+#include <cstdint>
 
 namespace pom {
+
+//! A set of faces of an axis-aligned box, as bits: bit 2·axis is the min face, bit 2·axis + 1
+//! the max face (x, y, z = axes 0, 1, 2).
+using BoxFaces = std::uint8_t;
+constexpr BoxFaces kNoFaces = 0;
+constexpr BoxFaces kAllFaces = 0x3f;
+constexpr BoxFaces face_bit(int axis, bool max_side) {
+  return BoxFaces(1u << (2 * axis + (max_side ? 1 : 0)));
+}
 
 struct Aabb {
   Eigen::Vector3d min = Eigen::Vector3d::Zero();

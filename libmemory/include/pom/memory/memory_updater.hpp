@@ -60,6 +60,7 @@ struct FrameReport {
   FrameId frame_id = -1;
   int detections = 0;
   int lifted = 0;
+  int partial = 0;                      //!< of those, cut by the image border (lifted in part)
   std::map<std::string, int> rejected;  //!< reason -> detections dropped
   int static_matches = 0;
   int dynamic_matches = 0;
@@ -71,6 +72,7 @@ struct FrameReport {
   int created = 0;
   int duplicates_merged = 0;
   int newly_dynamic = 0;
+  int swaps = 0;  //!< static matches vetoed because the object looks like another one (a swap)
   int revalidated = 0;
   int relation_changes = 0;
   std::uint64_t version = 0;
@@ -112,7 +114,7 @@ class MemoryUpdater {
  private:
   UpdaterConfig config_;
   std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;
-  std::vector<Eigen::Vector3d> scratch_;
+  LiftScratch scratch_;
 };
 
 }  // namespace pom

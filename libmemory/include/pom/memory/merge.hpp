@@ -31,7 +31,8 @@ enum class MergeKind { kStatic, kDynamic };
 //! A new entry (id left unset) from an observation seen at (frame, stamp).
 ObjectEntry entry_from_observation(const Observation& obs, FrameId frame, StampNs stamp);
 
-//! Merges `obs` into `entry`: box and features averaged, category vote added and category
+//! Merges `obs` into `entry`: box and features averaged (on the faces the observation did not
+//! bound, obs.unseen_faces, the box is only widened), category vote added and category
 //! re-decided by majority, counts and last-seen updated. A dynamic merge also clears `dynamic`.
 void merge_observation(ObjectEntry& entry, const Observation& obs, MergeKind kind,
                        const MergeConfig& config, FrameId frame, StampNs stamp);

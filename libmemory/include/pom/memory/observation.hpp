@@ -19,6 +19,10 @@ struct Observation {
   Feature dino_feat;
   Feature ctx_feat;  //!< of the whole frame
   int points = 0;    //!< points kept by the trim
+  //! Faces of `box` the view did not bound (cut by the image border or an occluder): the object
+  //! reaches at least that far there. Merges widen the memory's box on these faces instead of
+  //! averaging them (ours; docs/algorithms.md, B).
+  BoxFaces unseen_faces = kNoFaces;
 };
 
 }  // namespace pom

@@ -14,6 +14,15 @@ namespace pom {
 struct StaticReidConfig {
   double iou_gate = 0.2;  //!< Alg. 2 (the authors' implementation): IoU > 0.2, or
   double ios_gate = 0.2;  //!< MaxIoS > 0.2 with the same category
+  //! Ours: swap veto. A static match whose visual score is below the dynamic gate is undone
+  //! when another object known in that category, of a similar size (VolSim gate), scores at
+  //! least the dynamic gate and `swap_margin` more: the object here is that other one (two
+  //! same-category objects exchanged places). The object that was here is marked moved, and the
+  //! observation goes to dynamic re-ID with the other object among the candidates.
+  bool swap_veto = true;
+  double swap_margin = 0.2;
+  //! Only objects seen this often have features stable enough to veto with.
+  int swap_min_observations = 3;
 };
 
 struct DynamicReidConfig {

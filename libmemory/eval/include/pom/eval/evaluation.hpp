@@ -153,6 +153,17 @@ struct Evaluation {
   //! frames (from the one where that id first exists to T) at which the id's STATE in the
   //! memory's history equals the GT state. Needs the history (SQLite or an in-process memory).
   std::optional<double> state_accuracy_over_time;
+  // over time (from the memory's history; null without one)
+  //! Relations frame by frame: at each GT frame <= T, the GT set is the canonical relations of
+  //! the G_det objects already detected by then (both ends), the memory set the relations that
+  //! the history gives each confirmed entry at that frame, mapped as at the end. Summed over the
+  //! frames: correct / claimed and correct / GT.
+  std::optional<double> relation_precision_over_time, relation_recall_over_time;
+  //! Dynamic flags frame by frame: for each G_det object's majority id at each GT frame where
+  //! that id is confirmed or absent, the flag (dynamic, or absent) is right when it equals
+  //! "the memory's box centre is more than move_threshold_m from the GT box centre". The share
+  //! right over all such (object, frame) pairs.
+  std::optional<double> dynamic_accuracy_over_time;
   // where is X
   int where_is_queries = 0, where_is_answered = 0;
   std::optional<double> where_is_l2_m, where_is_l2_median_m, where_is_success,
