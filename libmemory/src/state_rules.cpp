@@ -84,22 +84,43 @@ std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narra
   if (rule == rules().end() || n.objects.empty()) return std::nullopt;
   const std::string noun = lower(n.objects.front());
   const ObjectState to = rule->second;
+  // The receptacle the narration names ("from the counter", "out of the fridge"), if any.
+  const std::string receptacle = n.objects.size() >= 2 ? lower(n.objects[1]) : std::string();
+  auto named = [&](const std::string& category, const std::string& noun) {
+    return lower(category) == noun || singular(lower(category)) == singular(noun);
+  };
+  auto on_receptacle = [&](const ObjectEntry& e) {
+    if (receptacle.empty()) return false;
+    for (const RelatedObject& r : e.related) {
+      if (r.relation != Relation::kOn && r.relation != Relation::kIn) continue;
+      const ObjectEntry* other = memory.find(r.other_id);
+      if (other && named(other->category, receptacle)) return true;
+    }
+    return false;
+  };
+  const bool pick = to == ObjectState::kInHand, put_down = to == ObjectState::kNormal;
   // Rank of a candidate, smaller is better: what the action can apply to first (a pick takes an
-  // object not in hand yet, a put-down the one in hand), confirmed before tentative, then seen
-  // most recently, then nearest to the optical axis at its last observation (the wearer looks
-  // at what they handle), then nearest to that camera. Everything comes from the entries, so a
-  // replica without frames decides as the owner does.
+  // object not in hand yet, a put-down one in hand or moving with the camera); then the likely
+  // one: for a pick, one moving with the camera already (lifted) or resting on or in the
+  // receptacle the narration names; for a put-down, one moving with the camera (carried) before
+  // one only marked in hand; for open / close, one on or in the named receptacle. Then confirmed
+  // before tentative, seen most recently, nearest to the optical axis at its last observation
+  // (the wearer looks at what they handle), nearest to that camera. Everything comes from the
+  // entries, so a replica without frames decides as the owner does.
   auto rank = [&](const ObjectEntry& e) {
-    const bool held = e.state == ObjectState::kInHand || e.carried;
-    const bool fits = to == ObjectState::kInHand ? !held : to == ObjectState::kNormal ? held : true;
+    const bool in_hand = e.state == ObjectState::kInHand;
+    const bool fits = pick ? !in_hand : put_down ? in_hand || e.carried : true;
+    const bool likely = pick       ? e.carried || on_receptacle(e)
+                        : put_down ? e.carried
+                                   : on_receptacle(e);
     const Eigen::Vector3d& c = e.seen_from_camera;
     const double off_axis = c.z() > 0 ? std::hypot(c.x(), c.y()) / c.z() : 1e9;
-    return std::make_tuple(!fits, e.status != TrackStatus::kConfirmed, -e.last_seen_frame, off_axis,
-                           c.norm(), e.id);
+    return std::make_tuple(!fits, !likely, e.status != TrackStatus::kConfirmed, -e.last_seen_frame,
+                           off_axis, c.norm(), e.id);
   };
   const ObjectEntry* best = nullptr;
   for (const auto& [id, e] : memory.entries()) {
-    if (lower(e.category) != noun && singular(lower(e.category)) != singular(noun)) continue;
+    if (!named(e.category, noun)) continue;
     if (e.status == TrackStatus::kAbsent) continue;
     if (!best || rank(e) < rank(*best)) best = &e;
   }

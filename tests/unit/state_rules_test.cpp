@@ -90,5 +90,56 @@ TEST(StateRules, TwoMugsInViewThePickTakesTheOneLookedAtAndThePutDownTheOneInHan
   EXPECT_EQ(put->second, ObjectState::kNormal);
 }
 
+TEST(StateRules, ThePickTakesTheObjectOnTheNamedReceptacleAndThePutDownTheCarriedOne) {
+  // Mug 0 on the counter (id 2), mug 1 on the table (id 3); mug 1 was seen last and nearer the
+  // middle of the view, but the narration says where the mug is picked from.
+  Memory m;
+  MemoryUpdate u;
+  u.update_id = "u";
+  u.ops = {create(-1, "mug", 0, 5), create(-2, "mug", 2, 9), create(-3, "counter", 0, 5),
+           create(-4, "table", 2, 9)};
+  u.ops[0].entry.seen_from_camera = {0.5, 0.2, 1.0};
+  u.ops[1].entry.seen_from_camera = {0.0, 0.0, 1.0};
+  m.apply(u);  // ids 0..3
+  MemoryUpdate rel;
+  rel.update_id = "rel";
+  rel.role = Role::kRelations;
+  auto set = [&](ObjectId id, Relation r, ObjectId other) {
+    MemoryOp op;
+    op.kind = OpKind::kSetRelations;
+    op.object_id = id;
+    op.relations = {{r, other}};
+    rel.ops.push_back(op);
+  };
+  set(0, Relation::kOn, 2);
+  set(1, Relation::kOn, 3);
+  set(2, Relation::kUphold, 0);
+  set(3, Relation::kUphold, 1);
+  m.apply(rel);
+  const auto pick = state_from_narration(parse_narration("#C C picks the mug from the counter"), m);
+  ASSERT_TRUE(pick);
+  EXPECT_EQ(pick->first, 0);
+  const auto other = state_from_narration(parse_narration("#C C picks the mug from the table"), m);
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->first, 1);
+  // Mug 1 is marked in hand (a wrong pick), mug 0 is the one seen moving with the camera: the
+  // put-down is mug 0's.
+  m.apply(state_update_from_narration(parse_narration("#C C picks the mug from the table"), m));
+  ASSERT_EQ(m.find(1)->state, ObjectState::kInHand);
+  MemoryUpdate carry;
+  carry.update_id = "carry";
+  MemoryOp op;
+  op.kind = OpKind::kUpdate;
+  op.object_id = 0;
+  op.base_revision = m.find(0)->reid_revision;
+  op.entry = *m.find(0);
+  op.entry.carried = true;
+  carry.ops = {op};
+  m.apply(carry);
+  const auto put = state_from_narration(parse_narration("#C C places the mug on the table"), m);
+  ASSERT_TRUE(put);
+  EXPECT_EQ(put->first, 0);
+}
+
 }  // namespace
 }  // namespace pom

@@ -3,11 +3,14 @@
 // VLM state updater: the verb of a LaViLa-style narration ("#C C picks the mug from the
 // counter") sets the STATE of the object it names: pick/take/grab/lift/hold -> in hand;
 // put/place/drop/leave -> normal; open -> open; close/shut -> close. The object is the memory
-// object of that category the action can apply to (a pick: one not in hand yet; a put-down: the
-// one in hand or carried), confirmed before tentative, never absent, seen most recently, then
-// nearest to the middle of the view at its last observation (the wearer looks at what they
-// handle), then nearest to that camera. Only the entries are read, so a replica of the memory
-// (without frames) decides as the owner does.
+// object of that category the action can apply to (a pick: one not in hand yet; a put-down: one
+// in hand or moving with the camera), and of those the likely one (a pick: one already moving
+// with the camera or resting on / in the receptacle the narration names second, "from the
+// counter"; a put-down: one moving with the camera; open / close: one on / in the named
+// receptacle); confirmed before tentative, never absent, seen most recently, then nearest to the
+// middle of the view at its last observation (the wearer looks at what they handle), then
+// nearest to that camera. Only the entries are read, so a replica of the memory (without frames)
+// decides as the owner does.
 
 #include <optional>
 #include <string>
