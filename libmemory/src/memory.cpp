@@ -481,6 +481,7 @@ void Memory::erase_entry(ObjectId id) {
   entries_.erase(it);
   dynamic_.erase(id);
   tentative_.erase(id);
+  held_.erase(id);
   index_.erase(id);
 }
 
@@ -510,6 +511,11 @@ void Memory::set_entry(ObjectEntry e) {
   } else {
     tentative_.erase(e.id);
   }
+  if (e.state == ObjectState::kInHand || e.carried) {
+    held_.insert(e.id);
+  } else {
+    held_.erase(e.id);
+  }
   const ObjectId id = e.id;
   entries_[id] = std::move(e);
 }
@@ -529,6 +535,7 @@ void Memory::load(MemorySnapshot s) {
   entries_.clear();
   dynamic_.clear();
   tentative_.clear();
+  held_.clear();
   history_.clear();
   for (const HistoryEvent& h : s.history) history_.add(h);
   clock_frame_ = -1;

@@ -424,6 +424,13 @@ void reid_dynamic(ReidFrame& s) {
     }
   }
   dyn.insert(s.swap_candidates.begin(), s.swap_candidates.end());
+  // Ours: an object in hand or carried is not at rest where its box is, wherever the split
+  // would find it; after the camera lost it for longer than carry_max_gap_s it comes back here
+  // instead of as a copy.
+  for (ObjectId id : s.memory.held_ids()) {
+    const ObjectEntry* e = s.get(id);
+    if (e && e->status != TrackStatus::kTentative) dyn.insert(id);
+  }
   std::vector<const ObjectEntry*> candidates;
   for (ObjectId id : dyn) {
     if (!s.observed.count(id)) candidates.push_back(s.get(id));

@@ -69,6 +69,9 @@ class Memory {
   const std::set<ObjectId>& dynamic_ids() const { return dynamic_; }
   //! Entries not confirmed yet (TrackStatus::kTentative), in id order.
   const std::set<ObjectId>& tentative_ids() const { return tentative_; }
+  //! Entries in hand (STATE) or seen moving with the camera (carried), in id order: wherever
+  //! the memory's box says, they are not at rest there.
+  const std::set<ObjectId>& held_ids() const { return held_; }
   const SpatialIndex& index() const { return index_; }
   //! Per-object change points of box, STATE, relations, presence and the dynamic flag (the
   //! owner's memory; a replica fed by replicate() keeps none).
@@ -100,6 +103,7 @@ class Memory {
   std::map<ObjectId, ObjectEntry> entries_;
   std::set<ObjectId> dynamic_;
   std::set<ObjectId> tentative_;
+  std::set<ObjectId> held_;
   std::vector<FrameRecord> frames_;
   std::set<FrameId> frame_ids_;
   std::set<std::string> applied_;
