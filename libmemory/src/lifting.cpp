@@ -78,22 +78,32 @@ void collect_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& b
   const int band = cut_band(depth.cols, depth.rows);
   const int step = std::max(2, stride);  // neighbour distance of the occlusion test
   const float margin = float(config.occlusion_margin);
-  auto inside = [&](int u, int v) {
-    if (!roi.contains(cv::Point(u, v))) return false;
-    return mask.empty() || mask.ptr<std::uint8_t>(v)[u] != 0;
+  const bool has_mask = !mask.empty();
+  const bool occlusion = cut && margin > 0;
+  const int u_end = roi.x + roi.width, v_end = roi.y + roi.height;
+  // Row v of the mask (nullptr when the row is outside the box: everything there is outside).
+  auto mask_row = [&](int v) -> const std::uint8_t* {
+    return v >= roi.y && v < v_end && has_mask ? mask.ptr<std::uint8_t>(v) : nullptr;
   };
-  // True when the pixel (u, v) is outside the mask and reads nearer than z − margin.
-  auto occludes = [&](int u, int v, float z) {
-    if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows || inside(u, v)) return false;
+  // Whether pixel (u, v) of a row whose mask row is `m` belongs to the detection.
+  auto inside = [&](const std::uint8_t* m, int u, int v) {
+    return v >= roi.y && v < v_end && u >= roi.x && u < u_end && (!has_mask || m[u] != 0);
+  };
+  // True when the pixel (u, v), outside the detection, reads nearer than z − margin.
+  auto nearer = [&](int u, int v, float z) {
+    if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) return false;
     const float zn = depth.ptr<float>(v)[u];
     return zn >= zmin && zn <= zmax && zn < z - margin;
   };
-  for (int v = roi.y; v < roi.y + roi.height; v += stride) {
+  for (int v = roi.y; v < v_end; v += stride) {
     const float* drow = depth.ptr<float>(v);
-    const std::uint8_t* mrow = mask.empty() ? nullptr : mask.ptr<std::uint8_t>(v);
+    const std::uint8_t* mrow = mask_row(v);
+    const std::uint8_t* mup = mask_row(v - step);
+    const std::uint8_t* mdown = mask_row(v + step);
     const double yn = (v - K.cy) * ify;
     const bool row_cut = ((sides & 2) && v < band) || ((sides & 8) && v >= depth.rows - band);
-    for (int u = roi.x; u < roi.x + roi.width; u += stride) {
+    const bool rows_inside = v - step >= roi.y && v + step < v_end;
+    for (int u = roi.x; u < u_end; u += stride) {
       if (mrow && !mrow[u]) continue;
       const float z = drow[u];
       if (!(z >= zmin && z <= zmax)) continue;  // also rejects NaN
@@ -101,9 +111,16 @@ void collect_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& b
       out.push_back(pose.R * pc + pose.t);
       if (!cut) continue;
       bool at_cut = row_cut || ((sides & 1) && u < band) || ((sides & 4) && u >= depth.cols - band);
-      if (!at_cut && margin > 0) {
-        at_cut = occludes(u - step, v, z) || occludes(u + step, v, z) || occludes(u, v - step, z) ||
-                 occludes(u, v + step, z);
+      if (!at_cut && occlusion) {
+        // Only pixels at the edge of the detection can be next to an occluder; the interior
+        // is ruled out first with four plain reads.
+        const bool interior =
+            rows_inside && u - step >= roi.x && u + step < u_end &&
+            (!has_mask || (mrow[u - step] && mrow[u + step] && mup[u] && mdown[u]));
+        at_cut = !interior && ((!inside(mrow, u - step, v) && nearer(u - step, v, z)) ||
+                               (!inside(mrow, u + step, v) && nearer(u + step, v, z)) ||
+                               (!inside(mup, u, v - step) && nearer(u, v - step, z)) ||
+                               (!inside(mdown, u, v + step) && nearer(u, v + step, z)));
       }
       if (at_cut) cut->push_back(out.back());
     }
@@ -163,20 +180,20 @@ std::size_t depth_gap_cut(std::vector<Eigen::Vector3d>& points,
   // A histogram of s with bins of a quarter of the gap, so that the cut costs O(n): a gap is a
   // run of at least four bins that are (nearly) empty. "Nearly": mixed pixels at a depth edge
   // put a few points between the object and the wall, and must not bridge the gap.
+  thread_local std::vector<double> along;  // s of each point, computed once
+  along.resize(n);
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const auto& p : points) {
-    const double s = (p - camera_centre).dot(d);
-    lo = std::min(lo, s);
-    hi = std::max(hi, s);
+  for (std::size_t i = 0; i < n; ++i) {
+    along[i] = (points[i] - camera_centre).dot(d);
+    lo = std::min(lo, along[i]);
+    hi = std::max(hi, along[i]);
   }
   const double width = gap / 4;
   const std::size_t bins = std::size_t(std::min((hi - lo) / width, 1e6)) + 1;
   if (bins < 5) return n;
   std::vector<std::size_t> hist(bins, 0);
-  auto bin_of = [&](const Eigen::Vector3d& p) {
-    return std::min(bins - 1, std::size_t(((p - camera_centre).dot(d) - lo) / width));
-  };
-  for (const auto& p : points) ++hist[bin_of(p)];
+  auto bin_of = [&](double s) { return std::min(bins - 1, std::size_t((s - lo) / width)); };
+  for (std::size_t i = 0; i < n; ++i) ++hist[bin_of(along[i])];
   // A gap is a run of at least four sparse bins between two non-sparse ones (a sparse tail at
   // either end is not a gap: the trim deals with tails). The gap bins' points are dropped, and of
   // the parts between gaps the one with the most points is kept.
@@ -216,11 +233,12 @@ std::size_t depth_gap_cut(std::vector<Eigen::Vector3d>& points,
     b = e;
   }
   if (best_begin == 0 && best_end == bins) return n;
-  auto kept = [&](const Eigen::Vector3d& p) {
-    const std::size_t b = bin_of(p);
-    return b >= best_begin && b < best_end;
-  };
-  return std::size_t(std::partition(points.begin(), points.end(), kept) - points.begin());
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t b = bin_of(along[i]);
+    if (b >= best_begin && b < best_end) std::swap(points[kept++], points[i]);
+  }
+  return kept;
 }
 
 std::size_t ray_trim(std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& camera_centre,
