@@ -14,10 +14,13 @@
 
 #include "pom/memory/errors.hpp"
 
-// Three backends behind one registry (see make_encoder at the bottom):
-//  - builtin_color   : colour-layout descriptor, the stand-in for CLIP in the OBJ and CTX slots;
-//  - builtin_texture : gradient texture descriptor, the stand-in for DINOv2 in the DINO slot;
-//  - onnx            : any image model (CLIP image tower, DINOv2) through OpenCV DNN.
+// Four backends behind one registry (see make_encoder at the bottom):
+//  - builtin_color      : colour-layout descriptor, the stand-in for CLIP in the OBJ and CTX slots;
+//  - builtin_appearance : Lab colour histogram plus builtin_texture, the stand-in for DINOv2 in
+//                         the DINO slot;
+//  - builtin_texture    : gradient texture descriptor (the DINO slot's default before
+//                         builtin_appearance; kept so that stored features stay comparable);
+//  - onnx               : any image model (CLIP image tower, DINOv2) through OpenCV DNN.
 // The builtins exist so that the memory runs (and re-identifies plausibly) with no model file.
 // They are centred so that unrelated images score near 0 rather than near 0.8, which keeps the
 // C.1 score (0.15·sigmoid(20·(c − 0.925)) + 0.85·cos_dino, gate 0.45) meaningful for them.
@@ -405,6 +408,145 @@ class TextureEncoder final : public ImageEncoder {
 };
 
 // ------------------------------------------------------------------------------------------------
+// builtin_appearance: the stand-in for DINOv2 in the DINO slot (the default). builtin_texture
+// alone hardly sees colour (its mean-colour block is a few percent of its energy), so two mugs
+// of one shape in red and blue scored 0.46-0.82 on the C.1 score, above the 0.45 gate. Here:
+//  - colour block, kColourEnergy of the squared norm: on a copy at most 32 px on its longer side,
+//    in CIE Lab (L 0..100, a and b about -127..127), a soft joint histogram of 8 L × 15 a × 15 b
+//    bins in which each pixel counts with a 2D Gaussian weight about the centre of the crop
+//    (crops are unpadded detection boxes: their edges and corners are mostly background); then
+//    Hellinger-mapped (sqrt of the mass fractions), centred, scaled to norm sqrt(kColourEnergy);
+//  - texture block, the rest: builtin_texture's descriptor of the same crop (unit length),
+//    scaled to norm sqrt(1 − kColourEnergy).
+// The lot L2-normalised, so cos = kColourEnergy·cos(colour) + (1 − kColourEnergy)·cos(texture).
+// 8·15·15 + 179 = 1979 values. The bin counts and widths are measured (docs/algorithms.md, C.1,
+// "Built-in appearance descriptor"): on simulated scenes, finer chroma bins kept separating more
+// same-category pairs up to 15 a bins, and 8 L bins are what keeps a grey and a black object
+// apart; a perturbed view of one object stayed at >= 0.82 with all of them.
+
+class AppearanceEncoder final : public ImageEncoder {
+ public:
+  static constexpr int kLBins = 8, kABins = 15;                 //!< a and b share the bin count
+  static constexpr int kColourSize = kLBins * kABins * kABins;  // 1800
+  //! A colour histogram needs few pixels, and averaging down to 32 px removes most noise.
+  static constexpr int kMaxSide = 32;
+  //! a and b bins span [−kAbLimit, kAbLimit], 15 units a bin; sRGB reaches a −86..98 and
+  //! b −108..94. The odd bin count centres the grey axis (a = b = 0) on a bin, so a grey
+  //! surface does not split between two bins that noise then tips one way or the other.
+  static constexpr double kAbLimit = 112.5;
+  //! Gaussian soft-binning widths, in bins (L bins are 12.5 units wide, a and b bins 15).
+  //! Brightness ×0.9 moves L by 4-8 units and a, b by about 8%, under a bin, which the soft
+  //! bins absorb. Coarser or softer L bins (4 bins, or σ = 0.7) raised grey vs black of one
+  //! shape to 0.65 and 0.47 on the C.1 score, over the 0.45 gate.
+  static constexpr double kLSigma = 0.5, kAbSigma = 0.5;
+  //! Spatial weight exp(−(dx² + dy²)/2) with dx, dy the offsets from the crop centre in units
+  //! of kCentreSigma times its width and height: 0.14 at the middle of an edge, 0.02 in a
+  //! corner. Measured: 0.3 left grey vs black at 0.52 (with 6 L bins; 0.49 at 0.25); 0.2
+  //! separated 1% more same-category pairs than 0.25 and lowered same-object scores a little.
+  static constexpr double kCentreSigma = 0.25;
+  //! Share of the squared norm (so of the cosine) held by the colour block. Same-shape objects
+  //! of different colours have texture cosines up to about 0.95, so the texture block alone adds
+  //! up to 0.2 · 0.95 = 0.19 to their cosine; 0.85 changed the simulated scores by under 0.01.
+  static constexpr double kColourEnergy = 0.8;
+  //! The lookup tables of the soft bins sample L, a and b every kLutStep units.
+  static constexpr double kLutStep = 0.25;
+
+  AppearanceEncoder() : name_("builtin_appearance_v1") {
+    const int l_entries = int(100 / kLutStep) + 1, ab_entries = int(2 * 128 / kLutStep) + 1;
+    l_.resize(std::size_t(l_entries));
+    for (int i = 0; i < l_entries; ++i) {
+      l_[std::size_t(i)] = soft_bin(i * kLutStep / 100 * kLBins - 0.5, kLBins, false, kLSigma);
+    }
+    ab_.resize(std::size_t(ab_entries));
+    for (int i = 0; i < ab_entries; ++i) {
+      const double v = i * kLutStep - 128;
+      ab_[std::size_t(i)] =
+          soft_bin((v + kAbLimit) / (2 * kAbLimit) * kABins - 0.5, kABins, false, kAbSigma);
+    }
+  }
+
+  const std::string& model_name() const override { return name_; }
+  int dimension() const override { return kColourSize + texture_.dimension(); }
+
+  Feature encode(const cv::Mat& bgr) const override {
+    check_bgr_image(bgr, name_);
+    cv::Mat unit, lab;
+    shrink_to(bgr, kMaxSide).convertTo(unit, CV_32FC3, 1.0 / 255);
+    cv::cvtColor(unit, lab, cv::COLOR_BGR2Lab);
+    const std::vector<float> wx = centre_weights(lab.cols), wy = centre_weights(lab.rows);
+
+    std::array<float, kColourSize> hist{};
+    const int l_last = int(l_.size()) - 1, ab_last = int(ab_.size()) - 1;
+    for (int y = 0; y < lab.rows; ++y) {
+      const float* p = lab.ptr<float>(y);
+      for (int x = 0; x < lab.cols; ++x, p += 3) {
+        const float w = wx[std::size_t(x)] * wy[std::size_t(y)];
+        const SoftBin& lb =
+            l_[std::size_t(std::clamp(int(std::lround(p[0] / kLutStep)), 0, l_last))];
+        const SoftBin& ab =
+            ab_[std::size_t(std::clamp(int(std::lround((p[1] + 128) / kLutStep)), 0, ab_last))];
+        const SoftBin& bb =
+            ab_[std::size_t(std::clamp(int(std::lround((p[2] + 128) / kLutStep)), 0, ab_last))];
+        for (int i = 0; i < 3; ++i) {
+          float* lrow = hist.data() + lb.bin[i] * (kABins * kABins);
+          const float wl = w * lb.weight[i];
+          for (int j = 0; j < 3; ++j) {
+            float* arow = lrow + ab.bin[j] * kABins;
+            const float wla = wl * ab.weight[j];
+            arow[bb.bin[0]] += wla * bb.weight[0];
+            arow[bb.bin[1]] += wla * bb.weight[1];
+            arow[bb.bin[2]] += wla * bb.weight[2];
+          }
+        }
+      }
+    }
+
+    Feature f;
+    f.model = name_;
+    f.values.assign(std::size_t(dimension()), 0.0f);
+    double total = 0;
+    for (float h : hist) total += h;
+    float* colour = f.values.data();
+    if (total > 0) {
+      for (int i = 0; i < kColourSize; ++i)
+        colour[i] = float(std::sqrt(hist[std::size_t(i)] / total));
+      centre(colour, kColourSize);
+      scale_to_norm(colour, kColourSize, std::sqrt(kColourEnergy));
+    }
+    const Feature texture = texture_.encode(bgr);
+    const float tw = float(std::sqrt(1 - kColourEnergy));
+    for (std::size_t i = 0; i < texture.values.size(); ++i) {
+      f.values[kColourSize + i] = tw * texture.values[i];
+    }
+    l2_normalise(f.values);
+    return f;
+  }
+
+ private:
+  //! Gaussian weight of each pixel column (or row) of an image `n` pixels wide, by its centre.
+  static std::vector<float> centre_weights(int n) {
+    std::vector<float> w(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const double d = ((i + 0.5) / n - 0.5) / kCentreSigma;
+      w[std::size_t(i)] = float(std::exp(-0.5 * d * d));
+    }
+    return w;
+  }
+
+  static void scale_to_norm(float* v, int n, double norm) {
+    double n2 = 0;
+    for (int i = 0; i < n; ++i) n2 += double(v[i]) * v[i];
+    if (n2 <= 0) return;
+    const float s = float(norm / std::sqrt(n2));
+    for (int i = 0; i < n; ++i) v[i] *= s;
+  }
+
+  std::string name_;
+  TextureEncoder texture_;
+  std::vector<SoftBin> l_, ab_;  //!< soft bins of L and of a or b, every kLutStep units
+};
+
+// ------------------------------------------------------------------------------------------------
 // onnx: the preprocessing CLIP and DINOv2 were trained with: resize so that the input box covers
 // the image's shorter side (divided by crop_fraction), centre-crop the box, scale to 0..1,
 // subtract the mean and divide by the stddev per channel, NCHW float. Resizing uses area
@@ -543,8 +685,8 @@ struct Backend {
   EncoderFactory make;
 };
 
-const std::array<Backend, 3>& backends() {
-  static const std::array<Backend, 3> kBackends = {{
+const std::array<Backend, 4>& backends() {
+  static const std::array<Backend, 4> kBackends = {{
       {"builtin_color",
        [](const EncoderConfig&) -> std::unique_ptr<ImageEncoder> {
          return std::make_unique<ColorLayoutEncoder>();
@@ -552,6 +694,10 @@ const std::array<Backend, 3>& backends() {
       {"builtin_texture",
        [](const EncoderConfig&) -> std::unique_ptr<ImageEncoder> {
          return std::make_unique<TextureEncoder>();
+       }},
+      {"builtin_appearance",
+       [](const EncoderConfig&) -> std::unique_ptr<ImageEncoder> {
+         return std::make_unique<AppearanceEncoder>();
        }},
       {"onnx",
        [](const EncoderConfig& c) -> std::unique_ptr<ImageEncoder> {

@@ -1,6 +1,7 @@
-// Image encoders (Appendix A OBJ / DINO / CTX features, C.1 visual score): the builtin colour and
-// texture descriptors are stable under the small changes between two detections of one object
-// and separate different objects; the onnx backend runs a real model file, checked on a tiny
+// Image encoders (Appendix A OBJ / DINO / CTX features, C.1 visual score): the builtin colour,
+// texture and appearance descriptors are stable under the small changes between two detections
+// of one object and separate different objects (the appearance one, in the C.1 score, objects of
+// one shape in different colours); the onnx backend runs a real model file, checked on a tiny
 // model this test writes byte by byte.
 
 #include "pom/memory/image_encoder.hpp"
@@ -18,14 +19,17 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "pom/memory/errors.hpp"
 #include "pom/memory/feature.hpp"
+#include "pom/memory/visual.hpp"
 #include "temp_dir.hpp"
 
 namespace pom {
@@ -92,6 +96,7 @@ cv::Mat make_scene(cv::Scalar body, cv::Scalar detail, Pattern pattern, unsigned
 }
 
 const cv::Rect kCrop(40, 40, 80, 80);
+constexpr double kPiTest = 3.14159265358979323846;
 
 cv::Mat shifted(const cv::Mat& scene) { return scene(kCrop + cv::Point(3, 2)).clone(); }
 cv::Mat scaled(const cv::Mat& crop) {
@@ -148,9 +153,9 @@ std::unique_ptr<ImageEncoder> builtin(const std::string& type) {
 // ---------------------------------------------------------------------------------------------
 // Registry, names, errors
 
-TEST(ImageEncoderRegistry, ListsTheThreeBackends) {
-  EXPECT_EQ(encoder_types(),
-            (std::vector<std::string>{"builtin_color", "builtin_texture", "onnx"}));
+TEST(ImageEncoderRegistry, ListsTheFourBackends) {
+  EXPECT_EQ(encoder_types(), (std::vector<std::string>{"builtin_color", "builtin_texture",
+                                                       "builtin_appearance", "onnx"}));
 }
 
 TEST(ImageEncoderRegistry, UnknownTypeNamesTheKnownOnes) {
@@ -169,7 +174,9 @@ TEST(ImageEncoderRegistry, UnknownTypeNamesTheKnownOnes) {
 TEST(ImageEncoderBuiltin, StampsModelNameAndDimensionOnEveryFeature) {
   const cv::Mat scene = make_scene(kColours[0].body, kColours[0].detail, Pattern::kStripes);
   const std::vector<std::pair<std::string, std::string>> expected = {
-      {"builtin_color", "builtin_color_v1"}, {"builtin_texture", "builtin_texture_v1"}};
+      {"builtin_color", "builtin_color_v1"},
+      {"builtin_texture", "builtin_texture_v1"},
+      {"builtin_appearance", "builtin_appearance_v1"}};
   for (const auto& [type, model] : expected) {
     auto enc = builtin(type);
     EXPECT_EQ(enc->model_name(), model);
@@ -188,19 +195,22 @@ TEST(ImageEncoderBuiltin, StampsModelNameAndDimensionOnEveryFeature) {
   }
   EXPECT_EQ(builtin("builtin_color")->dimension(), 560);
   EXPECT_EQ(builtin("builtin_texture")->dimension(), 179);
+  EXPECT_EQ(builtin("builtin_appearance")->dimension(), 8 * 15 * 15 + 179);
 }
 
 TEST(ImageEncoderBuiltin, ColourAndTextureFeaturesCannotBeCompared) {
   const cv::Mat crop = make_scene(kColours[1].body, kColours[1].detail, Pattern::kChecker)(kCrop);
   const Feature colour = builtin("builtin_color")->encode(crop);
   const Feature texture = builtin("builtin_texture")->encode(crop);
+  const Feature appearance = builtin("builtin_appearance")->encode(crop);
   EXPECT_THROW(cosine(colour, texture), FeatureModelMismatch);
+  EXPECT_THROW(cosine(texture, appearance), FeatureModelMismatch);
   Feature blended = colour;
   EXPECT_THROW(blend_into(blended, texture, 0.2), FeatureModelMismatch);
 }
 
 TEST(ImageEncoderBuiltin, RejectsEmptyAndNonBgr8Images) {
-  for (const std::string type : {"builtin_color", "builtin_texture"}) {
+  for (const std::string type : {"builtin_color", "builtin_texture", "builtin_appearance"}) {
     auto enc = builtin(type);
     EXPECT_THROW(enc->encode(cv::Mat()), InputError) << type;
     EXPECT_THROW(enc->encode(cv::Mat(8, 8, CV_32FC3, cv::Scalar::all(0.5))), InputError) << type;
@@ -215,7 +225,7 @@ TEST(ImageEncoderBuiltin, RejectsEmptyAndNonBgr8Images) {
 }
 
 TEST(ImageEncoderBuiltin, TinyAndThinImagesGiveFiniteFeatures) {
-  for (const std::string type : {"builtin_color", "builtin_texture"}) {
+  for (const std::string type : {"builtin_color", "builtin_texture", "builtin_appearance"}) {
     auto enc = builtin(type);
     for (const cv::Size s : {cv::Size(1, 1), cv::Size(1, 40), cv::Size(3, 2), cv::Size(500, 4)}) {
       const Feature f = enc->encode(cv::Mat(s, CV_8UC3, cv::Scalar(30, 90, 200)));
@@ -324,6 +334,170 @@ TEST(ImageEncoderBuiltin, TextureSeparatesStripesCheckerboardAndFlat) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// builtin_appearance, the DINO slot's default: the C.1 visual score with builtin_color in the
+// OBJ slot keeps a perturbed view of one object at >= kSameObjectFloor and puts two objects of
+// one shape in different colours below the dynamic re-ID gate 0.45.
+
+//! The C.1 score of two crops, OBJ = builtin_color and DINO = builtin_appearance.
+class AppearanceScore {
+ public:
+  double operator()(const cv::Mat& a, const cv::Mat& b) const {
+    return visual_similarity(obj_->encode(a), dino_->encode(a), obj_->encode(b), dino_->encode(b));
+  }
+
+ private:
+  std::unique_ptr<ImageEncoder> obj_ = builtin("builtin_color");
+  std::unique_ptr<ImageEncoder> dino_ = builtin("builtin_appearance");
+};
+
+//! A mug seen from the side, centred in a 160×160 scene on the textured grey background: a
+//! body shaded like a lit cylinder (brightness 0.75 at the left edge to 1.05 right of the
+//! middle, 0.7 at the right edge), a band of 0.7× the body colour across its middle and a
+//! handle on the right. `box` gets the mug's bounding box, the detection crop.
+cv::Mat make_mug_scene(cv::Scalar body, cv::Rect& box, unsigned seed = 1) {
+  cv::Mat scene(160, 160, CV_8UC3);
+  paint(scene, Pattern::kBlobs, cv::Scalar(118, 120, 122), cv::Scalar(100, 102, 104), seed + 100);
+  const cv::Rect body_rect(52, 48, 46, 64);
+  for (int x = body_rect.x; x < body_rect.x + body_rect.width; ++x) {
+    const double u = (x + 0.5 - body_rect.x) / body_rect.width;  // 0..1 across the body
+    const double shade = 0.7 + 0.35 * std::sin(kPiTest * std::pow(u, 0.8));
+    for (int y = body_rect.y; y < body_rect.y + body_rect.height; ++y) {
+      const bool band = y >= body_rect.y + 26 && y < body_rect.y + 38;
+      const double f = shade * (band ? 0.7 : 1.0);
+      scene.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uchar>(body[0] * f), cv::saturate_cast<uchar>(body[1] * f),
+                    cv::saturate_cast<uchar>(body[2] * f));
+    }
+  }
+  cv::ellipse(scene, cv::Point(98, 78), cv::Size(12, 16), 0, -90, 90, body * 0.8, 5);
+  box = cv::Rect(body_rect.x, body_rect.y, 98 + 12 + 3 - body_rect.x, body_rect.height);
+  return scene;
+}
+
+struct NamedCrop {
+  std::string what;
+  cv::Mat image;
+};
+
+//! The changes between two detections of one object: brightness ×0.9, noise σ = 5 grey levels,
+//! 3-px shifts of the box, the object at 0.8× the size.
+std::vector<NamedCrop> appearance_perturbations(const cv::Mat& scene, const cv::Rect& box) {
+  const cv::Mat crop = scene(box).clone();
+  cv::Mat small;
+  cv::resize(crop, small, cv::Size(), 0.8, 0.8, cv::INTER_AREA);
+  return {{"brightness x0.9", darker(crop)},
+          {"noise sigma 5", noisy(crop)},
+          {"shift (3,0)", scene(box + cv::Point(3, 0)).clone()},
+          {"shift (0,3)", scene(box + cv::Point(0, 3)).clone()},
+          {"shift (-3,-3)", scene(box + cv::Point(-3, -3)).clone()},
+          {"scale 0.8", small}};
+}
+
+struct AppearanceColour {
+  const char* name;
+  cv::Scalar bgr;
+};
+
+const std::vector<AppearanceColour> kAppearanceColours = {
+    {"red", {40, 40, 200}},     {"blue", {190, 90, 30}},    {"orange", {30, 130, 240}},
+    {"white", {235, 235, 235}}, {"yellow", {50, 210, 225}}, {"grey", {140, 140, 140}},
+    {"black", {35, 35, 35}},    {"green", {50, 170, 40}},
+};
+
+const AppearanceColour& appearance_colour(const std::string& name) {
+  for (const AppearanceColour& c : kAppearanceColours) {
+    if (name == c.name) return c;
+  }
+  throw std::logic_error("no colour " + name);
+}
+
+//! One object shape of the tests: the mug, or make_scene's patterned box (detail colour 0.6× the
+//! body); `box` gets the detection crop.
+struct Shape {
+  std::string name;
+  std::function<cv::Mat(cv::Scalar, cv::Rect&)> scene;
+};
+
+const std::vector<Shape>& appearance_shapes() {
+  static const std::vector<Shape> shapes = {
+      {"mug", [](cv::Scalar c, cv::Rect& box) { return make_mug_scene(c, box); }},
+      {"box flat",
+       [](cv::Scalar c, cv::Rect& box) {
+         box = kCrop;
+         return make_scene(c, c * 0.6, Pattern::kFlat);
+       }},
+      {"box stripes",
+       [](cv::Scalar c, cv::Rect& box) {
+         box = kCrop;
+         return make_scene(c, c * 0.6, Pattern::kStripes);
+       }},
+      {"box checker",
+       [](cv::Scalar c, cv::Rect& box) {
+         box = kCrop;
+         return make_scene(c, c * 0.6, Pattern::kChecker);
+       }},
+  };
+  return shapes;
+}
+
+// Measured: the lowest same-object score is 0.83 (brightness ×0.9 of the yellow box), the other
+// changes stay at >= 0.89; different colours reach at most 0.40 (grey vs black striped box,
+// brightness ×0.9). builtin_texture in the DINO slot gives 0.81 for the red vs the blue mug.
+constexpr double kSameObjectFloor = 0.7;
+constexpr double kReidGate = 0.45;  // ReidConfig::visual_gate, C.3 visual_threshold
+
+TEST(ImageEncoderAppearance, SameObjectKeepsTheVisualScoreUnderSmallChanges) {
+  const AppearanceScore score;
+  std::map<std::string, std::pair<double, std::string>> worst;  // per change: score, object
+  for (const AppearanceColour& c : kAppearanceColours) {
+    for (const Shape& shape : appearance_shapes()) {
+      cv::Rect box;
+      const cv::Mat scene = shape.scene(c.bgr, box);
+      const cv::Mat crop = scene(box).clone();
+      for (const NamedCrop& q : appearance_perturbations(scene, box)) {
+        const double s = score(crop, q.image);
+        auto& w = worst.try_emplace(q.what, 1.0, "").first->second;
+        if (s < w.first) w = {s, std::string(c.name) + " " + shape.name};
+        EXPECT_GE(s, kSameObjectFloor) << c.name << " " << shape.name << " " << q.what;
+      }
+    }
+  }
+  for (const auto& [what, w] : worst) {
+    std::printf("builtin_appearance: worst same-object visual score, %-15s %.3f (%s)\n",
+                what.c_str(), w.first, w.second.c_str());
+  }
+}
+
+TEST(ImageEncoderAppearance, SameShapeInDifferentColoursStaysBelowTheReidGate) {
+  const AppearanceScore score;
+  const std::vector<std::pair<std::string, std::string>> pairs = {
+      {"red", "blue"}, {"red", "orange"}, {"white", "yellow"}, {"grey", "black"}};
+  for (const auto& [a, b] : pairs) {
+    double highest = -1;
+    std::string where;
+    for (const Shape& shape : appearance_shapes()) {
+      cv::Rect box_a, box_b;
+      const cv::Mat scene_a = shape.scene(appearance_colour(a).bgr, box_a);
+      const cv::Mat scene_b = shape.scene(appearance_colour(b).bgr, box_b);
+      const cv::Mat crop_b = scene_b(box_b).clone();
+      // The plain crops, and each perturbed view of the first against the second.
+      std::vector<NamedCrop> views = appearance_perturbations(scene_a, box_a);
+      views.insert(views.begin(), {"as is", scene_a(box_a).clone()});
+      for (const NamedCrop& v : views) {
+        const double s = score(v.image, crop_b);
+        if (s > highest) {
+          highest = s;
+          where = shape.name + ", " + v.what;
+        }
+        EXPECT_LT(s, kReidGate) << a << " vs " << b << ", " << shape.name << ", " << v.what;
+      }
+    }
+    std::printf("builtin_appearance: %-6s vs %-6s highest visual score %.3f (%s)\n", a.c_str(),
+                b.c_str(), highest, where.c_str());
+  }
+}
+
 // Real images: the cabinet of the TUM fr3/cabinet keyframes (one YOLOv2 box per frame), as the
 // camera circles it. Its crop in the next keyframe must look more like it than the scene beside
 // it in the same frame does. Skipped when the shared data folder is absent.
@@ -355,7 +529,7 @@ TEST(ImageEncoderBuiltin, RealCabinetCropsResembleEachOtherMoreThanTheirSurround
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];
   };
-  for (const std::string type : {"builtin_color", "builtin_texture"}) {
+  for (const std::string type : {"builtin_color", "builtin_texture", "builtin_appearance"}) {
     auto enc = builtin(type);
     std::vector<Feature> f, g;
     for (std::size_t i = 0; i < crops.size(); ++i) {
@@ -378,7 +552,7 @@ TEST(ImageEncoderBuiltin, EncodeTimes) {
   const cv::Mat crop = scene(kCrop).clone();
   cv::Mat frame;
   cv::resize(scene, frame, cv::Size(640, 480), 0, 0, cv::INTER_LINEAR);
-  for (const std::string type : {"builtin_color", "builtin_texture"}) {
+  for (const std::string type : {"builtin_color", "builtin_texture", "builtin_appearance"}) {
     auto enc = builtin(type);
     for (const auto& [what, img, reps] :
          {std::tuple<const char*, cv::Mat, int>{"80x80 crop", crop, 2000},
