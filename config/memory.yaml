@@ -87,7 +87,7 @@ relations:                  # A (docs/algorithms.md, Relations)
 features:                   # A: OBJ / DINO / CTX features; builtin_* need no download
   enabled: true
   obj:  {type: builtin_color}     # CLIP slot; {type: onnx, model: clip_visual.onnx} for a real one
-  dino: {type: builtin_texture}   # DINOv2 slot
+  dino: {type: builtin_appearance}  # DINOv2 slot (builtin_texture: the gradient descriptor alone)
   ctx:  {type: builtin_color}     # frame feature (CLIP slot)
 
 index:

@@ -23,8 +23,9 @@ class ImageEncoder {
 
 struct EncoderConfig {
   //! Backend: "builtin_color" (colour layout descriptor, the CLIP-slot default),
-  //! "builtin_texture" (gradient texture descriptor, the DINO-slot default), or "onnx"
-  //! (any image model through OpenCV DNN).
+  //! "builtin_appearance" (Lab colour histogram plus the texture descriptor, the DINO-slot
+  //! default), "builtin_texture" (gradient texture descriptor), or "onnx" (any image model
+  //! through OpenCV DNN).
   std::string type = "builtin_color";
   std::string model_path;  //!< onnx: the .onnx file
   std::string name;        //!< onnx: model name for the features (default: file stem)

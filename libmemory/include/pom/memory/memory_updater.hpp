@@ -48,7 +48,7 @@ struct UpdaterConfig {
   //! Feature backends (Appendix A: OBJ = CLIP of the crop, DINO, CTX = CLIP of the frame).
   bool compute_features = true;
   EncoderConfig obj_encoder = EncoderConfig::builtin("builtin_color");
-  EncoderConfig dino_encoder = EncoderConfig::builtin("builtin_texture");
+  EncoderConfig dino_encoder = EncoderConfig::builtin("builtin_appearance");
   EncoderConfig ctx_encoder = EncoderConfig::builtin("builtin_color");
   SpatialIndexConfig index;
   //! Throws InputError naming the first bad key.
