@@ -9,7 +9,7 @@ install(TARGETS ${POM_PACKAGE_TARGETS} EXPORT pomTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS pom_memory_owner pom_detector pom_lifting pom_reid pom_relations pom_vlm_state
                 pom_monitor pom_record pom_replay pom_offline pom_eval pom_sim_eval pom_sim pom_sim_bench
-                pom_launch
+                pom_appearance_eval pom_launch
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 foreach(dir libmemory/include libmemory/io/include libmemory/eval/include
