@@ -34,7 +34,7 @@ Aabb truth_box() {
 
 TEST(Cabinet, FiftyEightKeyframesGiveOneCabinetOnItsGroundTruth) {
   if (!std::filesystem::exists(kDir + "/truth_objects.txt")) {
-    GTEST_SKIP() << "real data not found at " << kDir << " (see ../shared/data/README.md)";
+    GTEST_SKIP() << "real data not found at " << kDir << " (set POM_SHARED_DATA_DIR)";
   }
   const Dataset ds = Dataset::open(kDir);
   ASSERT_EQ(ds.size(), 58u);
@@ -56,6 +56,20 @@ TEST(Cabinet, FiftyEightKeyframesGiveOneCabinetOnItsGroundTruth) {
   EXPECT_GE(box_iou, 0.6);
   EXPECT_LE(centre_error, 0.10);
   EXPECT_EQ(cabinet.observation_count, std::uint32_t(lifted));
+  // The paper's border rule for comparison: the keyframes whose box reaches the border dropped.
+  UpdaterConfig paper;
+  paper.lifting.border_policy = "drop";
+  Memory paper_memory;
+  MemoryUpdater paper_updater(paper);
+  int paper_lifted = 0;
+  for (std::size_t i = 0; i < ds.size(); ++i) {
+    paper_lifted += paper_updater.process(ds.load(i), paper_memory).lifted;
+  }
+  ASSERT_EQ(paper_memory.size(), 1u);
+  const Aabb& pb = paper_memory.entries().begin()->second.box;
+  std::printf(
+      "cabinet, border_policy drop: %d/58 keyframes lifted, 3D IoU %.3f, centre error %.3f m\n",
+      paper_lifted, iou(pb, gt), (pb.center() - gt.center()).norm());
 }
 
 }  // namespace
