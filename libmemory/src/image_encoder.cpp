@@ -436,8 +436,8 @@ class AppearanceEncoder final : public ImageEncoder {
   static constexpr double kAbLimit = 112.5;
   //! Gaussian soft-binning widths, in bins (L bins are 12.5 units wide, a and b bins 15).
   //! Brightness ×0.9 moves L by 4-8 units and a, b by about 8%, under a bin, which the soft
-  //! bins absorb. Coarser or softer L bins (4 bins, or σ = 0.7) raised grey vs black of one
-  //! shape to 0.65 and 0.47 on the C.1 score, over the 0.45 gate.
+  //! bins absorb. Coarser or softer L bins (4 of σ = 0.6, 6, or 8 of σ = 0.7) left a grey and
+  //! a black object of one shape at 0.65, 0.49 and 0.47 on the C.1 score, over the 0.45 gate.
   static constexpr double kLSigma = 0.5, kAbSigma = 0.5;
   //! Spatial weight exp(−(dx² + dy²)/2) with dx, dy the offsets from the crop centre in units
   //! of kCentreSigma times its width and height: 0.14 at the middle of an edge, 0.02 in a
@@ -446,7 +446,8 @@ class AppearanceEncoder final : public ImageEncoder {
   static constexpr double kCentreSigma = 0.25;
   //! Share of the squared norm (so of the cosine) held by the colour block. Same-shape objects
   //! of different colours have texture cosines up to about 0.95, so the texture block alone adds
-  //! up to 0.2 · 0.95 = 0.19 to their cosine; 0.85 changed the simulated scores by under 0.01.
+  //! up to 0.2 · 0.95 = 0.19 to their cosine; 0.85 moved the simulated shares at the gate by
+  //! under half a point.
   static constexpr double kColourEnergy = 0.8;
   //! The lookup tables of the soft bins sample L, a and b every kLutStep units.
   static constexpr double kLutStep = 0.25;
