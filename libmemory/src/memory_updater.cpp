@@ -344,12 +344,12 @@ std::vector<ReidMatch> veto_swaps(ReidFrame& s, std::vector<ReidMatch> matches) 
   const StaticReidConfig& sc = s.config.static_reid;
   const DynamicReidConfig& dc = s.config.dynamic_reid;
   if (!sc.swap_veto || !s.config.dynamic_mode || !s.have_features) return matches;
-  std::set<ObjectId> suspect;
+  std::map<ObjectId, double> suspect;  // object -> visual score of its match
   for (const ReidMatch& m : matches) {
     const ObjectEntry& e = *s.get(m.object);
     if (e.observation_count < std::uint32_t(sc.swap_min_observations)) continue;
     const double v = visual_of(s.obs[m.observation], e, dc.visual);
-    if (v >= 0 && v < dc.visual_gate) suspect.insert(m.object);
+    if (v >= 0 && v < dc.visual_gate) suspect[m.object] = v;
   }
   if (suspect.empty()) return matches;
   std::set<ObjectId> matched;
@@ -361,9 +361,8 @@ std::vector<ReidMatch> veto_swaps(ReidFrame& s, std::vector<ReidMatch> matches) 
       continue;
     }
     const Observation& o = s.obs[m.observation];
-    const double here = visual_of(o, *s.get(m.object), dc.visual);
     ObjectId best = -1;
-    double best_v = std::max(dc.visual_gate, here + sc.swap_margin);
+    double best_v = std::max(dc.visual_gate, suspect.at(m.object) + sc.swap_margin);
     auto consider = [&](const ObjectEntry& y) {
       if (y.id == m.object || y.status != TrackStatus::kConfirmed || s.merged_into.count(y.id)) {
         return;

@@ -17,7 +17,15 @@ struct Scene {
   test::Render r;
   cv::Mat mask;
   cv::Rect box;
-  Scene() {
+  //! `shift_left`: the principal point moves that many pixels left, and the view with it.
+  explicit Scene(double shift_left = 0) {
+    K.cx -= shift_left;
+    r = test::render(boxes(), K, pose);
+    mask = r.instance == 7;
+    box = cv::boundingRect(mask);
+  }
+  //! The room, a table and the object (instance 7).
+  std::vector<test::SceneBox> boxes() const {
     auto scene = test::room(-1, -2, 3, 2);
     test::SceneBox table;
     table.box = {Eigen::Vector3d(0.5, -0.6, 0.0), Eigen::Vector3d(1.5, 0.6, 0.7)};
@@ -26,9 +34,7 @@ struct Scene {
     obj.instance = 7;
     obj.box = truth;
     scene.push_back(obj);
-    r = test::render(scene, K, pose);
-    mask = r.instance == 7;
-    box = cv::boundingRect(mask);
+    return scene;
   }
 };
 
@@ -102,26 +108,8 @@ TEST(Lifting, BorderRule) {
   EXPECT_EQ(r.status, LiftStatus::kBorder);
 }
 
-// The object of Scene with the principal point moved so that the left image border cuts it.
-struct CutScene : Scene {
-  CutScene() {
-    K.cx -= 360;  // everything moves 360 px to the left: most of the object is out
-    auto scene = test::room(-1, -2, 3, 2);
-    test::SceneBox table;
-    table.box = {Eigen::Vector3d(0.5, -0.6, 0.0), Eigen::Vector3d(1.5, 0.6, 0.7)};
-    scene.push_back(table);
-    test::SceneBox obj;
-    obj.instance = 7;
-    obj.box = truth;
-    scene.push_back(obj);
-    r = test::render(scene, K, pose);
-    mask = r.instance == 7;
-    box = cv::boundingRect(mask);
-  }
-};
-
 TEST(Lifting, ADetectionCutByTheBorderBoundsOnlyWhatItSees) {
-  CutScene s;
+  Scene s(360);  // most of the object is beyond the left border
   ASSERT_EQ(s.box.x, 0) << "the object must reach the left border";
   ASSERT_GT(cv::countNonZero(s.mask), 500);
   LiftScratch scratch;
@@ -171,14 +159,7 @@ TEST(Lifting, AWholeViewHasNoUnseenFaces) {
 TEST(Lifting, AnOccludedObjectHasItsHiddenFacesUnseen) {
   // A taller box between the camera and the object hides the object's lower part.
   Scene s;
-  auto scene = test::room(-1, -2, 3, 2);
-  test::SceneBox table;
-  table.box = {Eigen::Vector3d(0.5, -0.6, 0.0), Eigen::Vector3d(1.5, 0.6, 0.7)};
-  scene.push_back(table);
-  test::SceneBox obj;
-  obj.instance = 7;
-  obj.box = s.truth;
-  scene.push_back(obj);
+  auto scene = s.boxes();
   test::SceneBox occluder;
   occluder.instance = 8;
   occluder.box = {Eigen::Vector3d(0.72, -0.7, 0.7), Eigen::Vector3d(0.78, 0.25, 1.05)};

@@ -502,30 +502,23 @@ void score_state(const Scoring& s, Evaluation& ev) {
   // Over time: the STATE of the majority memory id, from the memory's history, at every GT frame
   // from the first at which that id exists to T.
   if (!s.memory.history.empty()) {
-    std::map<ObjectId, std::vector<std::pair<FrameId, ObjectState>>> changes;
+    const FieldChanges changes = field_changes(s.memory);
     std::map<ObjectId, FrameId> born;
     for (const HistoryEvent& h : s.memory.history) {
       if (!born.count(h.object_id)) born[h.object_id] = h.frame;
-      if (h.field == HistoryField::kState) {
-        changes[h.object_id].emplace_back(h.frame, object_state_from_string(h.value));
-      }
     }
     double sum = 0;
     int objects = 0;
     for (const GtObject* o : s.det) {
       const GtObjectEvaluation& r = *s.result_of.at(o->id);
       if (!r.state_changed || r.majority_id < 0 || !born.count(r.majority_id)) continue;
-      const auto& ch = changes[r.majority_id];
       int right = 0, frames = 0;
       for (const GtFrame& f : s.gt.frames) {
         if (f.frame > s.t || f.frame < born[r.majority_id]) continue;
         const auto truth = o->state_at(f.frame);
         if (!truth) continue;
-        ObjectState m = ObjectState::kNormal;
-        for (const auto& [at, st] : ch) {
-          if (at > f.frame) break;
-          m = st;
-        }
+        const std::string* v = value_at(changes, r.majority_id, HistoryField::kState, f.frame);
+        const ObjectState m = v ? object_state_from_string(*v) : ObjectState::kNormal;
         ++frames;
         right += m == *truth;
       }
