@@ -48,16 +48,14 @@ void blend_box(Aabb& box, const Aabb& obs, double r) {
 }
 
 //! blend_box, except on the faces the observation did not bound: there the object reaches at
-//! least as far as the observation says and nothing says where it ends, so the face is never
-//! pulled in; it moves out toward the observation's face at the usual rate when the observation
-//! reaches further (not all the way: one view whose mask leaked at the cut must not grow the box
-//! for good).
+//! least as far as the observation says, and nothing says where it ends, so the box is widened
+//! to the observation's face and never pulled in.
 void blend_box(Aabb& box, const Aabb& obs, double r, BoxFaces unseen) {
   const Aabb before = box;
   blend_box(box, obs, r);
   for (int a = 0; a < 3; ++a) {
-    if (unseen & face_bit(a, false)) box.min[a] = std::min(before.min[a], box.min[a]);
-    if (unseen & face_bit(a, true)) box.max[a] = std::max(before.max[a], box.max[a]);
+    if (unseen & face_bit(a, false)) box.min[a] = std::min(before.min[a], obs.min[a]);
+    if (unseen & face_bit(a, true)) box.max[a] = std::max(before.max[a], obs.max[a]);
   }
 }
 

@@ -43,16 +43,15 @@ TEST(Merge, UnseenFacesOnlyWidenTheBox) {
   merge_observation(e, cut, MergeKind::kStatic, c, 1, 1);
   EXPECT_EQ(e.box.max.x(), 2.0);            // not pulled in to 1.6
   EXPECT_NEAR(e.box.max.z(), 1.05, 1e-12);  // averaged (window: the mean of two)
-  // A cut view that reaches further than the memory widens it, at the usual rate (1/3 for the
-  // third view).
-  cut.box.max.x() = 2.6;
+  // A cut view that reaches further than the memory widens it.
+  cut.box.max.x() = 2.4;
   merge_observation(e, cut, MergeKind::kStatic, c, 2, 2);
-  EXPECT_NEAR(e.box.max.x(), 2.2, 1e-12);
+  EXPECT_EQ(e.box.max.x(), 2.4);
   // The same view with every face seen averages as before.
   cut.unseen_faces = kNoFaces;
   cut.box.max.x() = 1.2;
   merge_observation(e, cut, MergeKind::kStatic, c, 3, 3);
-  EXPECT_NEAR(e.box.max.x(), 0.75 * 2.2 + 0.25 * 1.2, 1e-12);
+  EXPECT_NEAR(e.box.max.x(), 0.75 * 2.4 + 0.25 * 1.2, 1e-12);
 }
 
 TEST(Merge, FixedRatesAreTheAuthorsCode) {
