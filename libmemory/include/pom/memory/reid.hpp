@@ -31,8 +31,8 @@ struct DynamicReidConfig {
   double volsim_gate = 0.7;  //!< Alg. 3: VolSim >= 0.7
   //! Ours (not in Alg. 3): the observation's category must be one the object was detected as
   //! at least once (its category votes), so a moved mug cannot become a book of the same size.
-  //! The built-in features make this matter: the texture descriptor, which carries 0.85 of the
-  //! visual score, hardly sees colour.
+  //! The built-in features make this matter: objects of different categories and similar colour
+  //! can pass the visual gate (docs/algorithms.md, C.1).
   bool require_known_category = true;
   VisualConfig visual;  //!< C.1 weights
 };
