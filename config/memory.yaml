@@ -47,8 +47,11 @@ split:                      # C.3 (docs/algorithms.md, C.3)
   max_depth: 8.0            # objects farther away are not tested
   visual_threshold: 0.45    # C.3: Visual(crop where it should be, stored) < 0.45 => dynamic
   min_crop_pixels: 256
+  visual_when_undecided: true  # ours: where depth sees only the support (a thin object or its
+                            #   absence), the visual test decides
   revalidate: true          # ours: D objects seen again at their old place return to static
-  late_dynamic_reid: true   # ours: an object found dynamic absorbs a copy first seen after it (step 8b)
+  late_dynamic_reid: true   # ours: an object found dynamic, or already in D, absorbs a copy first
+                            #   seen after it (step 8b)
 
 static_reid:                # Algorithm 2 as in the authors' implementation
   iou_gate: 0.2             # IoU > 0.2, or
@@ -87,6 +90,19 @@ tracks:                     # ours (docs/algorithms.md, Tracks): track life and 
   carry_gate_size: 0.5
   carry_volsim_gate: 0.5    # a hand hides part of a carried object
   absent_after_frames: 3    # place seen empty in 3 frames -> absent (0 = never)
+
+drift_correction:           # ours (docs/algorithms.md, Drift): a Kalman filter corrects the poses
+                            #   (x, y, z and yaw about up_axis) against the memory's objects
+  enabled: false            # false = the paper: poses used as given (see docs: on clean poses
+                            #   the anchors' box noise moves the memory)
+  drift_m_per_sqrt_s: 0.005 # drift of the pose source, sigma after 1 s (process noise)
+  drift_deg_per_sqrt_s: 0.08
+  anchor_sigma_m: 0.03      # noise of one anchor (whole view vs the memory's box centre)
+  min_anchors: 2            # anchors a frame needs to correct
+  anchor_min_observations: 5  # an anchor's box averages at least this many observations
+  max_residual: 0.3         # anchors further off than this (m) are a move or a wrong match
+  restart_sigma_m: 0.3      # uncertainty when starting against a non-empty memory (a restart)
+  restart_sigma_deg: 5.0
 
 dedup:                      # duplicate removal (union-find, as in the authors' implementation)
   iou_gate: 0.2

@@ -8,6 +8,7 @@ add_library(pom_memory STATIC
   src/camera.cpp
   src/config.cpp
   src/dedup.cpp
+  src/drift.cpp
   src/dynamic_split.cpp
   src/feature.cpp
   src/frame.cpp

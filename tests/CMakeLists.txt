@@ -35,7 +35,7 @@ endfunction()
 # Engine unit tests: the engine and the test support only.
 foreach(name camera_test config_test dynamic_split_test image_encoder_test lifting_test
              matching_test memory_test memory_updater_test merge_test object_store_test
-             relations_test spatial_test state_rules_test tracks_test history_test)
+             relations_test spatial_test state_rules_test tracks_test history_test drift_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)

@@ -91,6 +91,7 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     s.get("max_depth", c.split.max_depth);
     s.get("visual_threshold", c.split.visual_threshold);
     s.get("min_crop_pixels", c.split.min_crop_pixels);
+    s.get("visual_when_undecided", c.split.visual_when_undecided);
     s.get("revalidate", c.split.revalidate);
     s.get("late_dynamic_reid", c.late_dynamic_reid);
     s.finish();
@@ -139,6 +140,19 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     s.get("carry_gate_size", c.tracks.carry_gate_size);
     s.get("carry_volsim_gate", c.tracks.carry_volsim_gate);
     s.get("absent_after_frames", c.tracks.absent_after_frames);
+    s.finish();
+  }
+  {
+    Section s = top.child("drift_correction");
+    s.get("enabled", c.drift.enabled);
+    s.get("drift_m_per_sqrt_s", c.drift.drift_m_per_sqrt_s);
+    s.get("drift_deg_per_sqrt_s", c.drift.drift_deg_per_sqrt_s);
+    s.get("anchor_sigma_m", c.drift.anchor_sigma_m);
+    s.get("min_anchors", c.drift.min_anchors);
+    s.get("anchor_min_observations", c.drift.anchor_min_observations);
+    s.get("max_residual", c.drift.max_residual);
+    s.get("restart_sigma_m", c.drift.restart_sigma_m);
+    s.get("restart_sigma_deg", c.drift.restart_sigma_deg);
     s.finish();
   }
   {

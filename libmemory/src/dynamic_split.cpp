@@ -34,6 +34,8 @@ const char* to_string(SplitVerdict v) {
       return "dynamic";
     case SplitVerdict::kNotTestable:
       return "not testable";
+    case SplitVerdict::kUndecided:
+      return "undecided";
   }
   return "?";
 }
@@ -77,8 +79,11 @@ DepthEvidence depth_evidence(const Aabb& box, const cv::Mat& depth, const Intrin
     if (!std::isfinite(z_obs)) continue;
     ++ev.valid;
     const Eigen::Vector3d q = pose.to_world(back_project(K, px->u, px->v, z_obs));
-    if (box.contains(q, tol) && up.height(q) > support_top) {
+    const bool in_box = box.contains(q, tol);
+    if (in_box && up.height(q) > support_top) {
       ++ev.on_surface;
+    } else if (in_box && z_obs > px->depth) {
+      ++ev.on_support;
     } else if (z_obs > px->depth + tol) {
       ++ev.see_through;
     } else if (z_obs < px->depth - tol) {
@@ -98,9 +103,10 @@ SplitVerdict depth_test(const Aabb& box, const cv::Mat& depth, const Intrinsics&
   }
   const DepthEvidence ev = depth_evidence(box, depth, K, pose, config);
   if (ev.valid == 0) return SplitVerdict::kNotTestable;
-  if (ev.on_surface == 0 && ev.see_through >= config.see_through_fraction * ev.valid) {
-    return SplitVerdict::kDynamic;
-  }
+  if (ev.on_surface > 0) return SplitVerdict::kStatic;
+  const double needed = config.see_through_fraction * ev.valid;
+  if (ev.see_through >= needed) return SplitVerdict::kDynamic;
+  if (ev.see_through + ev.on_support >= needed) return SplitVerdict::kUndecided;
   return SplitVerdict::kStatic;
 }
 

@@ -52,12 +52,14 @@ void UpdaterConfig::validate() const {
   split.validate();
   merge.validate();
   tracks.validate();
+  drift.validate();
   relations.validate();
   if (!(index.cell_size > 0)) throw InputError("index.cell_size must be > 0");
 }
 
-MemoryUpdater::MemoryUpdater(UpdaterConfig config) : config_(std::move(config)) {
-  config_.validate();
+MemoryUpdater::MemoryUpdater(UpdaterConfig config)
+    : config_((config.validate(), std::move(config))),
+      drift_(config_.drift, UpAxis::parse(config_.relations.up_axis)) {
   if (config_.compute_features) {
     obj_encoder_ = make_encoder(config_.obj_encoder);
     dino_encoder_ = make_encoder(config_.dino_encoder);
@@ -156,8 +158,9 @@ struct ReidFrame {
   std::map<int, ObjectId> observed_as;  // observation -> memory id
   std::set<ObjectId> observed;          // memory ids observed in this frame
   std::map<ObjectId, ObjectId> merged_into;
-  std::vector<ObjectId> expired;       // tentative entries dropped unconfirmed
-  std::set<ObjectId> swap_candidates;  // static objects that a vetoed observation looks like
+  std::vector<ObjectId> expired;          // tentative entries dropped unconfirmed
+  std::set<ObjectId> swap_candidates;     // static objects that a vetoed observation looks like
+  std::vector<ReidMatch> static_matches;  // of step 5, for the drift anchors
 
   double seconds_since_seen(const ObjectEntry& e) const {
     return double(f.stamp - e.last_seen_stamp) * 1e-9;
@@ -232,6 +235,18 @@ void split_memory(ReidFrame& s) {
   const SplitConfig& sc = s.config.split;
   if (!(s.config.dynamic_mode && sc.method != "off")) return;
   const bool visual_ok = s.have_features;
+  // Whether the place of `e` is seen empty: by depth, or, where depth sees only the support
+  // (a thin object or its absence), by the paper's visual test.
+  auto place_empty = [&](const ObjectEntry& e) {
+    const SplitVerdict v = depth_test(e.box, f.depth, f.intrinsics, f.pose, sc);
+    if (v == SplitVerdict::kDynamic) return true;
+    if (v != SplitVerdict::kUndecided || !sc.visual_when_undecided || !visual_ok ||
+        e.obj_feat.empty()) {
+      return false;
+    }
+    const auto crop = visible_crop(e.box, f.depth, f.intrinsics, f.pose, sc);
+    return crop && s.visual_of_crop(e, *crop) < sc.visual_threshold;
+  };
   for (ObjectId id :
        s.memory.index().query_frustum(f.intrinsics, f.pose, sc.min_depth, sc.max_depth)) {
     const ObjectEntry& e = *s.memory.find(id);
@@ -242,7 +257,7 @@ void split_memory(ReidFrame& s) {
       const DepthEvidence ev = depth_evidence(e.box, f.depth, f.intrinsics, f.pose, sc);
       // Absence: the place is seen empty again.
       if (e.status == TrackStatus::kConfirmed && s.config.tracks.absent_after_frames > 0 &&
-          depth_test(e.box, f.depth, f.intrinsics, f.pose, sc) == SplitVerdict::kDynamic) {
+          place_empty(e)) {
         ObjectEntry& x = s.edit(id);
         if (++x.absent_evidence >= std::uint32_t(s.config.tracks.absent_after_frames)) {
           x.status = TrackStatus::kAbsent;
@@ -266,7 +281,7 @@ void split_memory(ReidFrame& s) {
     }
     bool dynamic = false;
     if (sc.method == "depth" || sc.method == "depth_and_visual") {
-      dynamic = depth_test(e.box, f.depth, f.intrinsics, f.pose, sc) == SplitVerdict::kDynamic;
+      dynamic = place_empty(e);
     }
     if ((sc.method == "visual" || (sc.method == "depth_and_visual" && dynamic)) && visual_ok &&
         !e.obj_feat.empty()) {
@@ -409,6 +424,7 @@ void reid_static(ReidFrame& s) {
   for (const ReidMatch& m : matches) s.merge(m, MergeKind::kStatic, false);  // at rest
   s.report.static_matches = int(matches.size());
   s.take(matches);
+  s.static_matches = matches;
 }
 
 // Step 6 (Alg. 3): dynamic re-ID of the rest against the whole dynamic list D.
@@ -488,46 +504,97 @@ void remove_duplicates(ReidFrame& s) {
 // then exists twice, the new copy first seen after the old one was last seen. A copy that passes
 // Algorithm 3's gate is folded into the old object, which keeps its id and takes the new place.
 // Rare (only objects marked dynamic this frame), so the candidates are a plain scan.
+// Folds `copy_id` (an entry first seen after `x` was last seen) into the moved object `x`, which
+// keeps its id and takes the copy's place.
+void fold_moved_copy(ReidFrame& s, ObjectId x, ObjectId copy_id) {
+  ObjectEntry copy = *s.get(copy_id);
+  ObjectEntry& moved = s.edit(x);
+  absorb_moved_copy(moved, copy, s.config.merge);
+  moved.status = TrackStatus::kConfirmed;
+  moved.absent_evidence = 0;
+  moved.carried = copy.carried;
+  moved.seen_from_camera = copy.seen_from_camera;
+  s.merged_into[copy_id] = x;
+  ++s.report.dynamic_matches;
+  ++s.report.late_dynamic_matches;
+}
+
+// Algorithm 3's gate between a moved object and an entry that may be its copy.
+std::optional<double> copy_weight(const ObjectEntry& copy, const ObjectEntry& moved,
+                                  const DynamicReidConfig& config) {
+  if (copy.first_seen_frame <= moved.last_seen_frame) return std::nullopt;
+  Observation probe;
+  probe.category = copy.category;
+  probe.box = copy.box;
+  probe.obj_feat = copy.obj_feat;
+  probe.dino_feat = copy.dino_feat;
+  return dynamic_edge_weight(probe, moved, config);
+}
+
 void late_dynamic_reid(ReidFrame& s) {
-  if (!(s.config.dynamic_mode && s.config.late_dynamic_reid && !s.newly_dynamic.empty())) return;
-  std::set<ObjectId> taken;
+  if (!(s.config.dynamic_mode && s.config.late_dynamic_reid)) return;
+  std::set<ObjectId> taken;  // copies folded this frame
+  auto usable_copy = [&](const ObjectEntry& y) {
+    return !y.dynamic && !s.merged_into.count(y.id) && !taken.count(y.id);
+  };
+  // (a) Objects found dynamic in this frame, against every newer entry.
   for (ObjectId x : s.newly_dynamic) {
     const ObjectEntry* old = s.get(x);
     if (!old || !old->dynamic || s.merged_into.count(x)) continue;
     ObjectId best = -1;
     double best_w = 0;
     auto consider = [&](const ObjectEntry& y) {
-      if (y.id == x || y.dynamic || s.merged_into.count(y.id) || taken.count(y.id)) return;
-      if (y.first_seen_frame <= old->last_seen_frame) return;
-      Observation probe;
-      probe.category = y.category;
-      probe.box = y.box;
-      probe.obj_feat = y.obj_feat;
-      probe.dino_feat = y.dino_feat;
-      const auto w = dynamic_edge_weight(probe, *old, s.config.dynamic_reid);
+      if (y.id == x || !usable_copy(y)) return;
+      const auto w = copy_weight(y, *old, s.config.dynamic_reid);
       if (w && *w > best_w) {
         best = y.id;
         best_w = *w;
       }
     };
-    for (const auto& [id, e] : s.work) {
-      if (!e.dynamic) consider(e);
-    }
+    for (const auto& [id, e] : s.work) consider(e);
     for (const auto& [id, e] : s.memory.entries()) {
       if (!s.work.count(id) && e.first_seen_frame > old->last_seen_frame) consider(e);
     }
     if (best < 0) continue;
-    ObjectEntry copy = *s.get(best);
-    ObjectEntry& moved = s.edit(x);
-    absorb_moved_copy(moved, copy, s.config.merge);
-    moved.status = TrackStatus::kConfirmed;
-    moved.absent_evidence = 0;
-    moved.carried = copy.carried;
-    moved.seen_from_camera = copy.seen_from_camera;
-    s.merged_into[best] = x;
+    fold_moved_copy(s, x, best);
     taken.insert(best);
-    ++s.report.dynamic_matches;
-    ++s.report.late_dynamic_matches;
+  }
+  // (b) Objects already in D (dynamic or absent), against the newer entries observed in this
+  // frame: the copy was made when the object was first seen at its new place, but its box,
+  // seen from one side, was then too small for VolSim; it passes once more views widened it.
+  // Looked up by category, so the cost is the frame's observations times the look-alikes in D.
+  std::map<std::string, std::vector<ObjectId>> moved_by_category;
+  for (ObjectId x : s.memory.dynamic_ids()) {
+    const ObjectEntry* e = s.get(x);
+    if (!e || !e->dynamic || s.merged_into.count(x) || s.observed.count(x) ||
+        e->status == TrackStatus::kTentative ||
+        std::count(s.newly_dynamic.begin(), s.newly_dynamic.end(), x)) {
+      continue;
+    }
+    for (const auto& [category, votes] : e->category_votes)
+      moved_by_category[category].push_back(x);
+  }
+  if (moved_by_category.empty()) return;
+  std::set<ObjectId> folded;  // moved objects that took a copy this frame
+  for (ObjectId y_id : std::vector<ObjectId>(s.observed.begin(), s.observed.end())) {
+    const ObjectEntry* y = s.get(y_id);
+    if (!y || !usable_copy(*y)) continue;
+    const auto it = moved_by_category.find(y->category);
+    if (it == moved_by_category.end()) continue;
+    ObjectId best = -1;
+    double best_w = 0;
+    for (ObjectId x : it->second) {
+      if (x == y_id || folded.count(x)) continue;
+      const auto w = copy_weight(*y, *s.get(x), s.config.dynamic_reid);
+      if (w && *w > best_w) {
+        best = x;
+        best_w = *w;
+      }
+    }
+    if (best < 0) continue;
+    fold_moved_copy(s, best, y_id);
+    taken.insert(y_id);
+    folded.insert(best);
   }
 }
 
@@ -628,11 +695,36 @@ FrameRecord frame_record(ReidFrame& s, const Feature& ctx_feat) {
   return rec;
 }
 
+// The drift anchors of the frame (DriftConfig): static matches of whole views (no unseen face)
+// to confirmed objects at rest whose box averages enough observations, with their box as it
+// was before this frame.
+std::vector<DriftAnchor> drift_anchors(const ReidFrame& s) {
+  std::vector<DriftAnchor> anchors;
+  for (const ReidMatch& m : s.static_matches) {
+    const Observation& o = s.obs[m.observation];
+    const ObjectEntry* e = s.memory.find(m.object);
+    if (!e || o.unseen_faces != kNoFaces || e->status != TrackStatus::kConfirmed || e->dynamic ||
+        e->carried || e->state == ObjectState::kInHand ||
+        int(e->box_observation_count) < s.config.drift.anchor_min_observations) {
+      continue;
+    }
+    anchors.push_back({o.box.center(), e->box.center()});
+  }
+  return anchors;
+}
+
 }  // namespace
 
-MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, std::vector<Observation> obs,
+MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& raw, std::vector<Observation> obs,
                                                 const Memory& memory, FrameReport* report_out) {
-  validate_frame(f);
+  validate_frame(raw);
+  // Into the memory's world (DriftConfig): the same for frames lifted here or by the lifting node.
+  FrameInput f = raw;
+  if (config_.drift.enabled) {
+    drift_.predict(raw.stamp, raw.pose, memory.size() == 0);
+    f.pose = drift_.correct(raw.pose);
+    for (Observation& o : obs) o.box = correct_box(drift_.correction(), o.box);
+  }
   FrameReport local;
   FrameReport& report = report_out ? *report_out : local;
   report.frame_id = f.frame_id;
@@ -656,6 +748,10 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& f, std::vector
                                       [&](const auto& kv) { return kv.first >= s.first_new; }));
   MemoryUpdate u = build_batch(s);
   u.frame = frame_record(s, !obs.empty() ? obs.front().ctx_feat : frame_feature(f.rgb));
+  if (config_.drift.enabled) {
+    report.drift_anchors = drift_.update(drift_anchors(s));
+  }
+  report.correction = drift_.correction();
   return u;
 }
 

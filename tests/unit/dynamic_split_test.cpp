@@ -12,7 +12,7 @@ const Intrinsics K = Intrinsics::from_hfov(320, 240, 70 * M_PI / 180);
 const Aabb kMug{Eigen::Vector3d(1.0, -0.05, 0.75), Eigen::Vector3d(1.1, 0.05, 0.87)};
 const Pose kView = look_at(Eigen::Vector3d(-0.5, 0, 1.5), Eigen::Vector3d(1.05, 0, 0.8));
 
-std::vector<test::SceneBox> scene(bool with_mug) {
+std::vector<test::SceneBox> scene(bool with_mug, const Aabb& mug_box = kMug) {
   auto s = test::room(-2, -2, 3, 2);
   test::SceneBox table;
   table.box = {Eigen::Vector3d(0.6, -0.5, 0.0), Eigen::Vector3d(1.6, 0.5, 0.75)};
@@ -20,7 +20,7 @@ std::vector<test::SceneBox> scene(bool with_mug) {
   if (with_mug) {
     test::SceneBox mug;
     mug.instance = 1;
-    mug.box = kMug;
+    mug.box = mug_box;
     s.push_back(mug);
   }
   return s;
@@ -41,6 +41,19 @@ TEST(DynamicSplit, ObjectTakenAwayIsDynamic) {
   code.depth_samples = 1;
   code.depth_tolerance = 0;
   EXPECT_EQ(depth_test(kMug, r.depth, K, kView, code), SplitVerdict::kDynamic);
+}
+
+TEST(DynamicSplit, AThinObjectTakenAwayIsLeftToTheVisualTest) {
+  // A plate 1.5 cm high: without it, the rays through its place reach the table top within the
+  // depth tolerance, as they would reach a plate: depth alone cannot tell.
+  const Aabb plate{Eigen::Vector3d(0.95, -0.1, 0.75), Eigen::Vector3d(1.15, 0.1, 0.765)};
+  const auto with = test::render(scene(true, plate), K, kView);
+  const auto without = test::render(scene(false, plate), K, kView);
+  EXPECT_EQ(depth_test(plate, with.depth, K, kView, {}), SplitVerdict::kStatic);
+  EXPECT_EQ(depth_test(plate, without.depth, K, kView, {}), SplitVerdict::kUndecided);
+  const DepthEvidence ev = depth_evidence(plate, without.depth, K, kView, {});
+  EXPECT_EQ(ev.on_surface, 0);
+  EXPECT_GT(ev.on_support, 0);
 }
 
 TEST(DynamicSplit, OccludedObjectStaysStatic) {

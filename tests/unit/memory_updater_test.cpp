@@ -276,5 +276,150 @@ TEST(MemoryUpdater, SwappedLookAlikesKeepTheirIds) {
   EXPECT_EQ(p.blue_after, p.red_before);
 }
 
+// The demo sequence seen through poses that drift away from the scene: by the last frame the
+// pose source's world is 12 cm and 2 degrees off. Returns the mean distance of each demo
+// object's final place to the nearest memory object of its category, and the object count.
+struct DriftRun {
+  double mean_error = 0;
+  int objects = 0;
+};
+
+DriftRun run_drifted(const UpdaterConfig& config) {
+  const auto& seq = demo();
+  MemoryUpdater updater(config);
+  Memory memory;
+  const Eigen::Vector3d about = seq.frames.front().pose.t;
+  const double n = double(seq.frames.size() - 1);
+  for (std::size_t k = 0; k < seq.frames.size(); ++k) {
+    FrameInput f = seq.frames[k];
+    const double a = double(k) / n;
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(2.0 * a * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    f.pose.t = R * (f.pose.t - about) + about + a * Eigen::Vector3d(0.12, -0.08, 0.0);
+    f.pose.R = R * f.pose.R;
+    updater.process(f, memory);
+  }
+  DriftRun out;
+  for (const test::DemoObject& o : seq.objects) {
+    double best = 1e9;
+    for (const ObjectEntry* e : of_category(memory, o.category)) {
+      best = std::min(best, (e->box.center() - o.box_after.center()).norm());
+    }
+    out.mean_error += best / double(seq.objects.size());
+  }
+  for (const auto& [id, e] : memory.entries()) out.objects += e.status != TrackStatus::kTentative;
+  return out;
+}
+
+TEST(MemoryUpdater, PoseDriftIsCorrectedAgainstTheMemory) {
+  // The drift is fast for the four seconds of the sequence: tell the filter so.
+  UpdaterConfig config;
+  config.drift.enabled = true;
+  config.drift.drift_m_per_sqrt_s = 0.06;
+  config.drift.drift_deg_per_sqrt_s = 1.0;
+  const DriftRun corrected = run_drifted(config);
+  config.drift.enabled = false;
+  const DriftRun as_given = run_drifted(config);
+  EXPECT_EQ(corrected.objects, int(demo().objects.size()));
+  EXPECT_LT(corrected.mean_error, 0.5 * as_given.mean_error);
+  EXPECT_LT(corrected.mean_error, 0.03);
+}
+
+// A bowl 5 cm high is moved from table A to table B while the camera looks away. Seen from
+// above, its empty place shows the table top where its box's bottom is, as the bowl itself
+// would: only the visual test can tell it is gone. At B it is first seen half hidden behind a
+// box (a copy with a small box, too small for VolSim), then whole.
+struct ThinMoveRun {
+  ObjectId before = -1;  // the bowl's id at A
+  ObjectId after = -1;   // the id of the bowl at B at the end
+  int bowls = 0;         // non-tentative bowls at the end
+  int late_matches = 0;  // copies folded into the moved bowl
+};
+
+ThinMoveRun run_thin_move(const UpdaterConfig& config) {
+  const Intrinsics K = Intrinsics::from_hfov(320, 240, 70 * M_PI / 180);
+  const Aabb table_a{Eigen::Vector3d(1.0, -0.5, 0.0), Eigen::Vector3d(2.0, 0.5, 0.75)};
+  const Aabb table_b{Eigen::Vector3d(1.0, 2.5, 0.0), Eigen::Vector3d(2.0, 3.5, 0.75)};
+  const Aabb at_a{Eigen::Vector3d(1.42, -0.08, 0.75), Eigen::Vector3d(1.58, 0.08, 0.80)};
+  const Aabb at_b{Eigen::Vector3d(1.42, 2.92, 0.75), Eigen::Vector3d(1.58, 3.08, 0.80)};
+  auto scene_with = [&](const Aabb& bowl_at, bool occluder) {
+    auto scene = test::room(-2, -3, 4, 6);
+    for (const Aabb& t : {table_a, table_b}) {
+      test::SceneBox s;
+      s.box = t;
+      s.colour = cv::Vec3b(90, 120, 150);
+      scene.push_back(s);
+    }
+    if (occluder) {  // hides the near half of the bowl at B from the camera at x = 0.2
+      test::SceneBox s;
+      s.box = {Eigen::Vector3d(1.25, 2.9, 0.75), Eigen::Vector3d(1.3, 3.0, 0.95)};
+      s.colour = cv::Vec3b(60, 60, 60);
+      scene.push_back(s);
+    }
+    test::SceneBox bowl;
+    bowl.instance = 1;
+    bowl.category = "bowl";
+    bowl.box = bowl_at;
+    bowl.colour = cv::Vec3b(30, 160, 220);
+    scene.push_back(bowl);
+    return scene;
+  };
+  Memory m;
+  MemoryUpdater updater(config);
+  ThinMoveRun out;
+  FrameId id = 0;
+  auto look = [&](const std::vector<test::SceneBox>& scene, const Eigen::Vector3d& eye,
+                  const Eigen::Vector3d& target) {
+    const Pose pose = look_at(eye, target);
+    const test::Render r = test::render(scene, K, pose);
+    FrameInput f;
+    f.frame_id = id;
+    f.stamp = id * 100'000'000;  // 10 Hz
+    ++id;
+    f.intrinsics = K;
+    f.pose = pose;
+    f.rgb = r.rgb;
+    f.depth = r.depth;
+    f.detections = test::oracle_detections(r, {{1, "bowl"}}, 50);
+    const FrameReport rep = updater.process(f, m);
+    out.late_matches += rep.late_dynamic_matches;
+  };
+  auto bowl_id = [&]() -> ObjectId {
+    for (const auto& [oid, e] : m.entries()) {
+      if (e.category == "bowl" && e.status == TrackStatus::kConfirmed && !e.dynamic) return oid;
+    }
+    return -1;
+  };
+  const Eigen::Vector3d a(1.5, 0, 0.78), b(1.5, 3, 0.78);
+  const auto before = scene_with(at_a, false);
+  for (int i = 0; i < 8; ++i) look(before, Eigen::Vector3d(0.3, -0.2 + 0.05 * i, 1.6), a);
+  out.before = bowl_id();
+  const auto moved_hidden = scene_with(at_b, true), moved = scene_with(at_b, false);
+  for (int i = 0; i < 6; ++i) look(moved, Eigen::Vector3d(0.3, 0.2 - 0.05 * i, 1.6), a);
+  for (int i = 0; i < 4; ++i) look(moved_hidden, Eigen::Vector3d(0.2, 3.0, 0.9), b);
+  for (int i = 0; i < 16; ++i) look(moved, Eigen::Vector3d(0.3, 2.8 + 0.025 * i, 1.6), b);
+  out.after = bowl_id();
+  for (const auto& [oid, e] : m.entries()) {
+    out.bowls += e.category == "bowl" && e.status != TrackStatus::kTentative;
+  }
+  return out;
+}
+
+TEST(MemoryUpdater, AThinObjectMovedWhileAwayKeepsItsId) {
+  const ThinMoveRun r = run_thin_move(UpdaterConfig{});
+  ASSERT_GE(r.before, 0);
+  EXPECT_EQ(r.after, r.before);
+  EXPECT_EQ(r.bowls, 1);
+  EXPECT_GE(r.late_matches, 1);
+  // Without the visual test of undecided places the bowl stays at A; without the late dynamic
+  // re-ID of objects already in D its copy at B stays a second bowl.
+  UpdaterConfig depth_only;
+  depth_only.split.visual_when_undecided = false;
+  EXPECT_EQ(run_thin_move(depth_only).bowls, 2);
+  UpdaterConfig no_late;
+  no_late.late_dynamic_reid = false;
+  EXPECT_EQ(run_thin_move(no_late).bowls, 2);
+}
+
 }  // namespace
 }  // namespace pom

@@ -152,14 +152,20 @@ int main(int argc, char** argv) {
         duplicates += r.duplicates_merged;
         for (const auto& [why, count] : r.rejected) rejected[why] += count;
         if (args.trace) {
-          std::fprintf(stderr,
-                       "frame %lld: lifted %d, static %d, carried %d, dynamic %d (late %d), "
-                       "created %d, duplicates %d, newly dynamic %d, revalidated %d, "
-                       "confirmed %d, dropped %d, absent %d\n",
-                       static_cast<long long>(r.frame_id), r.lifted, r.static_matches,
-                       r.carried_matches, r.dynamic_matches, r.late_dynamic_matches, r.created,
-                       r.duplicates_merged, r.newly_dynamic, r.revalidated, r.confirmed,
-                       r.dropped_tentative, r.became_absent);
+          const Eigen::Vector3d shift =
+              r.correction.R * frame.pose.t + r.correction.t - frame.pose.t;
+          const Eigen::AngleAxisd aa(r.correction.R);
+          const Eigen::Vector3d turn = aa.angle() * 180.0 / M_PI * aa.axis();
+          std::fprintf(
+              stderr,
+              "frame %lld: lifted %d, static %d, carried %d, dynamic %d (late %d), "
+              "created %d, duplicates %d, newly dynamic %d, revalidated %d, "
+              "confirmed %d, dropped %d, absent %d; drift anchors %d, correction at the camera "
+              "(%.3f, %.3f, %.3f) m, rotation (%.2f, %.2f, %.2f) deg\n",
+              static_cast<long long>(r.frame_id), r.lifted, r.static_matches, r.carried_matches,
+              r.dynamic_matches, r.late_dynamic_matches, r.created, r.duplicates_merged,
+              r.newly_dynamic, r.revalidated, r.confirmed, r.dropped_tentative, r.became_absent,
+              r.drift_anchors, shift.x(), shift.y(), shift.z(), turn.x(), turn.y(), turn.z());
         }
         const auto range = narrations.equal_range(frame.frame_id);
         for (auto it = range.first; it != range.second; ++it) {

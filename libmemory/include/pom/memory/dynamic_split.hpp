@@ -31,6 +31,10 @@ struct SplitConfig {
   double max_depth = 8.0;          //!< objects farther than this are not tested (sensor range)
   double visual_threshold = 0.45;  //!< C.3: Visual(crop, stored) < 0.45 ⇒ dynamic
   int min_crop_pixels = 256;       //!< visual test: smaller crops are not tested
+  //! Ours: where the depth test is undecided (it sees only the support where a thin object
+  //! should be), the visual test decides, whatever `method` is. False: such places count as
+  //! occupied.
+  bool visual_when_undecided = true;
   //! Dynamic objects whose old place is in view and seen again (depth on its surface and, when
   //! features exist, Visual >= the threshold) return to the static list: D is re-validated.
   bool revalidate = true;
@@ -41,7 +45,9 @@ struct SplitConfig {
   void validate() const;
 };
 
-enum class SplitVerdict { kStatic, kDynamic, kNotTestable };
+//! kUndecided: the sensor sees the support where the object should stand, which is what a thin
+//! object (a plate, a phone) also looks like from above: only a visual test can tell.
+enum class SplitVerdict { kStatic, kDynamic, kNotTestable, kUndecided };
 const char* to_string(SplitVerdict v);
 
 struct DepthEvidence {
@@ -51,6 +57,9 @@ struct DepthEvidence {
   int on_surface =
       0;  //!< the surface seen lies in the box (within the tolerance), above its support band
   int occluded = 0;  //!< something is in front of the sample
+  //! The surface seen is the support, inside the box's footprint and behind the sample: the
+  //! ray went through where the object should be, or the object is too thin to tell.
+  int on_support = 0;
 };
 
 //! Depth evidence for `box` in this frame (depth CV_32FC1 metres).
@@ -59,7 +68,9 @@ DepthEvidence depth_evidence(const Aabb& box, const cv::Mat& depth, const Intrin
 
 //! The fixed depth test: kNotTestable when the box centre is behind the camera, beyond
 //! max_depth, out of the image or without a depth reading; kDynamic when the evidence says
-//! the sensor sees through the place the object should be; else kStatic (occluders keep it).
+//! the sensor sees through the place the object should be; kUndecided when it does so only
+//! counting the samples that reach the support (a thin object or its absence); else kStatic
+//! (occluders keep it).
 SplitVerdict depth_test(const Aabb& box, const cv::Mat& depth, const Intrinsics& K,
                         const Pose& pose, const SplitConfig& config);
 

@@ -11,6 +11,7 @@
 
 #include "pom/memory/box_segmentation.hpp"
 #include "pom/memory/dedup.hpp"
+#include "pom/memory/drift.hpp"
 #include "pom/memory/dynamic_split.hpp"
 #include "pom/memory/frame.hpp"
 #include "pom/memory/image_encoder.hpp"
@@ -43,6 +44,8 @@ struct UpdaterConfig {
   DedupConfig dedup;
   //! Tentative / confirmed / absent entries and following carried objects (ours).
   TrackConfig tracks;
+  //! Pose-drift correction against the memory's well-observed objects (ours).
+  DriftConfig drift;
   bool relations_enabled = true;
   RelationConfig relations;
   //! Feature backends (Appendix A: OBJ = CLIP of the crop, DINO, CTX = CLIP of the frame).
@@ -75,6 +78,8 @@ struct FrameReport {
   int swaps = 0;  //!< static matches vetoed because the object looks like another one (a swap)
   int revalidated = 0;
   int relation_changes = 0;
+  int drift_anchors = 0;  //!< static matches the drift correction used
+  Pose correction;        //!< the drift correction after this frame (memory world <- pose world)
   std::uint64_t version = 0;
   std::vector<ObjectId> visible;  //!< memory ids seen in this frame (after the update)
 };
@@ -92,7 +97,10 @@ class MemoryUpdater {
   MemoryUpdate compute_reid_update(const FrameInput& frame, const Memory& memory,
                                    FrameReport* report = nullptr);
   //! The same from observations lifted elsewhere (the lifting node): `frame` still supplies
-  //! the pose, depth and colour the split needs; its detections are not used.
+  //! the pose, depth and colour the split needs; its detections are not used. With drift
+  //! correction on, the frame's pose and the observations' boxes are first moved into the
+  //! memory's world (the frame record keeps that pose), and the frame's anchors refine the
+  //! correction for the next frames: call it for the frames of one stream in order.
   MemoryUpdate compute_reid_update(const FrameInput& frame, std::vector<Observation> observations,
                                    const Memory& memory, FrameReport* report = nullptr);
 
@@ -115,6 +123,7 @@ class MemoryUpdater {
   UpdaterConfig config_;
   std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;
   LiftScratch scratch_;
+  DriftCorrector drift_;
 };
 
 }  // namespace pom
