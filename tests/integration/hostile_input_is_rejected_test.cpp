@@ -96,7 +96,8 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   std::map<std::string, std::uint64_t> rejected;
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (std::chrono::steady_clock::now() < end &&
-         (reasons.size() < 3 || rejected["lifting"] < 4 || rejected["memory_owner"] < 3)) {
+         (reasons.size() < 3 || rejected["lifting"] < 4 || rejected["reid"] < 4 ||
+          rejected["memory_owner"] < 3)) {
     acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
       const std::string id = str(m.update_id);
       if (id.rfind("rogue/", 0) == 0 && m.status == pom_msgs_ACK_REJECTED)
