@@ -514,6 +514,10 @@ void fold_moved_copy(ReidFrame& s, ObjectId x, ObjectId copy_id) {
   moved.absent_evidence = 0;
   moved.carried = copy.carried;
   moved.seen_from_camera = copy.seen_from_camera;
+  // Duplicates this frame merged into the copy now go to the moved object (no chain).
+  for (auto& [from, into] : s.merged_into) {
+    if (into == copy_id) into = x;
+  }
   s.merged_into[copy_id] = x;
   ++s.report.dynamic_matches;
   ++s.report.late_dynamic_matches;
