@@ -249,15 +249,20 @@ std::size_t ray_trim(std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d
   if (2 * k >= n) return 0;
   if (k == 0) return n;
   const Eigen::Vector3d d = unit_ray_to_mean(points, n, camera_centre);
-  // Keep ranks k … n−k−1 of s = (p − t)·d. Two partial selections instead of a full sort:
-  // the kept set is the same, its order does not matter for a box.
-  auto by_s = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    return (a - camera_centre).dot(d) < (b - camera_centre).dot(d);
-  };
-  std::nth_element(points.begin(), points.begin() + k, points.end(), by_s);
-  std::nth_element(points.begin() + k, points.begin() + (n - k - 1), points.end(), by_s);
-  // Now [k, n−k) holds the kept ranks; move them to the front.
-  std::move(points.begin() + k, points.begin() + (n - k), points.begin());
+  // Keep ranks k … n−k−1 of s = (p − t)·d. Two partial selections over (s, index) pairs instead
+  // of a full sort, each s computed once: the kept set is the same (ties by index), its order
+  // does not matter for a box.
+  thread_local std::vector<std::pair<double, std::uint32_t>> rank;
+  thread_local std::vector<Eigen::Vector3d> kept;
+  rank.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    rank[i] = {(points[i] - camera_centre).dot(d), std::uint32_t(i)};
+  }
+  std::nth_element(rank.begin(), rank.begin() + k, rank.end());
+  std::nth_element(rank.begin() + k, rank.begin() + (n - k - 1), rank.end());
+  kept.clear();
+  for (std::size_t j = k; j < n - k; ++j) kept.push_back(points[rank[j].second]);
+  std::copy(kept.begin(), kept.end(), points.begin());
   return n - 2 * k;
 }
 
