@@ -580,7 +580,7 @@ void late_dynamic_reid(ReidFrame& s) {
   }
   if (moved_by_category.empty()) return;
   std::set<ObjectId> folded;  // moved objects that took a copy this frame
-  for (ObjectId y_id : std::vector<ObjectId>(s.observed.begin(), s.observed.end())) {
+  for (ObjectId y_id : s.observed) {
     const ObjectEntry* y = s.get(y_id);
     if (!y || !usable_copy(*y)) continue;
     const auto it = moved_by_category.find(y->category);
@@ -723,12 +723,15 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& raw, std::vect
                                                 const Memory& memory, FrameReport* report_out) {
   validate_frame(raw);
   // Into the memory's world (DriftConfig): the same for frames lifted here or by the lifting node.
-  FrameInput f = raw;
+  // The frame is copied only when its pose changes.
+  FrameInput corrected;
   if (config_.drift.enabled) {
     drift_.predict(raw.stamp, raw.pose, memory.size() == 0);
-    f.pose = drift_.correct(raw.pose);
+    corrected = raw;
+    corrected.pose = drift_.correct(raw.pose);
     for (Observation& o : obs) o.box = correct_box(drift_.correction(), o.box);
   }
+  const FrameInput& f = config_.drift.enabled ? corrected : raw;
   FrameReport local;
   FrameReport& report = report_out ? *report_out : local;
   report.frame_id = f.frame_id;

@@ -192,6 +192,23 @@ struct SwapRun {
   int mugs = 0;                                // non-tentative mugs at the end
 };
 
+// One oracle frame of a box scene seen from `eye` towards `target`, frame `id` at 10 Hz.
+FrameInput box_scene_frame(const std::vector<test::SceneBox>& scene, const Intrinsics& K,
+                           const Eigen::Vector3d& eye, const Eigen::Vector3d& target, FrameId id,
+                           const std::map<int, std::string>& categories) {
+  const Pose pose = look_at(eye, target);
+  const test::Render r = test::render(scene, K, pose);
+  FrameInput f;
+  f.frame_id = id;
+  f.stamp = id * 100'000'000;
+  f.intrinsics = K;
+  f.pose = pose;
+  f.rgb = r.rgb;
+  f.depth = r.depth;
+  f.detections = test::oracle_detections(r, categories, 50);
+  return f;
+}
+
 SwapRun run_swap(const UpdaterConfig& config) {
   const Intrinsics K = Intrinsics::from_hfov(320, 240, 70 * M_PI / 180);
   const Aabb table{Eigen::Vector3d(1.0, -0.6, 0.0), Eigen::Vector3d(2.0, 0.6, 0.75)};
@@ -222,17 +239,8 @@ SwapRun run_swap(const UpdaterConfig& config) {
   SwapRun out;
   FrameId id = 0;
   auto look = [&](const std::vector<test::SceneBox>& scene, const Eigen::Vector3d& eye) {
-    const Pose pose = look_at(eye, Eigen::Vector3d(1.5, 0, 0.8));
-    const test::Render r = test::render(scene, K, pose);
-    FrameInput f;
-    f.frame_id = id;
-    f.stamp = id * 100'000'000;  // 10 Hz
-    ++id;
-    f.intrinsics = K;
-    f.pose = pose;
-    f.rgb = r.rgb;
-    f.depth = r.depth;
-    f.detections = test::oracle_detections(r, {{1, "mug"}, {2, "mug"}}, 50);
+    const FrameInput f = box_scene_frame(scene, K, eye, Eigen::Vector3d(1.5, 0, 0.8), id++,
+                                         {{1, "mug"}, {2, "mug"}});
     out.swaps += updater.process(f, m).swaps;
   };
   auto mug_at = [&](const Aabb& place) -> ObjectId {
@@ -370,19 +378,8 @@ ThinMoveRun run_thin_move(const UpdaterConfig& config) {
   FrameId id = 0;
   auto look = [&](const std::vector<test::SceneBox>& scene, const Eigen::Vector3d& eye,
                   const Eigen::Vector3d& target) {
-    const Pose pose = look_at(eye, target);
-    const test::Render r = test::render(scene, K, pose);
-    FrameInput f;
-    f.frame_id = id;
-    f.stamp = id * 100'000'000;  // 10 Hz
-    ++id;
-    f.intrinsics = K;
-    f.pose = pose;
-    f.rgb = r.rgb;
-    f.depth = r.depth;
-    f.detections = test::oracle_detections(r, {{1, "bowl"}}, 50);
-    const FrameReport rep = updater.process(f, m);
-    out.late_matches += rep.late_dynamic_matches;
+    const FrameInput f = box_scene_frame(scene, K, eye, target, id++, {{1, "bowl"}});
+    out.late_matches += updater.process(f, m).late_dynamic_matches;
   };
   auto bowl_id = [&]() -> ObjectId {
     for (const auto& [oid, e] : m.entries()) {
