@@ -36,6 +36,9 @@ find_package(PCL 1.13 REQUIRED COMPONENTS common filters segmentation search kdt
 find_package(yaml-cpp REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# cpp-httplib is a compiled library in Debian, found through pkg-config only.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CycloneDDS REQUIRED)

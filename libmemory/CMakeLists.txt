@@ -50,3 +50,4 @@ target_compile_definitions(pom_memory PRIVATE ${PCL_DEFINITIONS})
 
 add_subdirectory(io)
 add_subdirectory(eval)
+add_subdirectory(llm)

@@ -51,6 +51,9 @@ foreach(name sim_output_test sim_renderer_test sim_scenario_test)
   pom_add_test(${name} unit/${name}.cpp pom_simulator pom_evaluation)
 endforeach()
 pom_add_test(launch_file_test unit/launch_file_test.cpp pom_launch_file)
+# pom::llm: the chat client against a local fake endpoint, the ReAct parsers and loop.
+pom_add_test(chat_client_test unit/chat_client_test.cpp pom_llm PkgConfig::HTTPLIB)
+pom_add_test(react_test unit/react_test.cpp pom_llm)
 
 # Integration tests run the real executables.
 set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector
@@ -66,6 +69,10 @@ foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})
 endforeach()
+
+# pom_agent against a fake LLM endpoint and a fake tool server in the test process.
+pom_add_test(agent_cli_test integration/agent_cli_test.cpp pom_llm PkgConfig::HTTPLIB)
+add_dependencies(agent_cli_test pom_agent)
 
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
