@@ -9,6 +9,7 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libpcl-dev liblcm-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
+  zlib1g-dev python3 python3-numpy python3-onnx
 )
 
 missing=()

@@ -3,9 +3,13 @@
 # truth and metrics, pom::eval) and options/ (typed flags and YAML keys, pom::options).
 add_subdirectory(options)
 
+# zlib reads CLIP's gzip-compressed BPE merges file (clip_tokenizer.cpp).
+find_package(ZLIB REQUIRED)
+
 add_library(pom_memory STATIC
   src/box_segmentation.cpp
   src/camera.cpp
+  src/clip_tokenizer.cpp
   src/config.cpp
   src/dedup.cpp
   src/drift.cpp
@@ -17,6 +21,7 @@ add_library(pom_memory STATIC
   src/matching.cpp
   src/memory.cpp
   src/memory_updater.cpp
+  src/text_encoder.cpp
   src/tracks.cpp
   src/history.cpp
   src/merge.cpp
@@ -43,7 +48,7 @@ target_include_directories(pom_memory PUBLIC
 target_link_libraries(pom_memory
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
   PRIVATE pom_warnings pom_options ${PCL_LIBRARIES} yaml-cpp SQLite::SQLite3
-          nlohmann_json::nlohmann_json Threads::Threads)
+          nlohmann_json::nlohmann_json Threads::Threads ZLIB::ZLIB)
 # PCL headers stay private to the few translation units that need them.
 target_include_directories(pom_memory SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(pom_memory PRIVATE ${PCL_DEFINITIONS})

@@ -39,6 +39,11 @@ foreach(name camera_test config_test dynamic_split_test image_encoder_test lifti
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)
+# CLIP's tokenizer and text tower; text_encoder_test runs tools/models/prepare_clip_text.py
+# with /usr/bin/python3 and python3-onnx (launch_scripts/setup.sh installs them).
+foreach(name clip_tokenizer_test text_encoder_test)
+  pom_add_test(${name} unit/${name}.cpp pom_memory)
+endforeach()
 pom_add_test(option_set_test unit/option_set_test.cpp pom_options)
 # Needs the real TUM fixtures (read with pom::io).
 pom_add_test(box_segmentation_test unit/box_segmentation_test.cpp pom_memory pom_io)

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -28,6 +29,41 @@ void read_encoder(Section s, EncoderConfig& e) {
 }
 
 }  // namespace
+
+void read_text_encoder(Section s, TextEncoderConfig& t) {
+  s.get("type", t.type);
+  const std::vector<std::string> types = text_encoder_types();
+  if (std::find(types.begin(), types.end(), t.type) == types.end()) {
+    std::string names;
+    for (const auto& n : types) names += (names.empty() ? "" : ", ") + n;
+    s.fail("type", "must be one of " + names + ", got '" + t.type + "'");
+  }
+  s.get("model", t.model_path);
+  s.get("token_embedding", t.token_embedding_path);
+  s.get("vocab", t.vocab_path);
+  s.get("name", t.name);
+  s.get("prompt", t.prompt);
+  s.get("context_length", t.context_length);
+  s.get("dimension", t.dimension);
+  s.finish();
+}
+
+TextEncoderConfig text_encoder_config_from_yaml(const std::string& text,
+                                                const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError("config " + source + ": not valid YAML: " + e.what());
+  }
+  TextEncoderConfig t;
+  try {
+    read_text_encoder(Section(root, "", source), t);
+  } catch (const options::OptionError& e) {
+    throw InputError(e.what());
+  }
+  return t;
+}
 
 static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std::string& source);
 

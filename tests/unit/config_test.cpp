@@ -87,5 +87,37 @@ TEST(Config, UnknownEncoderIsRefusedWhenTheUpdaterIsBuilt) {
   EXPECT_THROW(MemoryUpdater{c}, InputError);
 }
 
+TEST(Config, TextEncoderSectionIsReadAndItsKeysChecked) {
+  const TextEncoderConfig t = text_encoder_config_from_yaml(
+      "{type: onnx_clip_text, model: m.onnx, token_embedding: m.npy, vocab: bpe.txt.gz,\n"
+      " name: 'onnx:clip_vit_b32', prompt: 'a {}', context_length: 32, dimension: 512}",
+      "tools.yaml");
+  EXPECT_EQ(t.type, "onnx_clip_text");
+  EXPECT_EQ(t.model_path, "m.onnx");
+  EXPECT_EQ(t.token_embedding_path, "m.npy");
+  EXPECT_EQ(t.vocab_path, "bpe.txt.gz");
+  EXPECT_EQ(t.name, "onnx:clip_vit_b32");
+  EXPECT_EQ(t.prompt, "a {}");
+  EXPECT_EQ(t.context_length, 32);
+  EXPECT_EQ(t.dimension, 512);
+  // Absent keys keep the defaults (no model; VideoAgent's prompt).
+  const TextEncoderConfig d = text_encoder_config_from_yaml("", "tools.yaml");
+  EXPECT_EQ(d.type, "none");
+  EXPECT_EQ(d.prompt, "a photo of a {}.");
+  auto error = [](const std::string& yaml) {
+    try {
+      text_encoder_config_from_yaml(yaml, "tools.yaml");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error("{vocabulary: bpe.txt}").find("vocabulary"), std::string::npos);
+  EXPECT_NE(error("{vocabulary: bpe.txt}").find("tools.yaml"), std::string::npos);
+  EXPECT_NE(error("{type: onnx_clip}").find("must be one of none, onnx_clip_text"),
+            std::string::npos);
+  EXPECT_NE(error("{context_length: many}").find("context_length"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace pom

@@ -6,11 +6,24 @@
 #include <string>
 
 #include "pom/memory/memory_updater.hpp"
+#include "pom/memory/text_encoder.hpp"
+
+namespace pom::options {
+class YamlSection;
+}
 
 namespace pom {
 
 UpdaterConfig load_updater_config(const std::string& path);
 UpdaterConfig updater_config_from_yaml(const std::string& yaml_text,
                                        const std::string& source = "<string>");
+
+//! Reads a text encoder section (keys: type, model, token_embedding, vocab, name, prompt,
+//! context_length, dimension; docs/models.md) into `out`, for a tool's own YAML file. Every key
+//! is checked: a bad one is an options::OptionError naming the file and the dotted key.
+void read_text_encoder(options::YamlSection section, TextEncoderConfig& out);
+//! The same for a YAML text holding that map; throws InputError naming `source` and the key.
+TextEncoderConfig text_encoder_config_from_yaml(const std::string& yaml_text,
+                                                const std::string& source = "<string>");
 
 }  // namespace pom
