@@ -289,9 +289,10 @@ TEST(OpenAiChatClient, TimesOutOnALateReplyWithinTheConfiguredTime) {
     EXPECT_NE(std::string(e.what()).find("timeout_s"), std::string::npos) << e.what();
   }
   const double elapsed = seconds_since(t);
-  // Two attempts of 0.3 s and one backoff of 0.01 s; 0.5 s of slack for a loaded machine.
+  // Two attempts of 0.3 s and one backoff of 0.01 s; 1 s of slack for a loaded machine (the
+  // server stalls 3 s, so a client without the timeout would take far longer).
   EXPECT_GE(elapsed, 0.55);
-  EXPECT_LE(elapsed, 2 * 0.3 + 0.01 + 0.5);
+  EXPECT_LE(elapsed, 2 * 0.3 + 0.01 + 1.0);
   EXPECT_EQ(server.count(), 2);
 }
 

@@ -135,6 +135,15 @@ TEST(ParseTurn, ToleratesWhitespaceAndMarkup) {
   EXPECT_EQ(t.action_input, "\"mug\"");
 }
 
+TEST(ParseTurn, ReadsLowercaseKeywordsAsProse) {
+  const ParsedTurn t = pom::llm::parse_turn(
+      "the last observation: frames 1-3 show it; next action: ask about frame 1.\n"
+      "Action: frame_vqa\nAction Input: (\"What colour is it?\", 1)");
+  EXPECT_EQ(t.thought, "the last observation: frames 1-3 show it; next action: ask about frame 1.");
+  EXPECT_EQ(t.action, "frame_vqa");
+  EXPECT_EQ(t.action_input, "(\"What colour is it?\", 1)");
+}
+
 TEST(ParseTurn, RefusesATurnWithoutActionInLangChainsWords) {
   try {
     pom::llm::parse_turn("I think the mug is on the table.");
@@ -162,6 +171,8 @@ TEST(ParseActionInput, ReadsStringsNumbersAndTuples) {
   EXPECT_EQ(parse_action_input("\"What is it?\", 16"), (std::vector<json>{"What is it?", 16}));
   EXPECT_EQ(parse_action_input("(red mug, 3)"), (std::vector<json>{"red mug", 3}));
   EXPECT_EQ(parse_action_input("(\"only\",)"), std::vector<json>{"only"});
+  EXPECT_EQ(parse_action_input("(\"mug\", [0, 0, 0, 1.5, 2, 1], 3)"),
+            (std::vector<json>{"mug", json::array({0, 0, 0, 1.5, 2, 1}), 3}));
   EXPECT_EQ(parse_action_input("SELECT a, b FROM Objects"),
             std::vector<json>{"SELECT a, b FROM Objects"});
 }

@@ -114,8 +114,7 @@ std::string fill(const std::string& tmpl, const std::map<std::string, std::strin
 //! "**Thought**:", "**Thought:**", "*Final Answer*:" -> "Thought:", "Final Answer:".
 std::string strip_bold(const std::string& text) {
   static const std::regex bold(
-      R"(\*{1,2}\s*(Thought|Action\s*Input|Action|Final\s*Answer|Observation)\s*(:)?\s*\*{1,2}(\s*:)?)",
-      std::regex::icase);
+      R"(\*{1,2}\s*(Thought|Action\s*Input|Action|Final\s*Answer|Observation)\s*(:)?\s*\*{1,2}(\s*:)?)");
   std::string out;
   auto begin = std::sregex_iterator(text.begin(), text.end(), bold);
   std::size_t last = 0;
@@ -132,7 +131,7 @@ std::string strip_bold(const std::string& text) {
 
 //! The thought before the action or answer, without its "Thought:" marker.
 std::string thought_of(const std::string& before) {
-  static const std::regex marker(R"(^\s*Thought\s*:)", std::regex::icase);
+  static const std::regex marker(R"(^\s*Thought\s*:)");
   return trim(std::regex_replace(before, marker, "", std::regex_constants::format_first_only));
 }
 
@@ -192,6 +191,21 @@ std::vector<json> split_items(std::string_view s) {
   while (true) {
     while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
     if (i >= s.size()) break;
+    if (s[i] == '[') {
+      // A list inside the tuple (a region, a position): up to its matching bracket, as JSON.
+      std::size_t end = i;
+      for (int depth = 0; end < s.size(); ++end) {
+        depth += s[end] == '[' ? 1 : s[end] == ']' ? -1 : 0;
+        if (depth == 0) break;
+      }
+      const std::string list(s.substr(i, end + 1 - i));
+      const json parsed = json::parse(list, nullptr, false);
+      items.push_back(parsed.is_discarded() ? json(list) : parsed);
+      const std::size_t comma = s.find(',', end);
+      if (comma == std::string_view::npos) break;
+      i = comma + 1;
+      continue;
+    }
     if (is_quote(s[i])) {
       items.emplace_back(read_quoted(s, i));
       // Anything between the closing quote and the comma is dropped (a stray quote).
@@ -259,6 +273,14 @@ std::optional<json> coerce(const json& v, const std::string& type) {
     }
     return std::nullopt;
   }
+  if (type == "array") {
+    if (v.is_array()) return v;
+    if (v.is_string()) {
+      const json parsed = json::parse(v.get<std::string>(), nullptr, false);
+      if (parsed.is_array()) return parsed;
+    }
+    return std::nullopt;
+  }
   return v;  // a type this agent does not know: the server checks it
 }
 
@@ -309,13 +331,15 @@ ParsedTurn parse_turn(const std::string& llm_output) {
   std::string text = strip_bold(llm_output);
   // Only the tool writes observations: what the model wrote from its own "Observation:" on
   // is invented (the stop sequence usually prevents it; not every server honours stop).
-  static const std::regex observation(R"(Observation\s*:)", std::regex::icase);
+  // Keywords are case-sensitive, as in LangChain's parser: "the last observation: ..." in a
+  // thought is prose; an invented Observation starts a line.
+  static const std::regex observation(R"((^|\n)[ \t]*Observation\s*:)");
   if (std::smatch m; std::regex_search(text, m, observation)) {
     text.resize(std::size_t(m.position(0)));
   }
   static const std::regex action(
-      R"(Action\s*\d*\s*:([\s\S]*?)Action\s*\d*\s*Input\s*\d*\s*:([\s\S]*))", std::regex::icase);
-  static const std::regex final_answer(R"(Final\s*Answer\s*:)", std::regex::icase);
+      R"(Action\s*\d*\s*:([\s\S]*?)Action\s*\d*\s*Input\s*\d*\s*:([\s\S]*))");
+  static const std::regex final_answer(R"(Final\s*Answer\s*:)");
   std::smatch am, fm;
   const bool has_action = std::regex_search(text, am, action);
   const bool has_final = std::regex_search(text, fm, final_answer);
@@ -338,7 +362,7 @@ ParsedTurn parse_turn(const std::string& llm_output) {
     if (turn.action.empty()) throw FormatError(kMissingToolName);
     return turn;
   }
-  static const std::regex action_only(R"(Action\s*\d*\s*:)", std::regex::icase);
+  static const std::regex action_only(R"(Action\s*\d*\s*:)");
   if (std::regex_search(text, action_only)) throw FormatError(kMissingActionInput);
   throw FormatError(kMissingAction);
 }

@@ -73,7 +73,8 @@ ParsedTurn parse_turn(const std::string& llm_output);
 
 //! The positional arguments of an Action Input: a double-quoted string, a bare string, a
 //! number, or a bracketed tuple `("What is the color?", 16)`; strings lose their quotes (as the
-//! paper's code strips them), numbers become JSON numbers. "" gives no argument.
+//! paper's code strips them), numbers become JSON numbers, a list inside a tuple a JSON array.
+//! "" gives no argument.
 std::vector<nlohmann::json> parse_action_input(std::string_view input);
 
 //! An Action Input that does not fit the tool's parameters; what() is the observation
