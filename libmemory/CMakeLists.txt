@@ -36,6 +36,7 @@ add_library(pom_memory STATIC
   src/state_rules.cpp
   src/statement_cache.cpp
   src/store_codec.cpp
+  src/store_reader.cpp
   src/store_schema.cpp
   src/up_axis.cpp
   src/visual.cpp
@@ -56,3 +57,4 @@ target_compile_definitions(pom_memory PRIVATE ${PCL_DEFINITIONS})
 add_subdirectory(io)
 add_subdirectory(eval)
 add_subdirectory(llm)
+add_subdirectory(tools)

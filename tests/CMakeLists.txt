@@ -45,6 +45,7 @@ foreach(name clip_tokenizer_test text_encoder_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 pom_add_test(option_set_test unit/option_set_test.cpp pom_options)
+pom_add_test(toolbox_test unit/toolbox_test.cpp pom_tools SQLite::SQLite3)
 # Needs the real TUM fixtures (read with pom::io).
 pom_add_test(box_segmentation_test unit/box_segmentation_test.cpp pom_memory pom_io)
 # pom::io, pom::eval, pom::sim.

@@ -216,6 +216,14 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     s.get("cell_size", c.index.cell_size);
     s.finish();
   }
+  {
+    Section s = top.child("keyframes");
+    s.get("enabled", c.keyframes.enabled);
+    s.get("min_interval_s", c.keyframes.min_interval_s);
+    s.get("jpeg_quality", c.keyframes.jpeg_quality);
+    s.get("max_width", c.keyframes.max_width);
+    s.finish();
+  }
   top.finish();
   try {
     c.validate();

@@ -157,6 +157,16 @@ void check_frame_header(const MemoryUpdate& update, const std::string& who,
     throw UpdateRejected(who + ": frame " + std::to_string(update.frame->frame_id) +
                          " is already recorded");
   }
+  if (update.frame && update.frame->keyframe) {
+    const Keyframe& k = *update.frame->keyframe;
+    const std::string where = who + ": keyframe of frame " + std::to_string(update.frame->frame_id);
+    if (k.jpeg.empty()) throw UpdateRejected(where + " has no image");
+    try {
+      k.intrinsics.validate();
+    } catch (const InputError& e) {
+      throw UpdateRejected(where + ": " + e.what());
+    }
+  }
 }
 
 void apply_create(Batch& b, const MemoryOp& op, const std::string& where) {
@@ -457,6 +467,7 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
   }
   if (p.frame) {
     frames_.push_back(*p.frame);
+    frames_.back().keyframe.reset();  // on disk only (the store's keyframes table)
     frame_ids_.insert(p.frame->frame_id);
     clock_frame_ = std::max(clock_frame_, p.frame->frame_id);
     clock_stamp_ = std::max(clock_stamp_, p.frame->stamp);

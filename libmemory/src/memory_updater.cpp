@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <string>
 
@@ -12,6 +14,16 @@
 #include "pom/memory/visual.hpp"
 
 namespace pom {
+
+void KeyframeConfig::validate() const {
+  if (!(min_interval_s >= 0 && std::isfinite(min_interval_s))) {
+    throw InputError("keyframes.min_interval_s must be >= 0");
+  }
+  if (jpeg_quality < 1 || jpeg_quality > 100) {
+    throw InputError("keyframes.jpeg_quality must be in [1, 100]");
+  }
+  if (max_width < 0) throw InputError("keyframes.max_width must be >= 0 (0 = never downscale)");
+}
 
 void UpdaterConfig::validate() const {
   if (!(lifting.trim_fraction >= 0 && lifting.trim_fraction < 0.5)) {
@@ -50,6 +62,7 @@ void UpdaterConfig::validate() const {
     throw InputError("static_reid.swap_min_observations must be >= 1");
   }
   split.validate();
+  keyframes.validate();
   merge.validate();
   tracks.validate();
   drift.validate();
@@ -755,6 +768,7 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& raw, std::vect
                                       [&](const auto& kv) { return kv.first >= s.first_new; }));
   MemoryUpdate u = build_batch(s);
   u.frame = frame_record(s, !obs.empty() ? obs.front().ctx_feat : frame_feature(f.rgb));
+  u.frame->keyframe = make_keyframe(f);
   if (config_.drift.enabled) {
     report.drift_anchors = drift_.update(drift_anchors(s));
   }
@@ -797,6 +811,39 @@ MemoryUpdate MemoryUpdater::compute_relation_update(const Memory& memory,
     u.ops.push_back(std::move(op));
   }
   return u;
+}
+
+std::shared_ptr<const Keyframe> MemoryUpdater::make_keyframe(const FrameInput& f) {
+  const KeyframeConfig& k = config_.keyframes;
+  if (!k.enabled || f.rgb.empty()) return nullptr;
+  const auto interval = StampNs(k.min_interval_s * 1e9);
+  // A stamp before the last keyframe (a replay started again) restarts the cadence.
+  if (last_keyframe_ && f.stamp >= *last_keyframe_ && f.stamp - *last_keyframe_ < interval) {
+    return nullptr;
+  }
+  auto key = std::make_shared<Keyframe>();
+  key->intrinsics = f.intrinsics;
+  cv::Mat image = f.rgb;
+  if (k.max_width > 0 && image.cols > k.max_width) {
+    const double scale = double(k.max_width) / image.cols;
+    cv::resize(f.rgb, image,
+               cv::Size(k.max_width, std::max(1, int(std::lround(image.rows * scale)))), 0, 0,
+               cv::INTER_AREA);
+    Intrinsics& in = key->intrinsics;
+    in.fx *= scale;
+    in.fy *= scale;
+    in.cx *= scale;
+    in.cy *= scale;
+    in.width = image.cols;
+    in.height = image.rows;
+  }
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".jpg", image, bytes, {cv::IMWRITE_JPEG_QUALITY, k.jpeg_quality})) {
+    return nullptr;  // OpenCV without a JPEG codec: the frame keeps its record, without image
+  }
+  key->jpeg.assign(bytes.begin(), bytes.end());
+  last_keyframe_ = f.stamp;
+  return key;
 }
 
 FrameReport MemoryUpdater::process(const FrameInput& frame, Memory& memory, ObjectStore* store) {

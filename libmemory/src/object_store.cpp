@@ -79,11 +79,61 @@ void ObjectStore::commit(const PreparedUpdate& prepared) {
     s.remove_object(removed);
   }
   for (ObjectId id : prepared.removals) s.remove_object(id);
-  if (prepared.frame) s.write_frame(*prepared.frame);
-  for (const HistoryEvent& h : prepared.history) s.write_history(h);
-  s.record_update(prepared.update_id, prepared.new_version);
-  s.write_meta(prepared.new_version, prepared.next_id);
-  tx.commit();
+  const std::uint64_t keyframe_bytes = s.keyframe_bytes;
+  try {
+    if (prepared.frame) s.write_frame(*prepared.frame);
+    if (s.keyframe_bytes > s.keyframe_budget) thin_keyframes();
+    for (const HistoryEvent& h : prepared.history) s.write_history(h);
+    s.record_update(prepared.update_id, prepared.new_version);
+    s.write_meta(prepared.new_version, prepared.next_id);
+    tx.commit();
+  } catch (...) {
+    s.keyframe_bytes = keyframe_bytes;  // rolled back with the transaction
+    throw;
+  }
+}
+
+void ObjectStore::set_keyframe_budget_bytes(std::uint64_t bytes) {
+  stmts_->keyframe_budget = bytes;
+}
+
+std::uint64_t ObjectStore::keyframe_bytes() const { return stmts_->keyframe_bytes; }
+
+void ObjectStore::thin_keyframes() {
+  // Oldest thinned first: every second keyframe from the oldest is deleted until the total is
+  // at 90 % of the budget (so that thinning does not run again at the next keyframe); a pass
+  // that reaches the newest starts again from the oldest. The newest keyframe is kept.
+  Statements& s = *stmts_;
+  const std::uint64_t target = s.keyframe_budget / 10 * 9;
+  Stmt list = prepare(db_, path_, "SELECT frame_id, bytes FROM keyframes ORDER BY frame_id");
+  std::vector<std::pair<std::int64_t, std::uint64_t>> kept;
+  while (sqlite3_step(list.get()) == SQLITE_ROW) {
+    kept.emplace_back(sqlite3_column_int64(list.get(), 0),
+                      std::uint64_t(sqlite3_column_int64(list.get(), 1)));
+  }
+  Stmt del = prepare(db_, path_, "DELETE FROM keyframes WHERE frame_id = ?1");
+  while (s.keyframe_bytes > target && kept.size() > 1) {
+    std::vector<std::pair<std::int64_t, std::uint64_t>> next;
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      const bool drop = i % 2 == 1 && i + 1 < kept.size() && s.keyframe_bytes > target;
+      if (!drop) {
+        next.push_back(kept[i]);
+        continue;
+      }
+      s.bind(del.get(), 1, std::int64_t{kept[i].first}, "thinning keyframes", Statements::kNoId);
+      s.run(del.get(), "thinning keyframes");
+      s.keyframe_bytes -= kept[i].second;
+    }
+    if (next.size() == kept.size()) {
+      // Two keyframes left, both needed: the older goes.
+      s.bind(del.get(), 1, std::int64_t{next.front().first}, "thinning keyframes",
+             Statements::kNoId);
+      s.run(del.get(), "thinning keyframes");
+      s.keyframe_bytes -= next.front().second;
+      next.erase(next.begin());
+    }
+    kept = std::move(next);
+  }
 }
 
 void ObjectStore::save(const MemorySnapshot& snapshot) {
@@ -92,10 +142,11 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   Statements::Transaction tx(s);
   exec(
       "DELETE FROM Objects_Frames; DELETE FROM frame_observations; DELETE FROM frames; "
-      "DELETE FROM object_history; "
+      "DELETE FROM object_history; DELETE FROM keyframes; "
       "DELETE FROM applied_updates; "
       "DELETE FROM object_relations; DELETE FROM object_features; "
       "DELETE FROM object_category_votes; DELETE FROM object_details; DELETE FROM Objects;");
+  s.keyframe_bytes = 0;
   for (const ObjectEntry& e : snapshot.entries) s.write_entry(e);
   for (const FrameRecord& f : snapshot.frames) s.write_frame(f);
   for (const HistoryEvent& h : snapshot.history) s.write_history(h);
@@ -105,7 +156,9 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   tx.commit();
 }
 
-MemorySnapshot ObjectStore::load() const {
+MemorySnapshot ObjectStore::load() const { return store::load_snapshot(db_, path_); }
+
+MemorySnapshot store::load_snapshot(sqlite3* db_, const std::string& path_) {
   const std::string where = store::prefix(path_) + "load";
   auto step = [&](sqlite3_stmt* st) {
     const int rc = sqlite3_step(st);
@@ -116,7 +169,7 @@ MemorySnapshot ObjectStore::load() const {
   };
 
   // One read transaction, so that the snapshot is of one commit.
-  exec("BEGIN");
+  store::exec(db_, path_, "BEGIN");
   struct EndRead {
     sqlite3* db;
     ~EndRead() {

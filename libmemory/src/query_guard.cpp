@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <utility>
 
 #include "pom/memory/errors.hpp"
@@ -227,8 +228,10 @@ std::vector<std::vector<std::string>> run_read_only_query(sqlite3* db, const std
       if (step == SQLITE_DONE) break;
       if (step != SQLITE_ROW) {
         if (guard.timed_out) {
-          throw InputError("query stopped: it ran longer than " +
-                           std::to_string(static_cast<int>(max_seconds)) + " s");
+          char limit[32];
+          std::snprintf(limit, sizeof limit, "%g", max_seconds);
+          throw InputError(std::string("query stopped: it ran longer than the time limit of ") +
+                           limit + " s");
         }
         throw InputError(std::string("query failed: ") + sqlite3_errmsg(db));
       }

@@ -76,6 +76,15 @@ ObjectStore::Statements::Statements(sqlite3* d, const std::string& p) : db(d), p
       prep("INSERT INTO frame_observations(frame_id, detection, object_id) VALUES(?1, ?2, ?3)");
   repoint_observations = prep("UPDATE frame_observations SET object_id = ?2 WHERE object_id = ?1");
   delete_object_observations = prep("DELETE FROM frame_observations WHERE object_id = ?1");
+  insert_keyframe = prep(
+      "INSERT OR REPLACE INTO keyframes(frame_id, stamp_ns, width, height, fx, fy, cx, cy, bytes, "
+      "jpeg) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)");
+  {
+    Stmt total = prep("SELECT coalesce(sum(bytes), 0) FROM keyframes");
+    if (sqlite3_step(total.get()) == SQLITE_ROW) {
+      keyframe_bytes = std::uint64_t(sqlite3_column_int64(total.get(), 0));
+    }
+  }
   insert_applied = prep("INSERT INTO applied_updates(update_id, version) VALUES(?1, ?2)");
   set_meta = prep(
       "INSERT INTO meta(key, value) VALUES(?1, ?2) "

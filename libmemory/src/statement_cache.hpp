@@ -48,6 +48,9 @@ struct ObjectStore::Statements {
   Stmt insert_observation, repoint_observations, delete_object_observations;
   Stmt insert_applied, set_meta;
   Stmt insert_history;
+  Stmt insert_keyframe;
+  std::uint64_t keyframe_budget = ObjectStore::kDefaultKeyframeBudget;
+  std::uint64_t keyframe_bytes = 0;  // what the keyframes table holds (read at open)
 
   Statements(sqlite3* d, const std::string& p);
 

@@ -231,6 +231,23 @@ void ObjectStore::Statements::write_frame(const FrameRecord& f) {
     bind(s, 3, std::int64_t{o.object_id}, "frame_observations", o.object_id);
     run(s, "writing frame_observations", o.object_id);
   }
+  if (f.keyframe && !f.keyframe->jpeg.empty() && keyframe_budget > 0) {
+    const Keyframe& k = *f.keyframe;
+    const char* w = "writing keyframes";
+    s = insert_keyframe.get();
+    bind(s, 1, std::int64_t{f.frame_id}, w, kNoId);
+    bind(s, 2, std::int64_t{f.stamp}, w, kNoId);
+    bind(s, 3, std::int64_t{k.intrinsics.width}, w, kNoId);
+    bind(s, 4, std::int64_t{k.intrinsics.height}, w, kNoId);
+    bind(s, 5, k.intrinsics.fx, w, kNoId);
+    bind(s, 6, k.intrinsics.fy, w, kNoId);
+    bind(s, 7, k.intrinsics.cx, w, kNoId);
+    bind(s, 8, k.intrinsics.cy, w, kNoId);
+    bind(s, 9, static_cast<std::int64_t>(k.jpeg.size()), w, kNoId);
+    check_bind(sqlite3_bind_blob64(s, 10, k.jpeg.data(), k.jpeg.size(), SQLITE_STATIC), w, kNoId);
+    run(s, w);
+    keyframe_bytes += k.jpeg.size();
+  }
 }
 
 }  // namespace pom

@@ -37,6 +37,8 @@ Feature* feature_slot(ObjectEntry& e, const std::string& slot);
 extern const char* const kFrameSelectSql;
 //! A frame record from a row of kFrameSelectSql (without visible ids and observations).
 FrameRecord read_frame_row(sqlite3_stmt* s, const std::string& where);
+//! The whole memory in `db` (ObjectStore::load, StoreReader::load), in one read transaction.
+MemorySnapshot load_snapshot(sqlite3* db, const std::string& path);
 
 }  // namespace store
 }  // namespace pom

@@ -14,6 +14,15 @@ namespace {
 // else of an ObjectEntry lives in the lower-case tables next to them. Objects_Frames has no
 // foreign key, as in the paper; the store keeps it consistent itself (merges re-point rows,
 // removals delete them).
+// Added in schema version 3 (a version 2 store gets it on open): the keyframe JPEGs of the
+// temporal memory with the camera of each, thinned to a byte budget by the store.
+#define KEYFRAMES_SQL                                                                    \
+  "CREATE TABLE keyframes(frame_id INTEGER PRIMARY KEY, stamp_ns INTEGER NOT NULL, "     \
+  "width INTEGER NOT NULL CHECK(width > 0), height INTEGER NOT NULL CHECK(height > 0), " \
+  "fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, "             \
+  "bytes INTEGER NOT NULL, jpeg BLOB NOT NULL CHECK(length(jpeg) = bytes));"
+constexpr const char* kKeyframesSql = KEYFRAMES_SQL;
+
 constexpr const char* kSchemaSql = R"sql(
 CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE Objects(object_id INTEGER PRIMARY KEY, category VARCHAR(255), volume FLOAT);
@@ -78,7 +87,7 @@ CREATE TABLE object_history(
   stamp_ns INTEGER NOT NULL,
   value TEXT NOT NULL);
 CREATE INDEX object_history_by_object ON object_history(object_id, field, stamp_ns);
-)sql";
+)sql" KEYFRAMES_SQL;
 
 constexpr const char* kPomTables[] = {"meta",
                                       "Objects",
@@ -90,7 +99,8 @@ constexpr const char* kPomTables[] = {"meta",
                                       "frames",
                                       "applied_updates",
                                       "frame_observations",
-                                      "object_history"};
+                                      "object_history",
+                                      "keyframes"};
 
 }  // namespace
 
@@ -103,7 +113,9 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
     }
     return sqlite3_column_int64(s.get(), 0);
   };
-  auto check_pom = [&] {
+  // Version 2 stores (before keyframes) are upgraded in place under the write lock.
+  constexpr int kUpgradableVersion = 2;
+  auto check_pom = [&](bool upgrade) {
     sqlite3_stmt* raw = nullptr;
     const char* sql = "SELECT value FROM meta WHERE key = 'schema_version'";
     std::string version;
@@ -117,7 +129,11 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
       throw StoreError(prefix(path) +
                        "not a POM object store (a database without POM's meta.schema_version)");
     }
-    if (version != std::to_string(schema_version)) {
+    if (version == std::to_string(kUpgradableVersion) && schema_version == 3) {
+      if (!upgrade) return;  // checked again, and upgraded, under the write lock
+      exec(db, path, kKeyframesSql);
+      exec(db, path, "UPDATE meta SET value = '3' WHERE key = 'schema_version'");
+    } else if (version != std::to_string(schema_version)) {
       throw StoreError(prefix(path) + "schema_version " + version +
                        " is not the one this build reads (" + std::to_string(schema_version) + ")");
     }
@@ -131,7 +147,7 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
     }
   };
 
-  if (count_tables() != 0) check_pom();
+  if (count_tables() != 0) check_pom(false);
 
   // journal_mode=WAL persists in the file; synchronous=NORMAL is safe with WAL (a power cut can
   // lose the last commits, never corrupt the file).
@@ -147,7 +163,7 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
                                "'), ('memory_version', '0'), ('next_id', '0')";
       exec(db, path, meta.c_str());
     } else {
-      check_pom();
+      check_pom(true);
     }
     exec(db, path, "COMMIT");
   } catch (...) {

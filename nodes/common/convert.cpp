@@ -377,6 +377,12 @@ void to_msg(const FrameRecord& r, pom_msgs_FrameRecord& m) {
     o[i].detection = r.observations[i].detection;
     o[i].object_id = r.observations[i].object_id;
   }
+  m.has_keyframe = r.keyframe != nullptr;
+  if (r.keyframe) {
+    to_msg(r.keyframe->intrinsics, m.keyframe_camera);
+    auto* jpeg = alloc_seq(m.keyframe_jpeg, r.keyframe->jpeg.size());
+    std::copy(r.keyframe->jpeg.begin(), r.keyframe->jpeg.end(), jpeg);
+  }
 }
 
 void to_msg(const ApplyResult& r, pom_msgs_UpdateAck& m) {
@@ -399,6 +405,20 @@ FrameRecord from_msg(const pom_msgs_FrameRecord& m) {
   for (std::uint32_t i = 0; i < m.observations._length; ++i) {
     r.observations.push_back(
         {m.observations._buffer[i].detection, m.observations._buffer[i].object_id});
+  }
+  if (m.has_keyframe && m.keyframe_jpeg._length > 0) {
+    auto key = std::make_shared<Keyframe>();
+    const auto& c = m.keyframe_camera;
+    // Sizes bounded as a frame's are; a bad camera is refused by the store's CHECKs.
+    key->intrinsics = {c.fx,
+                       c.fy,
+                       c.cx,
+                       c.cy,
+                       int(std::min<std::uint32_t>(c.width, 1u << 20)),
+                       int(std::min<std::uint32_t>(c.height, 1u << 20))};
+    key->jpeg.assign(reinterpret_cast<const char*>(m.keyframe_jpeg._buffer),
+                     m.keyframe_jpeg._length);
+    r.keyframe = std::move(key);
   }
   return r;
 }

@@ -23,6 +23,8 @@ POM_MESSAGE(pom_msgs_UpdateAck)
 POM_MESSAGE(pom_msgs_ObjectEntry)
 POM_MESSAGE(pom_msgs_FrameRecord)
 POM_MESSAGE(pom_msgs_Health)
+POM_MESSAGE(pom_msgs_ToolRequest)
+POM_MESSAGE(pom_msgs_ToolReply)
 #undef POM_MESSAGE
 
 std::string TopicInfo::type_hash() const {
@@ -58,6 +60,10 @@ const std::vector<TopicInfo>& topic_registry() {
        "tool_server, viewers", false},
       {topics::kHealth, &pom_msgs_Health_desc, QosProfile::kHealth, "every node", "monitors",
        false},
+      {topics::kToolRequest, &pom_msgs_ToolRequest_desc, QosProfile::kEvents, "agents, clients",
+       "tool_server", false},
+      {topics::kToolReply, &pom_msgs_ToolReply_desc, QosProfile::kEvents, "tool_server",
+       "agents, clients", false},
   };
   return table;
 }

@@ -22,6 +22,8 @@ constexpr const char* kMemoryUpdate = "pom/memory_update";
 constexpr const char* kUpdateAck = "pom/update_ack";
 constexpr const char* kObject = "pom/object";
 constexpr const char* kFrameRecord = "pom/frame_record";
+constexpr const char* kToolRequest = "pom/tool_request";
+constexpr const char* kToolReply = "pom/tool_reply";
 constexpr const char* kHealth = "pom/health";
 }  // namespace topics
 

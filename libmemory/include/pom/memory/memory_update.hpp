@@ -3,6 +3,7 @@
 // owner applies (docs/protocol.md). The same structures travel over DDS as pom_msgs::MemoryUpdate.
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -57,6 +58,13 @@ struct FrameObservation {
   }
 };
 
+//! A keyframe of the temporal memory: the frame's colour image as JPEG and the camera that took
+//! it, scaled to the JPEG's size (the VQA tools project boxes with it).
+struct Keyframe {
+  std::string jpeg;  //!< JPEG bytes
+  Intrinsics intrinsics;
+};
+
 //! The temporal memory of one processed frame (Appendix F's M_T, and Objects_Frames).
 struct FrameRecord {
   FrameId frame_id = -1;
@@ -65,6 +73,9 @@ struct FrameRecord {
   Feature ctx_feat;                            //!< feature of the whole frame
   std::vector<ObjectId> visible_ids;           //!< may hold placeholders of this batch's creates
   std::vector<FrameObservation> observations;  //!< lifted detections, by detection index
+  //! Set at the keyframe cadence (KeyframeConfig). The store keeps it; the in-process memory
+  //! drops it on commit, so keyframes cost disk, not RAM.
+  std::shared_ptr<const Keyframe> keyframe;
 };
 
 struct MemoryUpdate {

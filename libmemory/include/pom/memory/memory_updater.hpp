@@ -6,6 +6,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,18 @@
 namespace pom {
 
 class ObjectStore;
+
+//! Keyframes of the temporal memory (Appendix F's frame VQA needs the images; ours: a JPEG at a
+//! fixed cadence, not every frame, so that an hour of video fits a bounded store).
+struct KeyframeConfig {
+  bool enabled = true;
+  //! A frame becomes a keyframe when this long has passed since the last one (stamps).
+  double min_interval_s = 0.5;
+  int jpeg_quality = 85;  //!< 1..100 (OpenCV's IMWRITE_JPEG_QUALITY)
+  //! Wider images are downscaled to this width first (the intrinsics with them); 0 = never.
+  int max_width = 640;
+  void validate() const;
+};
 
 struct UpdaterConfig {
   LiftingConfig lifting;
@@ -54,6 +67,7 @@ struct UpdaterConfig {
   EncoderConfig dino_encoder = EncoderConfig::builtin("builtin_appearance");
   EncoderConfig ctx_encoder = EncoderConfig::builtin("builtin_color");
   SpatialIndexConfig index;
+  KeyframeConfig keyframes;
   //! Throws InputError naming the first bad key.
   void validate() const;
 };
@@ -120,10 +134,14 @@ class MemoryUpdater {
   FrameReport process(const FrameInput& frame, Memory& memory, ObjectStore* store = nullptr);
 
  private:
+  //! The frame's keyframe when the cadence (config.keyframes) says it is one, else nullptr.
+  std::shared_ptr<const Keyframe> make_keyframe(const FrameInput& f);
+
   UpdaterConfig config_;
   std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;
   LiftScratch scratch_;
   DriftCorrector drift_;
+  std::optional<StampNs> last_keyframe_;  //!< stamp of the last keyframe made (cadence)
 };
 
 }  // namespace pom

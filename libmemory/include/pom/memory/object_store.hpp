@@ -4,6 +4,7 @@
 // tables for everything else; a prepared batch is written in one transaction.
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,18 +42,26 @@ class ObjectStore {
   //! when there were more, one last row holds a note in its first cell.
   std::vector<std::vector<std::string>> query(const std::string& sql) const;
 
+  //! On-disk budget of the keyframe JPEGs (the `keyframes` table). When a commit takes the
+  //! total over it, the store thins the oldest keyframes first (every second one from the
+  //! oldest, again as needed) down to 90 % of it, in the same transaction. 0 = keep none.
+  void set_keyframe_budget_bytes(std::uint64_t bytes);
+  std::uint64_t keyframe_bytes() const;  //!< bytes of JPEG the store holds now
+
   const std::string& path() const { return path_; }
   //! How long a write waits for another connection's lock before failing (default 2000 ms).
   void set_busy_timeout_ms(int ms);
 
-  static constexpr int kSchemaVersion = 2;             //!< meta.schema_version of this code
+  static constexpr int kSchemaVersion = 3;             //!< meta.schema_version of this code
   static constexpr std::size_t kMaxQueryRows = 10000;  //!< cap of query() (without the header)
   static constexpr double kMaxQuerySeconds = 10.0;     //!< query() is interrupted after this
+  static constexpr std::uint64_t kDefaultKeyframeBudget = 256ull << 20;  //!< 256 MiB
 
  private:
   struct Statements;  // prepared once per store: commit() runs every frame
   void exec(const char* sql) const;
   void open_schema();
+  void thin_keyframes();
   std::string path_;
   sqlite3* db_ = nullptr;
   std::unique_ptr<Statements> stmts_;

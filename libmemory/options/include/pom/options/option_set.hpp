@@ -98,6 +98,9 @@ class OptionSet {
   //! add_flag(), plus the keys accepted by `extra` (called with the root section, it reads
   //! what it knows; every other key is an error).
   void config_file(std::string& path, std::function<void(YamlSection&)> extra = {});
+  //! Sets the reader of the config file's extra keys (see config_file) after config_file was
+  //! enabled elsewhere (a node's common options enable it; the node adds its nested sections).
+  void config_extra(std::function<void(YamlSection&)> extra) { extra_ = std::move(extra); }
 
   //! Runs after a successful parse (cross-option checks); throw OptionError to refuse.
   void check(std::function<void()> f) { checks_.push_back(std::move(f)); }
