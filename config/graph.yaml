@@ -33,7 +33,8 @@ nodes:
   - name: relations
     executable: pom_relations
     restart: true
-  # STATE from pom/narration (built-in verb rules).
+  # STATE and the action buffer from pom/narration (built-in rules; config/vlm_state.yaml for
+  # an LLM / VLM).
   - name: vlm_state
     executable: pom_vlm_state
     restart: true

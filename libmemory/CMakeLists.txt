@@ -40,6 +40,7 @@ add_library(pom_memory STATIC
   src/store_schema.cpp
   src/up_axis.cpp
   src/visual.cpp
+  src/vlm_state.cpp
 )
 add_library(pom::memory ALIAS pom_memory)
 set_target_properties(pom_memory PROPERTIES EXPORT_NAME memory)
@@ -58,3 +59,4 @@ add_subdirectory(io)
 add_subdirectory(eval)
 add_subdirectory(llm)
 add_subdirectory(tools)
+add_subdirectory(actions)

@@ -35,10 +35,14 @@ endfunction()
 # Engine unit tests: the engine and the test support only.
 foreach(name camera_test config_test dynamic_split_test image_encoder_test lifting_test
              matching_test memory_test memory_updater_test merge_test object_store_test
-             relations_test spatial_test state_rules_test tracks_test history_test drift_test)
+             relations_test spatial_test state_rules_test tracks_test history_test drift_test
+             action_buffer_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)
+target_link_libraries(action_buffer_test PRIVATE SQLite::SQLite3)
+# pom::actions: Appendix D's LLM / VLM steps against a scripted chat backend.
+pom_add_test(action_decider_test unit/action_decider_test.cpp pom_actions)
 # CLIP's tokenizer and text tower; text_encoder_test runs tools/models/prepare_clip_text.py
 # with /usr/bin/python3 and python3-onnx (launch_scripts/setup.sh installs them).
 foreach(name clip_tokenizer_test text_encoder_test)
@@ -46,6 +50,7 @@ foreach(name clip_tokenizer_test text_encoder_test)
 endforeach()
 pom_add_test(option_set_test unit/option_set_test.cpp pom_options)
 pom_add_test(toolbox_test unit/toolbox_test.cpp pom_tools SQLite::SQLite3)
+pom_add_test(action_tools_test unit/action_tools_test.cpp pom_tools)
 # Needs the real TUM fixtures (read with pom::io).
 pom_add_test(box_segmentation_test unit/box_segmentation_test.cpp pom_memory pom_io)
 # pom::io, pom::eval, pom::sim.

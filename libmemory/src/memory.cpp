@@ -43,8 +43,52 @@ std::string_view to_string(OpKind k) {
       return "set_relations";
     case OpKind::kSetState:
       return "set_state";
+    case OpKind::kRecordAction:
+      return "record_action";
   }
   return "?";
+}
+
+std::string_view to_string(ActionSource s) {
+  switch (s) {
+    case ActionSource::kRules:
+      return "rules";
+    case ActionSource::kVlm:
+      return "vlm";
+    case ActionSource::kAgent:
+      return "agent";
+  }
+  return "?";
+}
+
+ActionSource action_source_from_string(std::string_view s) {
+  if (s == "rules") return ActionSource::kRules;
+  if (s == "vlm") return ActionSource::kVlm;
+  if (s == "agent") return ActionSource::kAgent;
+  throw InputError("unknown action source '" + std::string(s) + "' (expected rules, vlm or agent)");
+}
+
+std::string_view to_string(ActionSuccess s) {
+  switch (s) {
+    case ActionSuccess::kUnchecked:
+      return "unchecked";
+    case ActionSuccess::kYes:
+      return "yes";
+    case ActionSuccess::kNo:
+      return "no";
+    case ActionSuccess::kAssumed:
+      return "assumed";
+  }
+  return "?";
+}
+
+ActionSuccess action_success_from_string(std::string_view s) {
+  if (s == "unchecked") return ActionSuccess::kUnchecked;
+  if (s == "yes") return ActionSuccess::kYes;
+  if (s == "no") return ActionSuccess::kNo;
+  if (s == "assumed") return ActionSuccess::kAssumed;
+  throw InputError("unknown action success '" + std::string(s) +
+                   "' (expected unchecked, yes, no or assumed)");
 }
 
 Role owner_of(OpKind k) {
@@ -52,6 +96,7 @@ Role owner_of(OpKind k) {
     case OpKind::kSetRelations:
       return Role::kRelations;
     case OpKind::kSetState:
+    case OpKind::kRecordAction:
       return Role::kState;
     default:
       return Role::kReid;
@@ -126,6 +171,7 @@ struct Batch {
   std::map<ObjectId, ObjectId> placeholder;  // placeholder -> new id
   std::map<ObjectId, ObjectId> survivor_of;  // removed -> survivor
   std::set<ObjectId> reid_touched;           // objects whose reid-owned fields this batch sets
+  std::vector<ActionRecord> actions;         // kRecordAction ops, in op order
   ObjectId next;
 
   ObjectId resolve(ObjectId id) const {
@@ -230,6 +276,42 @@ void apply_set_relations(const Batch& b, ObjectEntry& target, const MemoryOp& op
   target.related = std::move(rel);
 }
 
+// An entry of the action buffer: it names existing objects only (no placeholder: only reid
+// creates), once each, and its text is bounded. It changes no entry, so no revision moves.
+void apply_record_action(Batch& b, const MemoryOp& op, const std::string& where) {
+  const ActionRecord& a = op.action;
+  if (a.object_ids.empty()) throw UpdateRejected(where + ": action.object_ids is empty");
+  if (a.object_ids.size() > kMaxActionObjects) {
+    throw UpdateRejected(where + ": action.object_ids has " + std::to_string(a.object_ids.size()) +
+                         " ids (at most " + std::to_string(kMaxActionObjects) + ")");
+  }
+  std::set<ObjectId> seen;
+  for (ObjectId id : a.object_ids) {
+    if (!b.exists(id)) {
+      throw UpdateRejected(where + ": action.object_ids names object " + std::to_string(id) +
+                           ", which does not exist");
+    }
+    if (!seen.insert(id).second) {
+      throw UpdateRejected(where + ": action.object_ids names object " + std::to_string(id) +
+                           " twice");
+    }
+  }
+  if (a.verb.empty() || a.verb.size() > kMaxActionVerb) {
+    throw UpdateRejected(where + ": action.verb must have 1 to " + std::to_string(kMaxActionVerb) +
+                         " bytes");
+  }
+  if (a.narration.size() > kMaxActionText) {
+    throw UpdateRejected(where + ": action.narration has " + std::to_string(a.narration.size()) +
+                         " bytes (at most " + std::to_string(kMaxActionText) + ")");
+  }
+  if (a.stamp < 0) throw UpdateRejected(where + ": action.stamp is negative");
+  if (a.frame < -1) throw UpdateRejected(where + ": action.frame is below -1");
+  if (a.state_by == ActionSource::kAgent) {
+    throw UpdateRejected(where + ": action.state_by must be rules or vlm");
+  }
+  b.actions.push_back(a);
+}
+
 // Op `i` of the batch: the role check, then the op on the working copies.
 void apply_op(Batch& b, Role role, const MemoryOp& op, std::size_t i) {
   const std::string where = b.who + " op " + std::to_string(i) + " (" +
@@ -241,6 +323,10 @@ void apply_op(Batch& b, Role role, const MemoryOp& op, std::size_t i) {
   }
   if (op.kind == OpKind::kCreate) {
     apply_create(b, op, where);
+    return;
+  }
+  if (op.kind == OpKind::kRecordAction) {
+    apply_record_action(b, op, where);
     return;
   }
   const ObjectId id = b.resolve(op.object_id);
@@ -271,6 +357,7 @@ void apply_op(Batch& b, Role role, const MemoryOp& op, std::size_t i) {
       target->state = op.state;
       break;
     case OpKind::kCreate:
+    case OpKind::kRecordAction:
       break;
   }
 }
@@ -402,6 +489,7 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   resolve_merge_chains(b);
   drop_relations_to_removed(b, referenced_by_);
   collect_results(b, out);
+  out.actions = std::move(b.actions);
   if (update.frame) out.frame = frame_record(b, *update.frame);
   out.new_version = version_ + 1;
   out.next_id = b.next;
@@ -473,6 +561,7 @@ ApplyResult Memory::commit(const PreparedUpdate& p) {
     clock_stamp_ = std::max(clock_stamp_, p.frame->stamp);
   }
   for (const HistoryEvent& h : p.history) history_.add(h);
+  actions_.insert(actions_.end(), p.actions.begin(), p.actions.end());
   applied_.insert(p.update_id);
   version_ = p.new_version;
   next_id_ = p.next_id;
@@ -549,6 +638,7 @@ void Memory::load(MemorySnapshot s) {
   held_.clear();
   history_.clear();
   for (const HistoryEvent& h : s.history) history_.add(h);
+  actions_ = std::move(s.actions);
   clock_frame_ = -1;
   clock_stamp_ = 0;
   for (const FrameRecord& f : s.frames) {
@@ -578,6 +668,7 @@ MemorySnapshot Memory::snapshot() const {
   s.next_id = next_id_;
   s.applied_update_ids.assign(applied_.begin(), applied_.end());
   s.history = history_.events();
+  s.actions = actions_;
   return s;
 }
 

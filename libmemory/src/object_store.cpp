@@ -84,6 +84,7 @@ void ObjectStore::commit(const PreparedUpdate& prepared) {
     if (prepared.frame) s.write_frame(*prepared.frame);
     if (s.keyframe_bytes > s.keyframe_budget) thin_keyframes();
     for (const HistoryEvent& h : prepared.history) s.write_history(h);
+    for (const ActionRecord& a : prepared.actions) s.write_action(a, prepared.update_id);
     s.record_update(prepared.update_id, prepared.new_version);
     s.write_meta(prepared.new_version, prepared.next_id);
     tx.commit();
@@ -142,7 +143,7 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   Statements::Transaction tx(s);
   exec(
       "DELETE FROM Objects_Frames; DELETE FROM frame_observations; DELETE FROM frames; "
-      "DELETE FROM object_history; DELETE FROM keyframes; "
+      "DELETE FROM object_history; DELETE FROM keyframes; DELETE FROM actions; "
       "DELETE FROM applied_updates; "
       "DELETE FROM object_relations; DELETE FROM object_features; "
       "DELETE FROM object_category_votes; DELETE FROM object_details; DELETE FROM Objects;");
@@ -150,6 +151,8 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   for (const ObjectEntry& e : snapshot.entries) s.write_entry(e);
   for (const FrameRecord& f : snapshot.frames) s.write_frame(f);
   for (const HistoryEvent& h : snapshot.history) s.write_history(h);
+  // A snapshot does not say which update recorded each action.
+  for (const ActionRecord& a : snapshot.actions) s.write_action(a, "");
   // A snapshot does not say at which version each update was applied; the rowid keeps the order.
   for (const std::string& id : snapshot.applied_update_ids) s.record_update(id, snapshot.version);
   s.write_meta(snapshot.version, snapshot.next_id);
@@ -297,6 +300,15 @@ MemorySnapshot store::load_snapshot(sqlite3* db_, const std::string& path_) {
         h.stamp = sqlite3_column_int64(st.get(), 3);
         h.value = column_string(st.get(), 4);
         out.history.push_back(std::move(h));
+      }
+    }
+    {
+      // A read-only reader may open a version 2 store, which has no action buffer.
+      Stmt has = prepare(db_, path_,
+                         "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'actions'");
+      if (step(has.get())) {
+        Stmt st = prepare(db_, path_, store::kActionSelectSql);
+        while (step(st.get())) out.actions.push_back(store::read_action_row(st.get(), where));
       }
     }
     {

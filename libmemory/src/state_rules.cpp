@@ -72,32 +72,61 @@ Narration parse_narration(const std::string& text) {
   return n;
 }
 
-std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narration& given,
-                                                                     const Memory& memory) {
+Narration completed(const Narration& given) {
   Narration n = given;
   if (n.verb.empty() || n.objects.empty()) {
     const Narration p = parse_narration(n.text);
     if (n.verb.empty()) n.verb = p.verb;
     if (n.objects.empty()) n.objects = p.objects;
   }
-  const auto rule = rules().find(base_verb(n.verb));
-  if (rule == rules().end() || n.objects.empty()) return std::nullopt;
-  const std::string noun = lower(n.objects.front());
-  const ObjectState to = rule->second;
+  n.verb = base_verb(n.verb);
+  return n;
+}
+
+std::optional<ObjectState> rule_state(const std::string& verb) {
+  const auto rule = rules().find(base_verb(verb));
+  if (rule == rules().end()) return std::nullopt;
+  return rule->second;
+}
+
+bool names_category(const std::string& category, const std::string& noun) {
+  const std::string c = lower(category), w = lower(noun);
+  return c == w || singular(c) == singular(w);
+}
+
+std::vector<ObjectId> named_candidates(const Narration& given, const Memory& memory) {
+  const Narration n = completed(given);
+  std::vector<ObjectId> out;
+  if (n.objects.empty()) return out;
+  for (const auto& [id, e] : memory.entries()) {
+    if (e.status != TrackStatus::kAbsent && names_category(e.category, n.objects.front())) {
+      out.push_back(id);
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// Whether `e` is on or in an object the noun names.
+bool rests_on(const ObjectEntry& e, const std::string& receptacle, const Memory& memory) {
+  if (receptacle.empty()) return false;
+  for (const RelatedObject& r : e.related) {
+    if (r.relation != Relation::kOn && r.relation != Relation::kIn) continue;
+    const ObjectEntry* other = memory.find(r.other_id);
+    if (other && names_category(other->category, receptacle)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::optional<ObjectId> associate_by_rules(const Narration& given, std::optional<ObjectState> to,
+                                           const std::vector<ObjectId>& candidates,
+                                           const Memory& memory) {
+  const Narration n = completed(given);
   // The receptacle the narration names ("from the counter", "out of the fridge"), if any.
   const std::string receptacle = n.objects.size() >= 2 ? lower(n.objects[1]) : std::string();
-  auto named = [&](const std::string& category, const std::string& noun) {
-    return lower(category) == noun || singular(lower(category)) == singular(noun);
-  };
-  auto on_receptacle = [&](const ObjectEntry& e) {
-    if (receptacle.empty()) return false;
-    for (const RelatedObject& r : e.related) {
-      if (r.relation != Relation::kOn && r.relation != Relation::kIn) continue;
-      const ObjectEntry* other = memory.find(r.other_id);
-      if (other && named(other->category, receptacle)) return true;
-    }
-    return false;
-  };
   const bool pick = to == ObjectState::kInHand, put_down = to == ObjectState::kNormal;
   // Rank of a candidate, smaller is better: what the action can apply to first (a pick takes an
   // object not in hand yet, a put-down one in hand or moving with the camera); then the likely
@@ -110,40 +139,105 @@ std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narra
   auto rank = [&](const ObjectEntry& e) {
     const bool in_hand = e.state == ObjectState::kInHand;
     const bool fits = pick ? !in_hand : put_down ? in_hand || e.carried : true;
-    const bool likely = pick       ? e.carried || on_receptacle(e)
-                        : put_down ? e.carried
-                                   : on_receptacle(e);
+    const bool on_receptacle = rests_on(e, receptacle, memory);
+    const bool likely = pick ? e.carried || on_receptacle : put_down ? e.carried : on_receptacle;
     const Eigen::Vector3d& c = e.seen_from_camera;
     const double off_axis = c.z() > 0 ? std::hypot(c.x(), c.y()) / c.z() : 1e9;
     return std::make_tuple(!fits, !likely, e.status != TrackStatus::kConfirmed, -e.last_seen_frame,
                            off_axis, c.norm(), e.id);
   };
   const ObjectEntry* best = nullptr;
-  for (const auto& [id, e] : memory.entries()) {
-    if (!named(e.category, noun)) continue;
-    if (e.status == TrackStatus::kAbsent) continue;
-    if (!best || rank(e) < rank(*best)) best = &e;
+  for (ObjectId id : candidates) {
+    const ObjectEntry* e = memory.find(id);
+    if (e && (!best || rank(*e) < rank(*best))) best = e;
   }
   if (!best) return std::nullopt;
-  return std::make_pair(best->id, to);
+  return best->id;
 }
 
-MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory) {
+std::optional<ObjectId> named_receptacle(const Narration& given, ObjectId target,
+                                         const Memory& memory) {
+  const Narration n = completed(given);
+  const ObjectEntry* e = memory.find(target);
+  if (!e || n.objects.size() < 2) return std::nullopt;
+  for (const RelatedObject& r : e->related) {
+    if (r.relation != Relation::kOn && r.relation != Relation::kIn) continue;
+    const ObjectEntry* other = memory.find(r.other_id);
+    if (other && names_category(other->category, n.objects[1])) return other->id;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narration& given,
+                                                                     const Memory& memory) {
+  const Narration n = completed(given);
+  const std::optional<ObjectState> to = rule_state(n.verb);
+  if (!to || n.objects.empty()) return std::nullopt;
+  const auto id = associate_by_rules(n, *to, named_candidates(n, memory), memory);
+  if (!id) return std::nullopt;
+  return std::make_pair(*id, *to);
+}
+
+std::optional<ActionDecision> decide_by_rules(const Narration& given, const Memory& memory) {
+  const Narration n = completed(given);
+  const std::optional<ObjectState> to = rule_state(n.verb);
+  if (!to) return std::nullopt;
+  ActionDecision d;
+  d.state = *to;
+  if (!n.object_ids.empty()) {
+    // The agent acted on these (Appendix D): no association; nothing checks the outcome here.
+    for (ObjectId id : n.object_ids) {
+      if (!memory.find(id)) return std::nullopt;
+    }
+    d.object_ids = n.object_ids;
+    d.decided_by = ActionSource::kAgent;
+    d.success = ActionSuccess::kAssumed;
+    return d;
+  }
+  const auto change = state_from_narration(n, memory);
+  if (!change) return std::nullopt;
+  d.object_ids = {change->first};
+  if (const auto r = named_receptacle(n, change->first, memory)) d.object_ids.push_back(*r);
+  return d;
+}
+
+MemoryUpdate action_update(const Narration& given, const ActionDecision& d, const Memory& memory) {
+  const Narration n = completed(given);
   MemoryUpdate u;
   u.update_id = make_update_id(Role::kState, n.frame, n.stamp);
   u.role = Role::kState;
   u.base_version = memory.version();
-  const auto change = state_from_narration(n, memory);
-  if (!change) return u;
-  const ObjectEntry* e = memory.find(change->first);
-  if (e->state == change->second) return u;
-  MemoryOp op;
-  op.kind = OpKind::kSetState;
-  op.object_id = e->id;
-  op.base_revision = e->revision;
-  op.state = change->second;
-  u.ops.push_back(op);
+  if (d.object_ids.empty()) return u;
+  const ObjectEntry* e = memory.find(d.object_ids.front());
+  if (e && e->state != d.state && d.success != ActionSuccess::kNo) {
+    MemoryOp op;
+    op.kind = OpKind::kSetState;
+    op.object_id = e->id;
+    op.base_revision = e->revision;
+    op.state = d.state;
+    u.ops.push_back(op);
+  }
+  MemoryOp rec;
+  rec.kind = OpKind::kRecordAction;
+  rec.object_id = d.object_ids.front();
+  ActionRecord& a = rec.action;
+  a.stamp = n.stamp;
+  a.frame = n.frame;
+  a.verb = n.verb.empty() ? std::string("?") : n.verb.substr(0, kMaxActionVerb);
+  a.state = d.state;
+  a.object_ids = d.object_ids;
+  // Bounded as the owner requires; a longer narration is cut, not refused.
+  a.narration = n.text.substr(0, kMaxActionText);
+  a.decided_by = d.decided_by;
+  a.state_by = d.state_by;
+  a.success = d.success;
+  u.ops.push_back(std::move(rec));
   return u;
+}
+
+MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory) {
+  const std::optional<ActionDecision> d = decide_by_rules(n, memory);
+  return action_update(n, d ? *d : ActionDecision{}, memory);
 }
 
 }  // namespace pom

@@ -85,6 +85,10 @@ ObjectStore::Statements::Statements(sqlite3* d, const std::string& p) : db(d), p
       keyframe_bytes = std::uint64_t(sqlite3_column_int64(total.get(), 0));
     }
   }
+  insert_action = prep(
+      "INSERT INTO actions(update_id, stamp_ns, frame_id, verb, state, object_ids, narration, "
+      "decided_by, state_by, success, object_id) "
+      "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
   insert_applied = prep("INSERT INTO applied_updates(update_id, version) VALUES(?1, ?2)");
   set_meta = prep(
       "INSERT INTO meta(key, value) VALUES(?1, ?2) "

@@ -49,6 +49,7 @@ struct ObjectStore::Statements {
   Stmt insert_applied, set_meta;
   Stmt insert_history;
   Stmt insert_keyframe;
+  Stmt insert_action;
   std::uint64_t keyframe_budget = ObjectStore::kDefaultKeyframeBudget;
   std::uint64_t keyframe_bytes = 0;  // what the keyframes table holds (read at open)
 
@@ -70,6 +71,8 @@ struct ObjectStore::Statements {
   void write_entry(const ObjectEntry& e);
   void write_history(const HistoryEvent& e);
   void write_frame(const FrameRecord& f);
+  //! One row of the action buffer; `update_id` is the batch that recorded it.
+  void write_action(const ActionRecord& a, const std::string& update_id);
 
   void remove_object(ObjectId id);
   void repoint(ObjectId removed, ObjectId survivor);

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <nlohmann/json.hpp>
 #include <string_view>
 
 #include "pom/memory/errors.hpp"
@@ -120,6 +121,51 @@ FrameRecord read_frame_row(sqlite3_stmt* s, const std::string& where) {
                                       where + ": frame " + std::to_string(f.frame_id) + " ctx");
   }
   return f;
+}
+
+const char* const kActionSelectSql =
+    "SELECT stamp_ns, frame_id, verb, state, object_ids, narration, decided_by, state_by, success "
+    "FROM actions ORDER BY rowid";
+
+std::string ids_json(const std::vector<ObjectId>& ids) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (i) out += ",";
+    out += std::to_string(ids[i]);
+  }
+  return out + "]";
+}
+
+std::vector<ObjectId> ids_from_json(const std::string& text, const std::string& where) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (!j.is_array()) throw StoreError(where + ": object_ids '" + text + "' is not a JSON array");
+  std::vector<ObjectId> ids;
+  for (const nlohmann::json& v : j) {
+    if (!v.is_number_integer()) {
+      throw StoreError(where + ": object_ids '" + text + "' holds a non-integer");
+    }
+    ids.push_back(v.get<ObjectId>());
+  }
+  return ids;
+}
+
+ActionRecord read_action_row(sqlite3_stmt* s, const std::string& where) {
+  ActionRecord a;
+  a.stamp = sqlite3_column_int64(s, 0);
+  a.frame = sqlite3_column_int64(s, 1);
+  a.verb = column_string(s, 2);
+  const std::string w = where + ": action of frame " + std::to_string(a.frame);
+  try {
+    a.state = object_state_from_string(column_string(s, 3));
+    a.decided_by = action_source_from_string(column_string(s, 6));
+    a.state_by = action_source_from_string(column_string(s, 7));
+    a.success = action_success_from_string(column_string(s, 8));
+  } catch (const InputError& e) {
+    throw StoreError(w + ": " + e.what());
+  }
+  a.object_ids = ids_from_json(column_string(s, 4), w);
+  a.narration = column_string(s, 5);
+  return a;
 }
 
 }  // namespace store
@@ -248,6 +294,25 @@ void ObjectStore::Statements::write_frame(const FrameRecord& f) {
     run(s, w);
     keyframe_bytes += k.jpeg.size();
   }
+}
+
+void ObjectStore::Statements::write_action(const ActionRecord& a, const std::string& update_id) {
+  sqlite3_stmt* s = insert_action.get();
+  const char* w = "writing actions";
+  const ObjectId id = a.object_ids.empty() ? kNoId : a.object_ids.front();
+  const std::string ids = store::ids_json(a.object_ids);
+  bind(s, 1, std::string_view(update_id), w, id);
+  bind(s, 2, std::int64_t{a.stamp}, w, id);
+  bind(s, 3, std::int64_t{a.frame}, w, id);
+  bind(s, 4, std::string_view(a.verb), w, id);
+  bind(s, 5, to_string(a.state), w, id);
+  bind(s, 6, std::string_view(ids), w, id);
+  bind(s, 7, std::string_view(a.narration), w, id);
+  bind(s, 8, to_string(a.decided_by), w, id);
+  bind(s, 9, to_string(a.state_by), w, id);
+  bind(s, 10, to_string(a.success), w, id);
+  bind(s, 11, std::int64_t{a.object_ids.empty() ? -1 : a.object_ids.front()}, w, id);
+  run(s, w, id);
 }
 
 }  // namespace pom

@@ -37,6 +37,13 @@ Feature* feature_slot(ObjectEntry& e, const std::string& slot);
 extern const char* const kFrameSelectSql;
 //! A frame record from a row of kFrameSelectSql (without visible ids and observations).
 FrameRecord read_frame_row(sqlite3_stmt* s, const std::string& where);
+//! The columns of load()'s actions query, in this order.
+extern const char* const kActionSelectSql;
+//! An action from a row of kActionSelectSql; throws StoreError (naming `where`) on a bad value.
+ActionRecord read_action_row(sqlite3_stmt* s, const std::string& where);
+//! The JSON array text of object_ids ("[3,7]") and back.
+std::string ids_json(const std::vector<ObjectId>& ids);
+std::vector<ObjectId> ids_from_json(const std::string& text, const std::string& where);
 //! The whole memory in `db` (ObjectStore::load, StoreReader::load), in one read transaction.
 MemorySnapshot load_snapshot(sqlite3* db, const std::string& path);
 

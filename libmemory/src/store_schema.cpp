@@ -22,6 +22,24 @@ namespace {
   "fx REAL NOT NULL, fy REAL NOT NULL, cx REAL NOT NULL, cy REAL NOT NULL, "             \
   "bytes INTEGER NOT NULL, jpeg BLOB NOT NULL CHECK(length(jpeg) = bytes));"
 constexpr const char* kKeyframesSql = KEYFRAMES_SQL;
+// Added in schema version 3 as well (a version 2 store gets it on open): the action buffer of
+// Appendix D, one row per recorded action in the order recorded (rowid). object_ids is a JSON
+// array of every object named (json_extract reaches them; the query sandbox refuses the
+// json_each table); object_id repeats its first, the object acted on, for plain SQL.
+#define ACTIONS_SQL                                                                            \
+  "CREATE TABLE actions(update_id TEXT NOT NULL, stamp_ns INTEGER NOT NULL, "                  \
+  "frame_id INTEGER NOT NULL, verb TEXT NOT NULL, "                                            \
+  "state TEXT NOT NULL CHECK(state IN ('normal', 'open', 'close', 'in hand')), "               \
+  "object_id INTEGER NOT NULL, "                                                               \
+  "object_ids TEXT NOT NULL CHECK(json_valid(object_ids) AND json_type(object_ids) = 'array' " \
+  "AND json_extract(object_ids, '$[0]') = object_id), "                                        \
+  "narration TEXT NOT NULL, "                                                                  \
+  "decided_by TEXT NOT NULL CHECK(decided_by IN ('rules', 'vlm', 'agent')), "                  \
+  "state_by TEXT NOT NULL CHECK(state_by IN ('rules', 'vlm')), "                               \
+  "success TEXT NOT NULL CHECK(success IN ('unchecked', 'yes', 'no', 'assumed')));"            \
+  "CREATE INDEX actions_by_stamp ON actions(stamp_ns);"                                        \
+  "CREATE INDEX actions_by_object ON actions(object_id);"
+constexpr const char* kActionsSql = ACTIONS_SQL;
 
 constexpr const char* kSchemaSql = R"sql(
 CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -87,7 +105,7 @@ CREATE TABLE object_history(
   stamp_ns INTEGER NOT NULL,
   value TEXT NOT NULL);
 CREATE INDEX object_history_by_object ON object_history(object_id, field, stamp_ns);
-)sql" KEYFRAMES_SQL;
+)sql" KEYFRAMES_SQL ACTIONS_SQL;
 
 constexpr const char* kPomTables[] = {"meta",
                                       "Objects",
@@ -100,7 +118,8 @@ constexpr const char* kPomTables[] = {"meta",
                                       "applied_updates",
                                       "frame_observations",
                                       "object_history",
-                                      "keyframes"};
+                                      "keyframes",
+                                      "actions"};
 
 }  // namespace
 
@@ -113,7 +132,12 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
     }
     return sqlite3_column_int64(s.get(), 0);
   };
-  // Version 2 stores (before keyframes) are upgraded in place under the write lock.
+  auto has_table = [&](const char* table) {
+    Stmt s = prepare(db, path, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?1");
+    sqlite3_bind_text(s.get(), 1, table, -1, SQLITE_STATIC);
+    return sqlite3_step(s.get()) == SQLITE_ROW;
+  };
+  // Version 2 stores (before keyframes and actions) are upgraded in place under the write lock.
   constexpr int kUpgradableVersion = 2;
   auto check_pom = [&](bool upgrade) {
     sqlite3_stmt* raw = nullptr;
@@ -131,16 +155,20 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
     }
     if (version == std::to_string(kUpgradableVersion) && schema_version == 3) {
       if (!upgrade) return;  // checked again, and upgraded, under the write lock
-      exec(db, path, kKeyframesSql);
+      // Only what is missing: a version 2 file may already hold a table of version 3.
+      if (!has_table("keyframes")) exec(db, path, kKeyframesSql);
+      if (!has_table("actions")) exec(db, path, kActionsSql);
       exec(db, path, "UPDATE meta SET value = '3' WHERE key = 'schema_version'");
     } else if (version != std::to_string(schema_version)) {
       throw StoreError(prefix(path) + "schema_version " + version +
                        " is not the one this build reads (" + std::to_string(schema_version) + ")");
+    } else if (!has_table("actions")) {
+      // A version 3 store made before the action buffer: it gets the table, as a version 2 one.
+      if (!upgrade) return;
+      exec(db, path, kActionsSql);
     }
     for (const char* table : kPomTables) {
-      Stmt s = prepare(db, path, "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?1");
-      sqlite3_bind_text(s.get(), 1, table, -1, SQLITE_STATIC);
-      if (sqlite3_step(s.get()) != SQLITE_ROW) {
+      if (!has_table(table)) {
         throw StoreError(prefix(path) + "not a complete POM object store: table '" + table +
                          "' is missing");
       }

@@ -423,6 +423,47 @@ FrameRecord from_msg(const pom_msgs_FrameRecord& m) {
   return r;
 }
 
+void to_msg(const ActionRecord& a, pom_msgs_ActionRecord& m) {
+  m.stamp_ns = a.stamp;
+  m.frame_id = a.frame;
+  m.verb = dup(a.verb);
+  m.state = std::uint8_t(a.state);
+  auto* ids = alloc_seq(m.object_ids, a.object_ids.size());
+  std::copy(a.object_ids.begin(), a.object_ids.end(), ids);
+  m.narration = dup(a.narration);
+  m.decided_by = std::uint8_t(a.decided_by);
+  m.state_by = std::uint8_t(a.state_by);
+  m.success = std::uint8_t(a.success);
+}
+
+ActionRecord from_msg(const pom_msgs_ActionRecord& m) {
+  // The owner bounds the contents (Memory::prepare); here only what a cast could not hold.
+  if (m.state > 3) throw InputError("action.state " + std::to_string(m.state) + " is not 0..3");
+  if (m.decided_by > 2) {
+    throw InputError("action.decided_by " + std::to_string(m.decided_by) + " is not 0..2");
+  }
+  if (m.state_by > 1) {
+    throw InputError("action.state_by " + std::to_string(m.state_by) + " is not 0..1");
+  }
+  if (m.success > 3)
+    throw InputError("action.success " + std::to_string(m.success) + " is not 0..3");
+  if (m.object_ids._length > kMaxActionObjects) {
+    throw InputError("action.object_ids has " + std::to_string(m.object_ids._length) +
+                     " ids (at most " + std::to_string(kMaxActionObjects) + ")");
+  }
+  ActionRecord a;
+  a.stamp = m.stamp_ns;
+  a.frame = m.frame_id;
+  a.verb = str(m.verb);
+  a.state = ObjectState(m.state);
+  a.object_ids.assign(m.object_ids._buffer, m.object_ids._buffer + m.object_ids._length);
+  a.narration = str(m.narration);
+  a.decided_by = ActionSource(m.decided_by);
+  a.state_by = ActionSource(m.state_by);
+  a.success = ActionSuccess(m.success);
+  return a;
+}
+
 void to_msg(const MemoryUpdate& u, FrameId frame, StampNs stamp, pom_msgs_MemoryUpdate& m) {
   m.update_id = dup(u.update_id);
   m.role = std::uint8_t(u.role);
@@ -440,6 +481,7 @@ void to_msg(const MemoryUpdate& u, FrameId frame, StampNs stamp, pom_msgs_Memory
     ops[i].dynamic = op.dynamic;
     to_msg(op.relations, ops[i].relations);
     ops[i].state = std::uint8_t(op.state);
+    to_msg(op.action, ops[i].action);
   }
   m.has_frame = u.frame.has_value();
   to_msg(u.frame ? *u.frame : FrameRecord{}, m.frame);
@@ -457,7 +499,7 @@ MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m) {
   for (std::uint32_t i = 0; i < m.ops._length; ++i) {
     const pom_msgs_MemoryOp& s = m.ops._buffer[i];
     const std::string w = "update '" + u.update_id + "' op " + std::to_string(i) + ": ";
-    if (s.kind > 6) throw InputError(w + "kind " + std::to_string(s.kind) + " is not one of 0..6");
+    if (s.kind > 7) throw InputError(w + "kind " + std::to_string(s.kind) + " is not one of 0..7");
     if (s.state > 3)
       throw InputError(w + "state " + std::to_string(s.state) + " is not one of 0..3");
     MemoryOp op;
@@ -473,6 +515,13 @@ MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m) {
     op.into_id = s.into_id;
     op.dynamic = s.dynamic;
     op.state = ObjectState(s.state);
+    if (op.kind == OpKind::kRecordAction) {
+      try {
+        op.action = from_msg(s.action);
+      } catch (const InputError& e) {
+        throw InputError(w + e.what());
+      }
+    }
     u.ops.push_back(std::move(op));
   }
   if (m.has_frame) u.frame = from_msg(m.frame);

@@ -60,6 +60,10 @@ struct ObservationSet {
 void to_msg(const ObservationSet& o, pom_msgs_Observations& m);
 ObservationSet from_msg(const pom_msgs_Observations& m);
 
+//! An entry of the action buffer (a record_action op); from_msg refuses out-of-range enums.
+void to_msg(const ActionRecord& a, pom_msgs_ActionRecord& m);
+ActionRecord from_msg(const pom_msgs_ActionRecord& m);
+
 void to_msg(const MemoryUpdate& u, FrameId frame, StampNs stamp, pom_msgs_MemoryUpdate& m);
 MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m);
 

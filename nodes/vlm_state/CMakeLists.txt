@@ -1,2 +1,2 @@
 add_executable(pom_vlm_state main.cpp)
-target_link_libraries(pom_vlm_state PRIVATE pom_node_common pom_warnings)
+target_link_libraries(pom_vlm_state PRIVATE pom_node_common pom_actions pom_warnings)

@@ -4,5 +4,7 @@
 int main(int argc, char** argv) {
   return pom::node::run_node<pom::node::VlmState>(
       argc, argv, "vlm_state",
-      "Sets STATE (open, close, in hand, normal) from pom/narration with built-in verb rules.");
+      "Decides the actions of pom/narration (Appendix D: objects, association, STATE) with "
+      "built-in rules or an LLM / VLM, and sends STATE and the action buffer to the memory "
+      "owner.");
 }

@@ -56,12 +56,72 @@ TEST(StateRules, UpdateGoesThroughTheMemoryAsTheStateRole) {
   Narration n = parse_narration("#C C opens the fridge");
   n.frame = 10;
   const MemoryUpdate u = state_update_from_narration(n, m);
-  ASSERT_EQ(u.ops.size(), 1u);
+  ASSERT_EQ(u.ops.size(), 2u);  // the STATE and the action buffer's entry, in one batch
   EXPECT_EQ(u.role, Role::kState);
+  EXPECT_EQ(u.ops[0].kind, OpKind::kSetState);
+  EXPECT_EQ(u.ops[1].kind, OpKind::kRecordAction);
   m.apply(u);
   EXPECT_EQ(m.find(2)->state, ObjectState::kOpen);
   n.frame = 11;
-  EXPECT_TRUE(state_update_from_narration(n, m).ops.empty());  // already open
+  const MemoryUpdate again = state_update_from_narration(n, m);  // already open
+  ASSERT_EQ(again.ops.size(), 1u);                               // the action is still recorded
+  EXPECT_EQ(again.ops[0].kind, OpKind::kRecordAction);
+  m.apply(again);
+  ASSERT_EQ(m.actions().size(), 2u);
+  EXPECT_EQ(m.actions()[1].frame, 11);
+  EXPECT_EQ(m.actions()[1].verb, "open");
+  EXPECT_EQ(m.actions()[1].object_ids, (std::vector<ObjectId>{2}));
+  EXPECT_EQ(m.actions()[1].decided_by, ActionSource::kRules);
+  EXPECT_EQ(m.actions()[1].success, ActionSuccess::kUnchecked);
+  EXPECT_TRUE(state_update_from_narration(parse_narration("#C C looks at the mug"), m).ops.empty());
+}
+
+TEST(StateRules, TheAgentsOwnActionNamesItsTargetAndIsTakenAsSuccessful) {
+  Memory m = scene();
+  Narration n = parse_narration("#C C picks the mug");
+  n.frame = 12;
+  n.object_ids = {0};  // the older mug, which the rules would not pick
+  const auto d = decide_by_rules(n, m);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->object_ids, (std::vector<ObjectId>{0}));
+  EXPECT_EQ(d->decided_by, ActionSource::kAgent);
+  EXPECT_EQ(d->success, ActionSuccess::kAssumed);
+  m.apply(action_update(n, *d, m));
+  EXPECT_EQ(m.find(0)->state, ObjectState::kInHand);
+  n.object_ids = {42};
+  EXPECT_FALSE(decide_by_rules(n, m));  // not in the memory
+}
+
+TEST(StateRules, AFailedActionIsRecordedWithoutChangingState) {
+  Memory m = scene();
+  Narration n = parse_narration("#C C opens the fridge");
+  ActionDecision d;
+  d.object_ids = {2};
+  d.state = ObjectState::kOpen;
+  d.decided_by = ActionSource::kAgent;
+  d.success = ActionSuccess::kNo;
+  const MemoryUpdate u = action_update(n, d, m);
+  ASSERT_EQ(u.ops.size(), 1u);
+  EXPECT_EQ(u.ops[0].kind, OpKind::kRecordAction);
+  m.apply(u);
+  EXPECT_EQ(m.find(2)->state, ObjectState::kNormal);
+  EXPECT_EQ(m.actions().back().success, ActionSuccess::kNo);
+}
+
+TEST(StateRules, ThePickRecordsTheReceptacleItWasOn) {
+  Memory m = scene();
+  MemoryUpdate rel;
+  rel.update_id = "rel";
+  rel.role = Role::kRelations;
+  MemoryOp op;
+  op.kind = OpKind::kSetRelations;
+  op.object_id = 1;
+  op.relations = {{Relation::kIn, 2}};
+  rel.ops = {op};
+  m.apply(rel);
+  const auto d = decide_by_rules(parse_narration("#C C takes the mug from the fridge"), m);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->object_ids, (std::vector<ObjectId>{1, 2}));
 }
 
 TEST(StateRules, TwoMugsInViewThePickTakesTheOneLookedAtAndThePutDownTheOneInHand) {

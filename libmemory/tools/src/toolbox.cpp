@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "action_tools.hpp"
 #include "pom/llm/chat.hpp"
 #include "pom/memory/errors.hpp"
 #include "vqa.hpp"
@@ -1003,6 +1004,13 @@ const std::vector<ToolSpec>& Toolbox::specs() {
         p("receptacle_id", "integer", "PLACE: the receptacle", -1),
         p("agent_position", "array", "[x, y, z]; default: the last camera position",
           json::array())}},
+      {"list_actions",
+       "Lists the recorded actions (the action buffer): when, the verb, the objects and the "
+       "STATE it gave them, oldest first. Input: optionally an object id, a start time in "
+       "seconds, a limit.",
+       {p("object_id", "integer", "only actions on this object (-1: all)", -1),
+        p("since_s", "number", "only actions at or after this time, s (-1: all)", -1),
+        p("limit", "integer", "the newest this many", 50)}},
   };
   return table;
 }
@@ -1040,6 +1048,7 @@ ToolResult Toolbox::call(const std::string& name, const json& raw,
     if (name == "get_frame") return c.get_frame(args);
     if (name == "inventory") return c.inventory(args);
     if (name == "check_action") return c.check_action(args);
+    if (name == "list_actions") return list_actions(args, sources);
   } catch (const ToolError&) {
     throw;
   } catch (const StoreError& e) {

@@ -34,6 +34,7 @@ struct PreparedUpdate {
   ObjectId next_id = 0;              //!< id counter after the batch
   //! Change points of the batch, at its frame (a reid batch) or the memory's latest frame.
   std::vector<HistoryEvent> history;
+  std::vector<ActionRecord> actions;  //!< new entries of the action buffer, in op order
 };
 
 struct ApplyResult {
@@ -52,6 +53,7 @@ struct MemorySnapshot {
   ObjectId next_id = 0;
   std::vector<std::string> applied_update_ids;
   std::vector<HistoryEvent> history;  //!< in the order they were made
+  std::vector<ActionRecord> actions;  //!< the action buffer, in the order recorded
 };
 
 class Memory {
@@ -77,6 +79,9 @@ class Memory {
   //! owner's memory; a replica fed by replicate() keeps none).
   const History& history() const { return history_; }
   bool was_applied(const std::string& update_id) const;
+  //! The action buffer of Appendix D (kRecordAction ops), in the order recorded (the owner's
+  //! memory and a loaded one; a replica fed by replicate() keeps none).
+  const std::vector<ActionRecord>& actions() const { return actions_; }
 
   //! Validates `update` against the current memory and computes its result. Throws
   //! UpdateRejected (naming the op and the rule: unknown object, stale revision, role does not
@@ -113,6 +118,7 @@ class Memory {
   void erase_entry(ObjectId id);
   SpatialIndex index_;
   History history_;
+  std::vector<ActionRecord> actions_;
   FrameId clock_frame_ = -1;  //!< the latest frame applied: when a non-reid batch happens
   StampNs clock_stamp_ = 0;
   std::uint64_t version_ = 0;

@@ -28,9 +28,55 @@ enum class OpKind : std::uint8_t {
   kRemove = 4,        //!< reid: the object no longer exists
   kSetRelations = 5,  //!< relations: the full related-object list of object_id
   kSetState = 6,      //!< state: STATE of object_id
+  //! state: one entry of the action buffer (Appendix D), MemoryOp::action; changes no entry
+  kRecordAction = 7,
 };
 std::string_view to_string(OpKind k);
 Role owner_of(OpKind k);
+
+//! Who decided which objects an action of the action buffer is about.
+enum class ActionSource : std::uint8_t {
+  kRules = 0,  //!< the built-in association (state_rules.hpp)
+  kVlm = 1,    //!< the VLM, over the frame with id markers drawn (Appendix D)
+  kAgent = 2,  //!< the agent acted itself and named the objects (association skipped)
+};
+std::string_view to_string(ActionSource s);
+ActionSource action_source_from_string(std::string_view s);
+
+//! Whether an action succeeded. Only the agent's own actions are validated (Appendix D).
+enum class ActionSuccess : std::uint8_t {
+  kUnchecked = 0,  //!< an observed narration: the wearer did it
+  kYes = 1,        //!< the VLM saw it succeed
+  kNo = 2,         //!< the VLM saw it fail (no STATE change is made)
+  kAssumed = 3,    //!< the agent's action without a VLM to check it: taken as successful
+};
+std::string_view to_string(ActionSuccess s);
+ActionSuccess action_success_from_string(std::string_view s);
+
+//! One entry of the action buffer (Appendix D): a decided action, kept by the memory owner with
+//! the STATE change it caused. Object ids are those of the time it was recorded: a later merge
+//! does not rewrite them (as object_history).
+struct ActionRecord {
+  StampNs stamp = 0;                               //!< of the narration (or the agent's action), ns
+  FrameId frame = -1;                              //!< the frame it belongs to
+  std::string verb;                                //!< normalised ("pick")
+  ObjectState state = ObjectState::kNormal;        //!< the STATE the action gives the first object
+  std::vector<ObjectId> object_ids;                //!< the first is the object acted on
+  std::string narration;                           //!< the narration text as received
+  ActionSource decided_by = ActionSource::kRules;  //!< who chose object_ids
+  ActionSource state_by = ActionSource::kRules;    //!< who chose `state` (kRules or kVlm)
+  ActionSuccess success = ActionSuccess::kUnchecked;
+  bool operator==(const ActionRecord& o) const {
+    return stamp == o.stamp && frame == o.frame && verb == o.verb && state == o.state &&
+           object_ids == o.object_ids && narration == o.narration && decided_by == o.decided_by &&
+           state_by == o.state_by && success == o.success;
+  }
+};
+
+//! Bounds Memory::prepare holds an action to (a narration is one sentence).
+constexpr std::size_t kMaxActionText = 1024;   //!< bytes of ActionRecord::narration
+constexpr std::size_t kMaxActionVerb = 64;     //!< bytes of ActionRecord::verb
+constexpr std::size_t kMaxActionObjects = 16;  //!< ActionRecord::object_ids
 
 struct MemoryOp {
   OpKind kind = OpKind::kUpdate;
@@ -47,6 +93,7 @@ struct MemoryOp {
   bool dynamic = false;                      //!< kSetDynamic
   std::vector<RelatedObject> relations;      //!< kSetRelations (other ids may be placeholders)
   ObjectState state = ObjectState::kNormal;  //!< kSetState
+  ActionRecord action;                       //!< kRecordAction (object_id is ignored)
 };
 
 //! Which memory object a detection of the frame became (for evaluation and the tools).

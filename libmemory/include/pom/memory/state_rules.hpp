@@ -26,6 +26,9 @@ struct Narration {
   std::string text;
   std::string verb;                  //!< optional; parsed from the text when empty
   std::vector<std::string> objects;  //!< optional; parsed from the text when empty
+  //! The agent's own action names its targets (Appendix D: association is skipped); empty for
+  //! an observed narration.
+  std::vector<ObjectId> object_ids;
 };
 
 struct StateRule {
@@ -37,13 +40,56 @@ struct StateRule {
 //! actor tag is the verb (third person -s/-es removed), the nouns are the words after articles.
 Narration parse_narration(const std::string& text);
 
+//! `n` with verb and objects parsed from its text where they are empty.
+Narration completed(const Narration& n);
+
+//! The STATE a (normalised or third-person) verb sets by the built-in rules, or nullopt.
+std::optional<ObjectState> rule_state(const std::string& verb);
+
+//! Whether a memory category is what a narration noun names ("mugs" names "mug").
+bool names_category(const std::string& category, const std::string& noun);
+
+//! The memory objects a narration's first noun names (not absent), in id order: the candidates
+//! of the association.
+std::vector<ObjectId> named_candidates(const Narration& n, const Memory& memory);
+
+//! The built-in association: of `candidates` (ids in `memory`), the object the narration acts
+//! on (the ranking of the header comment, for the STATE `to` the action sets; nullopt: a verb
+//! without a rule, ranked as open / close); nullopt when none of them is in the memory.
+std::optional<ObjectId> associate_by_rules(const Narration& n, std::optional<ObjectState> to,
+                                           const std::vector<ObjectId>& candidates,
+                                           const Memory& memory);
+
+//! The object the narration names second ("from the counter") that `target` is on or in, if
+//! any: recorded with the action.
+std::optional<ObjectId> named_receptacle(const Narration& n, ObjectId target, const Memory& memory);
+
 //! The STATE change a narration implies, or nullopt when the verb has no rule or no memory
 //! object of the named category exists. Returns (object id, new state).
 std::optional<std::pair<ObjectId, ObjectState>> state_from_narration(const Narration& n,
                                                                      const Memory& memory);
 
-//! A state-role MemoryUpdate for the narration (empty ops when nothing applies or the state is
-//! already that).
+//! A decided action: what the update of the narration records and sets.
+struct ActionDecision {
+  std::vector<ObjectId> object_ids;  //!< the first is the object acted on
+  ObjectState state = ObjectState::kNormal;
+  ActionSource decided_by = ActionSource::kRules;
+  ActionSource state_by = ActionSource::kRules;
+  ActionSuccess success = ActionSuccess::kUnchecked;
+};
+
+//! The built-in decision (verb rules, rules association); for the agent's own action
+//! (n.object_ids given) the named ids, taken as successful. nullopt when the verb has no rule,
+//! nothing is named or an agent's target is not in the memory.
+std::optional<ActionDecision> decide_by_rules(const Narration& n, const Memory& memory);
+
+//! The state-role MemoryUpdate of a decided action: a set_state of the first object when the
+//! action did not fail and the state is not already that, and a record_action op (the action
+//! buffer, Appendix D). Update id make_update_id(kState, frame, stamp).
+MemoryUpdate action_update(const Narration& n, const ActionDecision& d, const Memory& memory);
+
+//! decide_by_rules + action_update: a state-role MemoryUpdate for the narration (no ops when
+//! nothing is decided). What pom_offline and the rules backend of pom_vlm_state send.
 MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory);
 
 }  // namespace pom
