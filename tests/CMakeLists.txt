@@ -72,7 +72,7 @@ set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_det
     pom_launch pom_vlm_state pom_sim)
 foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
-             node_options_are_checked_test
+             narrated_actions_are_recorded_test node_options_are_checked_test
              launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
              offline_cli_test owner_restart_loses_nothing_test
              recording_round_trip_is_byte_exact_test swap_lifting_node_test)
