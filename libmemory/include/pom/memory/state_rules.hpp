@@ -10,7 +10,9 @@
 // receptacle); confirmed before tentative, never absent, seen most recently, then nearest to the
 // middle of the view at its last observation (the wearer looks at what they handle), then
 // nearest to that camera. Only the entries are read, so a replica of the memory (without frames)
-// decides as the owner does.
+// decides as the owner does. Each decided action also goes to the action buffer (a
+// record_action op in the same batch as the set_state); the LLM / VLM backends of the same steps
+// are pom::actions::ActionDecider (libmemory/actions).
 
 #include <optional>
 #include <string>
