@@ -7,6 +7,7 @@ run_dir: /tmp/pom-run            # launch.pid, pids/, logs/<node>.log, status, m
 domain: 0
 vars:
   db: ${run_dir}/memory.db       # --set db=/path/memory.db to keep another one
+  tool_port: "8765"              # --set tool_port=0: any free port (see ${run_dir}/tool_server.port)
 common_args: [--domain, "${domain}"]
 restart_delay_s: 0.2             # a crashed node is back after this (plus its start-up)
 max_restarts: 5                  # within restart_window_s; then the node is given up
@@ -37,4 +38,11 @@ nodes:
   # an LLM / VLM).
   - name: vlm_state
     executable: pom_vlm_state
+    restart: true
+  # The perception tools (docs/tools.md): reads the memory from the bus and the store
+  # read-only; never writes it.
+  - name: tool_server
+    executable: pom_tool_server
+    args: [--config, "${config_dir}/tool_server.yaml", --store, "${db}", --port, "${tool_port}",
+           --port-file, "${run_dir}/tool_server.port"]
     restart: true

@@ -69,13 +69,14 @@ pom_add_test(react_test unit/react_test.cpp pom_llm)
 # Integration tests run the real executables.
 set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector
     pom_lifting pom_reid pom_relations pom_replay alt_lifting pom_record pom_test_publisher
-    pom_launch pom_vlm_state pom_sim)
+    pom_launch pom_vlm_state pom_sim pom_tool_server pom_agent)
 foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
              narrated_actions_are_recorded_test node_options_are_checked_test
              launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
              offline_cli_test owner_restart_loses_nothing_test
-             recording_round_trip_is_byte_exact_test swap_lifting_node_test)
+             recording_round_trip_is_byte_exact_test swap_lifting_node_test
+             tool_server_answers_over_http_and_dds_test)
   pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})
@@ -84,6 +85,14 @@ endforeach()
 # pom_agent against a fake LLM endpoint and a fake tool server in the test process.
 pom_add_test(agent_cli_test integration/agent_cli_test.cpp pom_llm PkgConfig::HTTPLIB)
 add_dependencies(agent_cli_test pom_agent)
+
+target_link_libraries(tool_server_answers_over_http_and_dds_test PRIVATE PkgConfig::HTTPLIB)
+target_link_libraries(launcher_restarts_killed_reid_test PRIVATE PkgConfig::HTTPLIB)
+# The tools on a simulated scenario (pom_sim + pom_offline, then the toolbox in process).
+pom_add_test(tools_answer_on_a_simulated_apartment_test
+             integration/tools_answer_on_a_simulated_apartment_test.cpp pom_tools pom_simulator
+             pom_evaluation)
+add_dependencies(tools_answer_on_a_simulated_apartment_test pom_sim pom_offline)
 
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -1,6 +1,9 @@
 #include "http_front.hpp"
 
+#include <arpa/inet.h>
 #include <httplib.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
 
 #include <stdexcept>
 
@@ -25,6 +28,29 @@ bool same(const std::string& a, const std::string& b) {
   unsigned char d = 0;
   for (std::size_t i = 0; i < a.size(); ++i) d |= static_cast<unsigned char>(a[i] ^ b[i]);
   return d == 0;
+}
+
+// Debian's cpp-httplib is compiled with a listen backlog of 5 (CPPHTTPLIB_LISTEN_BACKLOG), so a
+// burst of more simultaneous connections overflows the kernel's accept queue and clients fail.
+// httplib does not expose its socket: find the listening socket bound to `port` and listen()
+// again with the system's maximum (Linux changes the backlog of a listening socket that way).
+void raise_backlog(int port) {
+  rlimit limit{};
+  getrlimit(RLIMIT_NOFILE, &limit);
+  const int max_fd = int(std::min<rlim_t>(limit.rlim_cur, 65536));
+  for (int fd = 0; fd < max_fd; ++fd) {
+    int listening = 0;
+    socklen_t len = sizeof listening;
+    if (getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening) continue;
+    sockaddr_storage addr{};
+    socklen_t alen = sizeof addr;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &alen) != 0) continue;
+    int bound = -1;
+    if (addr.ss_family == AF_INET) bound = ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
+    if (addr.ss_family == AF_INET6)
+      bound = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
+    if (bound == port) ::listen(fd, SOMAXCONN);
+  }
 }
 
 }  // namespace
@@ -106,6 +132,7 @@ HttpFront::HttpFront(ToolService& service, HttpConfig config) : impl_(std::make_
     }
     port_ = config.port;
   }
+  raise_backlog(port_);
   impl_->thread = std::thread([this] { impl_->server.listen_after_bind(); });
 }
 

@@ -3,3 +3,7 @@ add_executable(bench_update bench_update.cpp)
 set_target_properties(bench_update PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(bench_update PRIVATE pom_memory pom_test_support benchmark::benchmark
                       pom_warnings)
+# bench_tools: latency of every perception tool at 10,000 objects and 10,000 frames.
+add_executable(bench_tools bench_tools.cpp)
+set_target_properties(bench_tools PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_tools PRIVATE pom_tools pom_warnings)

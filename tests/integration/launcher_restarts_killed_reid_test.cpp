@@ -4,9 +4,12 @@
 // the transient-local pom/object topic, the replay publishes the frame that was never acked
 // again, and the owner applies a resent update once. stop.sh-style SIGTERM stops everything.
 #include <csignal>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "recording_test_util.hpp"
+// After Eigen (recording_test_util.hpp): <resolv.h>, which httplib includes, defines _res.
+#include <httplib.h>
 
 namespace pom::rectest {
 namespace {
@@ -52,8 +55,8 @@ bool wait_all_running(const std::string& run_dir, std::chrono::seconds timeout) 
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
     const Status s = read_status(run_dir);
-    bool ok = s.nodes.size() ==
-              6;  // config/graph.yaml: owner, detector, lifting, reid, relations, vlm_state
+    // config/graph.yaml: owner, detector, lifting, reid, relations, vlm_state, tool_server
+    bool ok = s.nodes.size() == 7;
     for (const auto& [n, st] : s.nodes) ok = ok && st.first == "running";
     if (ok) return true;
     std::this_thread::sleep_for(20ms);
@@ -76,6 +79,20 @@ std::uint64_t db_version(const std::string& db) {
   }
 }
 
+// The tool server's answer to one retrieval (its port from the launcher's run dir); "" while it
+// is not up.
+std::string ask_tool_server(const std::string& run_dir) {
+  std::ifstream in(run_dir + "/tool_server.port");
+  int port = 0;
+  if (!(in >> port) || port <= 0) return "";
+  httplib::Client c("127.0.0.1", port);
+  c.set_connection_timeout(1, 0);
+  auto r =
+      c.Post("/v1/tools/retrieve_objects_by_appearance", R"({"text": "mug"})", "application/json");
+  if (!r || r->status != 200) return "";
+  return nlohmann::json::parse(r->body)["text"].get<std::string>();
+}
+
 struct GraphRun {
   MemorySnapshot memory;
   std::string replay_log, launch_log;
@@ -87,10 +104,11 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
   const std::map<std::string, std::string> env = {{"CYCLONEDDS_URI", dds_uri}};
   GraphRun r;
   {
-    Process launcher(bin("pom_launch"),
-                     {std::string(POM_SOURCE_DIR) + "/config/graph.yaml", "--run-dir", run_dir,
-                      "--domain", std::to_string(domain), "--bin-dir", std::string(POM_BIN_DIR)},
-                     d / ("launch_" + tag + ".log"), env);
+    Process launcher(
+        bin("pom_launch"),
+        {std::string(POM_SOURCE_DIR) + "/config/graph.yaml", "--run-dir", run_dir, "--domain",
+         std::to_string(domain), "--bin-dir", std::string(POM_BIN_DIR), "--set", "tool_port=0"},
+        d / ("launch_" + tag + ".log"), env);
     EXPECT_TRUE(wait_all_running(run_dir, 20s)) << read_text(d / ("launch_" + tag + ".log"));
     Process replay(bin("pom_replay"),
                    {recording, "--lossless", "--domain", std::to_string(domain), "--timeout", "30"},
@@ -123,8 +141,26 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
     const auto code = replay.wait(120s);
     r.replay_log = read_text(d / ("replay_" + tag + ".log"));
     EXPECT_EQ(code.value_or(-1), 0) << r.replay_log;
+    if (kill_reid) {
+      // The tool server, killed too, comes back and answers the same.
+      const std::string before = ask_tool_server(run_dir);
+      EXPECT_NE(before.find("The objects that satisfy 'mug' are "), std::string::npos) << before;
+      const pid_t ts = read_pid(run_dir + "/pids/tool_server.pid");
+      EXPECT_GT(ts, 0);
+      fs::remove(run_dir + "/tool_server.port");
+      if (ts > 0) ::kill(ts, SIGKILL);
+      std::string after;
+      const auto end = std::chrono::steady_clock::now() + 20s;
+      while (after != before && std::chrono::steady_clock::now() < end) {
+        std::this_thread::sleep_for(100ms);
+        after = ask_tool_server(run_dir);
+      }
+      EXPECT_EQ(after, before);
+      EXPECT_NE(read_pid(run_dir + "/pids/tool_server.pid"), ts);
+    }
     const Status s = read_status(run_dir);
     EXPECT_EQ(s.nodes.at("reid").second, kill_reid ? 1 : 0);
+    EXPECT_EQ(s.nodes.at("tool_server").second, kill_reid ? 1 : 0);
     for (const auto& [n, st] : s.nodes) EXPECT_EQ(st.first, "running") << n;
     EXPECT_EQ(launcher.stop(SIGTERM, 20s), 0);  // what stop.sh sends
     r.launch_log = read_text(d / ("launch_" + tag + ".log"));

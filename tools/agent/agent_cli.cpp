@@ -43,8 +43,10 @@ std::optional<int> parse_agent_options(int argc, char** argv, AgentOptions& o) {
       "trace instead. Exit codes: 0 answered, 1 the LLM or tool server failed, 2 bad\n"
       "arguments or config, 3 no answer within --max-iterations.");
   std::string tools_url, token_env;
-  opts.add_positional("command", o.command, "ask")->required();
-  opts.add_positional("question", o.question, "the question, in quotes");
+  opts.add_positional("command", o.command, "ask, or tool (one tool call without an LLM)")
+      ->required();
+  opts.add_positional("question", o.question, "ask: the question, in quotes; tool: its name");
+  opts.add_positional("args", o.args, "tool: the named arguments as a JSON object");
   opts.add_cli_only("tools", tools_url,
                     "tool server URL (tool_server.url; default " + o.tool_server.url + ")")
       ->type_name("URL");
@@ -64,10 +66,14 @@ std::optional<int> parse_agent_options(int argc, char** argv, AgentOptions& o) {
   });
   opts.plain_messages([](const std::string& arg) { return "unknown option " + arg; });
   opts.check([&] {
-    if (o.command != "ask") {
-      throw OptionError("unknown command '" + o.command + "' (the command is: ask)");
+    if (o.command != "ask" && o.command != "tool") {
+      throw OptionError("unknown command '" + o.command + "' (the commands are: ask, tool)");
     }
-    if (o.question.find_first_not_of(" \t\r\n") == std::string::npos) {
+    if (o.command == "tool" && o.question.empty()) {
+      throw OptionError(
+          "tool needs a NAME (pom_agent tool list_objects '{\"category\": \"mug\"}')");
+    }
+    if (o.command == "ask" && o.question.find_first_not_of(" \t\r\n") == std::string::npos) {
       throw OptionError("ask needs a QUESTION (pom_agent ask \"Where is the mug?\")");
     }
     if (o.max_iterations < 1) {
@@ -79,7 +85,36 @@ std::optional<int> parse_agent_options(int argc, char** argv, AgentOptions& o) {
   return opts.parse(argc, argv);
 }
 
+int run_tool(const AgentOptions& o, std::ostream& out, std::ostream& err) {
+  nlohmann::json args;
+  try {
+    args = nlohmann::json::parse(o.args);
+  } catch (const nlohmann::json::exception& e) {
+    err << "pom_agent: the arguments are not JSON: " << e.what() << "\n";
+    return kUsage;
+  }
+  try {
+    const pom::llm::ToolServerClient tools(o.tool_server);
+    const pom::llm::ToolCallResult r = tools.call(o.question, args);
+    if (o.json) {
+      out << nlohmann::json{{"tool", o.question},
+                            {"text", r.text},
+                            {"result", r.result},
+                            {"error", r.error}}
+                 .dump(2)
+          << "\n";
+    } else {
+      (r.error ? err : out) << (r.error ? "pom_agent: " : "") << r.text << "\n";
+    }
+    return r.error ? kFailed : kAnswered;
+  } catch (const std::exception& e) {
+    err << "pom_agent: " << e.what() << "\n";
+    return kFailed;
+  }
+}
+
 int run_agent(const AgentOptions& o, std::ostream& out, std::ostream& err) {
+  if (o.command == "tool") return run_tool(o, out, err);
   if (o.llm.base_url.empty()) {
     err << "pom_agent: no LLM endpoint configured (set llm.base_url in "
         << (o.config_path.empty() ? "a YAML file given with --config" : o.config_path) << ")\n";

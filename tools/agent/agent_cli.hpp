@@ -2,6 +2,7 @@
 // pom_agent's command line and run, apart from main() so that tests can check them:
 //   pom_agent ask "QUESTION" [--tools URL] [--token-env VAR] [--config agent.yaml] [--json]
 //             [--max-iterations N]
+//   pom_agent tool NAME ['{"arg": value}'] [--tools URL] [--json]   one tool call, no LLM
 // The YAML has llm: {base_url, model, api_key_env, timeout_s, max_retries, backoff_s,
 // max_reply_bytes}, tool_server: {url, token_env, timeout_s} and max_iterations; flags win.
 
@@ -24,8 +25,9 @@ enum ExitCode : int {
 };
 
 struct AgentOptions {
-  std::string command;       //!< "ask"
-  std::string question;      //!< the question asked
+  std::string command;       //!< "ask" or "tool"
+  std::string question;      //!< ask: the question; tool: the tool's name
+  std::string args = "{}";   //!< tool: the named arguments as a JSON object
   std::string config_path;   //!< --config ("" when none)
   bool json = false;         //!< one JSON trace on stdout instead of the steps as text
   int max_iterations = 100;  //!< the paper's agent limit (Appendix F)
@@ -36,6 +38,10 @@ struct AgentOptions {
 //! Parses the command line and the config file: nullopt to run, else the exit code (0 after
 //! --help, 2 after a bad flag or key, with the message on stderr).
 std::optional<int> parse_agent_options(int argc, char** argv, AgentOptions& out);
+
+//! `tool`: calls one tool and prints its text (or, with --json, the whole reply); 0 on success,
+//! 1 when the tool refused the call or the server failed.
+int run_tool(const AgentOptions& options, std::ostream& out, std::ostream& err);
 
 //! Asks the question: prints each step to `out` as it happens (or the JSON trace at the end),
 //! errors to `err`; returns an ExitCode.

@@ -268,8 +268,10 @@ struct Toolbox::Call {
         }
       }
       double w = matcher.category_score(text, e.category);
-      for (const std::string& c : room)
-        w = std::max(w, matcher.category_score(c, e.category) >= 1 ? 1.0 : 0.0);
+      // A room's category must be named whole by the object's ("office chair" is not any chair).
+      for (const std::string& c : room) {
+        if (matcher.category_score(e.category, c) >= 1) w = 1.0;
+      }
       if (w >= 0.5) anchors.emplace_back(w, e.box.center());
     }
     if (!any_clip || !anchors.empty()) {
@@ -427,14 +429,28 @@ struct Toolbox::Call {
     std::vector<StampNs> taken;
     std::string ids;
     const auto gap = StampNs(cfg.temporal_min_gap_s * 1e9);
-    for (const auto& [s, m, i] : scored) {
-      if (int(out.size()) == cfg.temporal_results) break;
-      const FrameRecord& f = fr[i];
-      if (std::any_of(taken.begin(), taken.end(),
-                      [&](StampNs t) { return std::llabs(t - f.stamp) < gap; })) {
-        continue;
+    // Best first, at least `gap` apart; a short video with fewer such moments fills the rest
+    // with the next best frames.
+    std::vector<bool> used(scored.size(), false);
+    std::vector<std::size_t> order;
+    for (int pass = 0; pass < 2; ++pass) {
+      for (std::size_t j = 0; j < scored.size(); ++j) {
+        if (int(order.size()) == cfg.temporal_results) break;
+        if (used[j]) continue;
+        const StampNs stamp = fr[std::get<2>(scored[j])].stamp;
+        if (pass == 0 && std::any_of(taken.begin(), taken.end(),
+                                     [&](StampNs t) { return std::llabs(t - stamp) < gap; })) {
+          continue;
+        }
+        used[j] = true;
+        taken.push_back(stamp);
+        order.push_back(j);
       }
-      taken.push_back(f.stamp);
+    }
+    std::sort(order.begin(), order.end());  // by score again
+    for (std::size_t j : order) {
+      const auto& [s, m, i] = scored[j];
+      const FrameRecord& f = fr[i];
       out.push_back({{"frame_id", f.frame_id},
                      {"stamp_s", seconds(f.stamp)},
                      {"score", s},
@@ -451,6 +467,15 @@ struct Toolbox::Call {
   ToolResult spatial_loc(const json& args) const {
     const std::string q = text_arg(args, "text", "spatial_loc");
     auto scored = environment(q);
+    // Appendix F clusters "objects that have strong CTX similarities": those within
+    // spatial_strong_fraction of the best score. Weak matches (objects a room away from what the
+    // text names) would otherwise outweigh a few strong ones by their number.
+    if (!scored.empty()) {
+      const double strong = cfg.spatial_strong_fraction * scored.front().first;
+      scored.erase(std::find_if(scored.begin(), scored.end(),
+                                [&](const auto& p) { return p.first < strong; }),
+                   scored.end());
+    }
     if (int(scored.size()) > cfg.spatial_top_objects) scored.resize(cfg.spatial_top_objects);
     // DBSCAN with min_samples 1 is single-linkage clustering at radius eps: grow each cluster
     // from a seed through every point within eps of a member. At most spatial_top_objects

@@ -73,11 +73,13 @@ struct ToolboxConfig {
   //! spatial_loc: the objects that score best for the text (this many at most) are clustered
   //! by DBSCAN with this radius and one point per cluster (as the authors cluster waypoints).
   int spatial_top_objects = 30;
+  double spatial_strong_fraction = 0.5;  //!< clustered: objects scoring >= this x the best
   double cluster_eps_m = 0.5;
-  int spatial_results = 3;        //!< Appendix F: the top-3 positions
-  int temporal_results = 5;       //!< Appendix F: the top-5 frames
-  double temporal_min_gap_s = 1;  //!< frames returned by temporal_loc are this far apart at least
-  double reach_m = 2.0;           //!< Appendix G: PICK / PLACE / OPEN / CLOSE within 2.0 m
+  int spatial_results = 3;   //!< Appendix F: the top-3 positions
+  int temporal_results = 5;  //!< Appendix F: the top-5 frames
+  //! temporal_loc returns frames this far apart (s) while the video has enough such moments.
+  double temporal_min_gap_s = 1;
+  double reach_m = 2.0;  //!< Appendix G: PICK / PLACE / OPEN / CLOSE within 2.0 m
   //! PICK: objects up to this volume (m^3) and longest side (m) are taken to be pickable.
   double pickable_max_volume = 0.03, pickable_max_side = 0.8;
   int max_vlm_image_width = 640;
