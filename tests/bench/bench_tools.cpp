@@ -2,7 +2,7 @@
 // read-only store connection) on a synthetic memory of N objects and M frames: an apartment of
 // 20 x 20 m with furniture and small objects on it, built-in colour features, relations, ten
 // objects visible per frame, everything also in a SQLite store.
-//   bench_tools [--objects 10000] [--frames 10000] [--calls 300] [--keep-db PATH]
+//   bench_tools [--objects 10000] [--frames 10000] [--calls 300] [--keep-db PATH] [--only TOOL]
 // Prints p50 / p99 / max (ms) per tool. --keep-db writes the store to PATH (to serve it with
 // pom_tool_server --store PATH and time the HTTP round trip).
 #include <algorithm>
@@ -24,7 +24,7 @@ using nlohmann::json;
 
 struct Args {
   int objects = 10000, frames = 10000, calls = 300;
-  std::string keep_db;
+  std::string keep_db, only;
 };
 
 Args parse(int argc, char** argv) {
@@ -39,6 +39,8 @@ Args parse(int argc, char** argv) {
       a.calls = std::atoi(argv[i + 1]);
     else if (k == "--keep-db")
       a.keep_db = argv[i + 1];
+    else if (k == "--only")
+      a.only = argv[i + 1];
     else {
       std::fprintf(stderr, "bench_tools: unknown option %s\n", k.c_str());
       std::exit(2);
@@ -156,6 +158,7 @@ int main(int argc, char** argv) {
       a.objects, a.frames, a.calls);
   std::printf("%-34s %9s %9s %9s\n", "tool", "p50_ms", "p99_ms", "max_ms");
   for (const auto& [tool, args] : calls) {
+    if (!a.only.empty() && tool != a.only) continue;
     std::vector<double> ms;
     for (int i = 0; i < a.calls; ++i) {
       const auto t0 = std::chrono::steady_clock::now();

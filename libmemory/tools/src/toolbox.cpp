@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
+#include <unordered_map>
 
 #include "action_tools.hpp"
 #include "pom/llm/chat.hpp"
@@ -195,54 +197,97 @@ struct Toolbox::Call {
     return box.text_->encode(text);
   }
 
+  // How well `text` names a category, computed once per category and call: a memory holds
+  // thousands of objects but a few dozen categories.
+  struct CategoryScores {
+    const TextMatcher& matcher;
+    const std::string& text;
+    std::unordered_map<std::string, double> cache;
+    double operator()(const std::string& category) {
+      const auto it = cache.find(category);
+      if (it != cache.end()) return it->second;
+      return cache[category] = matcher.category_score(text, category);
+    }
+  };
+
+  // The text feature per feature model (computed once per model and call; nullopt: no text
+  // model for that space, the built-in matcher is used).
+  struct TextFeatures {
+    const Call& call;
+    const std::string& text;
+    std::string last_model;
+    const std::optional<Feature>* last = nullptr;
+    std::map<std::string, std::optional<Feature>> by_model;
+    const std::optional<Feature>& operator()(const std::string& model) {
+      if (last && model == last_model) return *last;
+      auto it = by_model.find(model);
+      if (it == by_model.end()) it = by_model.emplace(model, call.text_feature(text, model)).first;
+      last_model = model;
+      last = &it->second;
+      return it->second;
+    }
+  };
+
+  static void sort_by_score(std::vector<std::pair<double, const ObjectEntry*>>& scored) {
+    // Ties keep id order (entries are visited in id order).
+    std::stable_sort(scored.begin(), scored.end(),
+                     [](const auto& a, const auto& b) { return a.first > b.first; });
+  }
+
   // Appearance (text vs OBJ feat): CLIP cosine when the text model matches the features,
   // otherwise the built-in: category words, colour, and the categories of related objects.
   std::vector<std::pair<double, const ObjectEntry*>> appearance(const std::string& text) const {
     std::vector<std::pair<double, const ObjectEntry*>> scored;
-    std::map<std::string, std::optional<Feature>> clip;  // by feature model
-    const std::vector<std::string> colours = matcher.colours_in(text);
+    TextFeatures clip{*this, text, {}, nullptr, {}};
+    CategoryScores names{matcher, text, {}};
+    std::vector<const Feature*> patches;
+    for (const std::string& c : matcher.colours_in(text)) {
+      if (const Feature* f = matcher.colour_feature(c)) patches.push_back(f);
+    }
+    // When the text names a category the memory has ("red mug"), only objects it names are
+    // candidates and colour ranks them; otherwise ("something red") colour alone decides.
+    bool names_a_category = false;
+    for (const auto& [id, e] : memory().entries()) {
+      if (listed(e) && names(e.category) > 0) {
+        names_a_category = true;
+        break;
+      }
+    }
     for (const auto& [id, e] : memory().entries()) {
       if (!listed(e)) continue;
-      double s = 0;
       if (!e.obj_feat.empty()) {
-        auto it = clip.find(e.obj_feat.model);
-        if (it == clip.end())
-          it = clip.emplace(e.obj_feat.model, text_feature(text, e.obj_feat.model)).first;
-        if (it->second) {
-          s = cosine(*it->second, e.obj_feat);
+        if (const std::optional<Feature>& t = clip(e.obj_feat.model)) {
+          const double s = cosine(*t, e.obj_feat);
           if (s >= cfg.clip_threshold) scored.emplace_back(s, &e);
           continue;
         }
       }
-      s = builtin_appearance(text, colours, e);
+      if (names_a_category && names(e.category) == 0) continue;
+      const double s = builtin_appearance(names, patches, e);
       if (s > 0) scored.emplace_back(s, &e);
     }
-    std::stable_sort(scored.begin(), scored.end(),
-                     [](const auto& a, const auto& b) { return a.first > b.first; });
+    sort_by_score(scored);
     return scored;
   }
 
-  double builtin_appearance(const std::string& text, const std::vector<std::string>& colours,
+  double builtin_appearance(CategoryScores& names, const std::vector<const Feature*>& patches,
                             const ObjectEntry& e) const {
     // Weights: the category decides, colour ranks objects of a category (and alone, "something
     // red", finds coloured objects), a named support or container breaks the remaining ties.
     constexpr double kColourWeight = 0.5, kRelationWeight = 0.25;
-    const double cat = matcher.category_score(text, e.category);
+    const double cat = names(e.category);
     double colour = 0;
-    for (const std::string& c : colours) {
-      const Feature* patch = matcher.colour_feature(c);
-      if (patch && e.obj_feat.model == patch->model &&
-          e.obj_feat.values.size() == patch->values.size()) {
+    for (const Feature* patch : patches) {
+      if (e.obj_feat.model == patch->model && e.obj_feat.values.size() == patch->values.size()) {
         colour = std::max(colour, std::max(0.0, cosine(*patch, e.obj_feat)));
       }
     }
+    if (cat == 0 && colour == 0) return 0;
     double rel = 0;
     for (const RelatedObject& r : e.related) {
       const ObjectEntry* o = memory().find(r.other_id);
-      if (o && o->category != e.category)
-        rel = std::max(rel, matcher.category_score(text, o->category));
+      if (o && o->category != e.category) rel = std::max(rel, names(o->category));
     }
-    if (cat == 0 && (colours.empty() || colour == 0)) return 0;
     return cat + kColourWeight * colour + kRelationWeight * rel;
   }
 
@@ -250,44 +295,92 @@ struct Toolbox::Call {
   // the text names, or to the objects that make the room it names.
   std::vector<std::pair<double, const ObjectEntry*>> environment(const std::string& text) const {
     std::vector<std::pair<double, const ObjectEntry*>> scored;
-    std::map<std::string, std::optional<Feature>> clip;
-    std::vector<std::pair<double, Eigen::Vector3d>> anchors;
+    TextFeatures clip{*this, text, {}, nullptr, {}};
+    CategoryScores names{matcher, text, {}};
+    // A room's category must be named whole by the object's ("office chair" is not any chair).
     const std::vector<std::string> room = matcher.room_categories(text);
-    bool any_clip = false;
+    // The anchor weight of a category: 1 for a category of the named room, else how well the
+    // text names it (one lookup per object, computed once per category).
+    std::unordered_map<std::string, double> weight_of;
+    auto anchor_weight = [&](const std::string& category) {
+      const auto it = weight_of.find(category);
+      if (it != weight_of.end()) return it->second;
+      bool in_room = false;
+      for (const std::string& c : room)
+        in_room = in_room || matcher.category_score(category, c) >= 1;
+      return weight_of[category] = in_room ? 1.0 : names(category);
+    };
+    std::vector<std::pair<double, const ObjectEntry*>> anchors;
+    std::vector<std::size_t> builtin;  // indices into `scored` still to be scored
     for (const auto& [id, e] : memory().entries()) {
       if (!listed(e) || !present(e)) continue;
       if (!e.ctx_feat.empty()) {
-        auto it = clip.find(e.ctx_feat.model);
-        if (it == clip.end())
-          it = clip.emplace(e.ctx_feat.model, text_feature(text, e.ctx_feat.model)).first;
-        if (it->second) {
-          any_clip = true;
-          const double s = cosine(*it->second, e.ctx_feat);
-          if (s >= cfg.clip_threshold) scored.emplace_back(s, &e);
+        if (const std::optional<Feature>& t = clip(e.ctx_feat.model)) {
+          scored.emplace_back(cosine(*t, e.ctx_feat), &e);
           continue;
         }
       }
-      double w = matcher.category_score(text, e.category);
-      // A room's category must be named whole by the object's ("office chair" is not any chair).
-      for (const std::string& c : room) {
-        if (matcher.category_score(e.category, c) >= 1) w = 1.0;
-      }
-      if (w >= 0.5) anchors.emplace_back(w, e.box.center());
+      builtin.push_back(scored.size());
+      scored.emplace_back(0.0, &e);
+      const double w = anchor_weight(e.category);
+      if (w >= 0.5) anchors.emplace_back(w, &e);
     }
-    if (!any_clip || !anchors.empty()) {
-      const double two_sigma2 = 2 * cfg.environment_sigma_m * cfg.environment_sigma_m;
-      for (const auto& [id, e] : memory().entries()) {
-        if (!listed(e) || !present(e)) continue;
-        if (!e.ctx_feat.empty() && clip.count(e.ctx_feat.model) && clip[e.ctx_feat.model]) continue;
-        double s = 0;
-        for (const auto& [w, c] : anchors) {
-          s = std::max(s, w * std::exp(-(e.box.center() - c).squaredNorm() / two_sigma2));
+    // Each object takes the best w exp(-d^2 / 2 sigma^2) over the anchors within the radius where
+    // it still reaches environment_min_score. The anchors go into a hash grid over x, y of that
+    // cell size (a room's height is less than the radius), so an object looks at the anchors of
+    // its 9 neighbouring cells only.
+    const double two_sigma2 = 2 * cfg.environment_sigma_m * cfg.environment_sigma_m;
+    const double radius = std::sqrt(two_sigma2 * std::log(1 / cfg.environment_min_score));
+    auto cell_key = [radius](double x, double y, int dx, int dy) {
+      const std::int64_t cx = std::int64_t(std::floor(x / radius)) + dx;
+      const std::int64_t cy = std::int64_t(std::floor(y / radius)) + dy;
+      return (cx << 32) ^ (cy & 0xffffffff);
+    };
+    // Per cell, the anchors as float arrays (x, y, z, log w): the inner loop is most of the cost.
+    struct Cell {
+      std::vector<float> x, y, z, log_w;
+    };
+    std::unordered_map<std::int64_t, Cell> grid;
+    // The best anchor maximises log w - d^2 / 2 sigma^2: one exp per object, not per pair.
+    for (const auto& [w, a] : anchors) {
+      const Eigen::Vector3d c = a->box.center();
+      Cell& cell = grid[cell_key(c.x(), c.y(), 0, 0)];
+      cell.x.push_back(float(c.x()));
+      cell.y.push_back(float(c.y()));
+      cell.z.push_back(float(c.z()));
+      cell.log_w.push_back(float(std::log(w)));
+    }
+    if (!anchors.empty()) {
+      const float r2 = float(radius * radius), inv = float(1 / two_sigma2);
+      for (std::size_t i : builtin) {
+        const Eigen::Vector3d p = scored[i].second->box.center();
+        const float px = float(p.x()), py = float(p.y()), pz = float(p.z());
+        float best = -std::numeric_limits<float>::infinity();
+        for (int dx = -1; dx <= 1; ++dx) {
+          for (int dy = -1; dy <= 1; ++dy) {
+            const auto it = grid.find(cell_key(p.x(), p.y(), dx, dy));
+            if (it == grid.end()) continue;
+            const Cell& c = it->second;
+            for (std::size_t j = 0; j < c.x.size(); ++j) {
+              const float ex = c.x[j] - px, ey = c.y[j] - py, ez = c.z[j] - pz;
+              const float d2 = ex * ex + ey * ey + ez * ez;
+              if (d2 <= r2) best = std::max(best, c.log_w[j] - d2 * inv);
+            }
+          }
         }
-        if (s >= cfg.environment_min_score) scored.emplace_back(s, &e);
+        scored[i].first = std::exp(double(best));  // 0 when no anchor is near
       }
     }
-    std::stable_sort(scored.begin(), scored.end(),
-                     [](const auto& a, const auto& b) { return a.first > b.first; });
+    // CLIP scores keep VideoAgent's threshold, the built-in ones environment_min_score.
+    std::vector<bool> is_builtin(scored.size(), false);
+    for (std::size_t i : builtin) is_builtin[i] = true;
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < scored.size(); ++i) {
+      const double gate = is_builtin[i] ? cfg.environment_min_score : cfg.clip_threshold;
+      if (scored[i].first >= gate) scored[kept++] = scored[i];
+    }
+    scored.resize(kept);
+    sort_by_score(scored);
     return scored;
   }
 
@@ -392,7 +485,7 @@ struct Toolbox::Call {
     const auto& fr = frames();
     // Score of a frame: CLIP text vs its CTX feature when the model matches; otherwise the
     // best appearance score of the objects visible in it (more matching objects first on ties).
-    std::map<ObjectId, double> object_score;
+    std::unordered_map<ObjectId, double> object_score;
     for (const auto& [s, e] : appearance(q)) object_score[e->id] = s;
     std::vector<std::tuple<double, int, std::size_t>> scored;  // score, matches, index
     std::optional<Feature> clip;
@@ -587,10 +680,10 @@ struct Toolbox::Call {
     json out = json::array();
     std::string text;
     std::size_t total = 0;
+    CategoryScores names{matcher, category, {}};
     for (const auto& [id, e] : memory().entries()) {
       if (!listed(e)) continue;
-      if (!category.empty() && matcher.category_score(category, e.category) < 1 &&
-          e.category != category) {
+      if (!category.empty() && names(e.category) < 1 && e.category != category) {
         continue;
       }
       if (st && e.state != *st) continue;
