@@ -59,6 +59,11 @@ class SimulatedApartment : public ::testing::Test {
   json call(const std::string& tool, const json& args) {
     return box_.call(tool, args, src_).result;
   }
+  // The checks, run from one test: simulating the scenario takes about a minute, and ctest runs
+  // each test of a program in its own process.
+  void spatial_loc_of_the_kitchen_lands_in_the_kitchen();
+  void state_after_each_step_is_the_simulators();
+  void query_db_and_preconditions_agree_with_the_memory();
 
   static Scenario* scenario_;
   MemorySnapshot snapshot_;
@@ -69,7 +74,7 @@ class SimulatedApartment : public ::testing::Test {
 };
 Scenario* SimulatedApartment::scenario_ = nullptr;
 
-TEST_F(SimulatedApartment, SpatialLocOfTheKitchenLandsInTheKitchen) {
+void SimulatedApartment::spatial_loc_of_the_kitchen_lands_in_the_kitchen() {
   const GroundTruth gt = read_ground_truth(scenario_->dataset + "/ground_truth.json");
   const sim::Apartment apt = sim::generate_apartment(std::uint64_t(gt.seed));
   const int kitchen = apt.room_of_type(sim::RoomType::kKitchen);
@@ -86,7 +91,7 @@ TEST_F(SimulatedApartment, SpatialLocOfTheKitchenLandsInTheKitchen) {
   }
 }
 
-TEST_F(SimulatedApartment, StateAfterEachStepIsTheSimulatorsThroughTheTools) {
+void SimulatedApartment::state_after_each_step_is_the_simulators() {
   const GroundTruth gt = read_ground_truth(scenario_->dataset + "/ground_truth.json");
   const Evaluation e = evaluate(gt, snapshot_);
   std::map<int, ObjectId> matched;
@@ -127,7 +132,7 @@ TEST_F(SimulatedApartment, StateAfterEachStepIsTheSimulatorsThroughTheTools) {
   EXPECT_TRUE(categories.count("fridge") && categories.count("microwave")) << closed.dump();
 }
 
-TEST_F(SimulatedApartment, QueryDbAndPreconditionsAgreeWithTheMemory) {
+void SimulatedApartment::query_db_and_preconditions_agree_with_the_memory() {
   int mugs = 0;
   for (const ObjectEntry& e : snapshot_.entries) mugs += e.category == "mug";
   EXPECT_EQ(call("query_db",
@@ -148,6 +153,21 @@ TEST_F(SimulatedApartment, QueryDbAndPreconditionsAgreeWithTheMemory) {
   const json far = json::array({c.x() + 6, c.y(), 1.5});
   EXPECT_FALSE(call("check_action",
                     {{"action", "OPEN"}, {"object_id", fridge}, {"agent_position", far}})["ok"]);
+}
+
+TEST_F(SimulatedApartment, ToolsAnswerAsTheSimulatorSays) {
+  {
+    SCOPED_TRACE("spatial_loc of the kitchen lands in the kitchen");
+    spatial_loc_of_the_kitchen_lands_in_the_kitchen();
+  }
+  {
+    SCOPED_TRACE("the STATE after each step is the simulator's");
+    state_after_each_step_is_the_simulators();
+  }
+  {
+    SCOPED_TRACE("query_db and the preconditions agree with the memory");
+    query_db_and_preconditions_agree_with_the_memory();
+  }
 }
 
 }  // namespace

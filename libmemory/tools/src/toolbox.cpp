@@ -1,6 +1,7 @@
 #include "pom/tools/toolbox.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -239,9 +240,13 @@ struct Toolbox::Call {
   std::vector<std::pair<double, const ObjectEntry*>> appearance(const std::string& text) const {
     std::vector<std::pair<double, const ObjectEntry*>> scored;
     TextFeatures clip{*this, text, {}, nullptr, {}};
-    CategoryScores names{matcher, text, {}};
+    // "mug on the desk": the object is named before the first relation word, its support or
+    // container after it. A text without one ("red mug") is all head.
+    const auto [head, context] = split_at_relation(text);
+    CategoryScores names{matcher, head, {}};
+    CategoryScores context_names{matcher, context.empty() ? text : context, {}};
     std::vector<const Feature*> patches;
-    for (const std::string& c : matcher.colours_in(text)) {
+    for (const std::string& c : matcher.colours_in(head)) {
       if (const Feature* f = matcher.colour_feature(c)) patches.push_back(f);
     }
     // When the text names a category the memory has ("red mug"), only objects it names are
@@ -263,14 +268,34 @@ struct Toolbox::Call {
         }
       }
       if (names_a_category && names(e.category) == 0) continue;
-      const double s = builtin_appearance(names, patches, e);
+      const double s = builtin_appearance(names, context_names, patches, e);
       if (s > 0) scored.emplace_back(s, &e);
     }
     sort_by_score(scored);
     return scored;
   }
 
-  double builtin_appearance(CategoryScores& names, const std::vector<const Feature*>& patches,
+  // (head, context) of a text split at the first relation word; context "" when there is none.
+  static std::pair<std::string, std::string> split_at_relation(const std::string& text) {
+    static const char* kRelationWords[] = {"on", "in",   "inside", "under", "near",  "beside",
+                                           "by", "next", "from",   "at",    "behind"};
+    std::istringstream in(text);
+    std::string word, head, context;
+    bool after = false;
+    while (in >> word) {
+      std::string lower;
+      for (unsigned char c : word) lower.push_back(char(std::tolower(c)));
+      if (!after && !head.empty()) {
+        for (const char* r : kRelationWords) after = after || lower == r;
+      }
+      std::string& part = after ? context : head;
+      part += (part.empty() ? "" : " ") + word;
+    }
+    return {head, context};
+  }
+
+  double builtin_appearance(CategoryScores& names, CategoryScores& context_names,
+                            const std::vector<const Feature*>& patches,
                             const ObjectEntry& e) const {
     // Weights: the category decides, colour ranks objects of a category (and alone, "something
     // red", finds coloured objects), a named support or container breaks the remaining ties.
@@ -286,7 +311,7 @@ struct Toolbox::Call {
     double rel = 0;
     for (const RelatedObject& r : e.related) {
       const ObjectEntry* o = memory().find(r.other_id);
-      if (o && o->category != e.category) rel = std::max(rel, names(o->category));
+      if (o && o->category != e.category) rel = std::max(rel, context_names(o->category));
     }
     return cat + kColourWeight * colour + kRelationWeight * rel;
   }
