@@ -63,7 +63,7 @@ Run run_one(const std::string& scenario, const std::string& noise, std::uint64_t
     const pom::sim::Script script = pom::sim::build_script(apt, scenario, seed);
     std::multimap<pom::FrameId, pom::Narration> narrations;
     for (const pom::sim::Narration& n : script.narrations) {
-      narrations.emplace(n.frame, pom::Narration{n.frame, n.stamp, n.text, n.verb, n.objects});
+      narrations.emplace(n.frame, pom::Narration{n.frame, n.stamp, n.text, n.verb, n.objects, {}});
     }
     pom::Memory memory(config.index);
     pom::MemoryUpdater updater(config);
