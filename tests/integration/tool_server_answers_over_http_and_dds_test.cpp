@@ -26,7 +26,17 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-constexpr int kDomain = 46;
+// ctest runs each test of this program as its own process, two at a time: each gets its own
+// domain (and graph), so that two graphs never share one.
+int domain_of_this_test() {
+  const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  const std::map<std::string, int> domains = {{"ServesTheOwnersMemoryOverHttp", 60},
+                                              {"RefusesHostileRequestsAndKeepsServing", 61},
+                                              {"AnswersOverDdsAsOverHttp", 62},
+                                              {"TheAgentAnswersThroughItEndToEnd", 63}};
+  const auto it = domains.find(name);
+  return it != domains.end() ? it->second : 64;
+}
 constexpr const char* kToken = "s3cret-token";
 
 int read_port(const std::string& file, std::chrono::seconds timeout) {
@@ -46,15 +56,16 @@ struct Served {
   Process server;
   int port = 0;
   std::uint64_t version = 0;
+  int domain = domain_of_this_test();
   Served() {
-    graph = std::make_unique<Graph>(kDomain, dir / "owner.db", dir.path.string());
+    graph = std::make_unique<Graph>(domain, dir / "owner.db", dir.path.string());
     {
       Process replay = graph->replay();
       EXPECT_EQ(replay.wait(120s), 0) << read_file(dir / "replay.log");
     }
     version = ObjectStore(graph->db).load().version;
     server.start(bin("pom_tool_server"),
-                 {"--domain", std::to_string(kDomain), "--store", graph->db, "--port", "0",
+                 {"--domain", std::to_string(domain), "--store", graph->db, "--port", "0",
                   "--port-file", dir / "port", "--token-env", "POM_TEST_TOKEN"},
                  dir / "tool_server.log", {{"POM_TEST_TOKEN", kToken}});
     port = read_port(dir / "port", 20s);
@@ -183,7 +194,7 @@ TEST(ToolServer, AnswersOverDdsAsOverHttp) {
   Served& s = served();
   ASSERT_TRUE(s.caught_up());
   setenv("CYCLONEDDS_URI", "file://" POM_SOURCE_DIR "/config/dds.xml", 1);
-  node::Participant p(kDomain);
+  node::Participant p(s.domain);
   node::Topic treq(p, &pom_msgs_ToolRequest_desc, node::topics::kToolRequest,
                    node::QosProfile::kEvents);
   node::Topic trep(p, &pom_msgs_ToolReply_desc, node::topics::kToolReply,
