@@ -359,7 +359,8 @@ struct Toolbox::Call {
     auto cell_key = [radius](double x, double y, int dx, int dy) {
       const std::int64_t cx = std::int64_t(std::floor(x / radius)) + dx;
       const std::int64_t cy = std::int64_t(std::floor(y / radius)) + dy;
-      return (cx << 32) ^ (cy & 0xffffffff);
+      // Unsigned: shifting a negative cell index is undefined.
+      return std::int64_t((std::uint64_t(cx) << 32) ^ (std::uint64_t(cy) & 0xffffffffu));
     };
     // Per cell, the anchors as float arrays (x, y, z, log w): the inner loop is most of the cost.
     struct Cell {
