@@ -456,48 +456,43 @@ struct Toolbox::Call {
     return {r, text.str()};
   }
 
+  // The top k of `scored` as the two retrieval tools answer: a summary per object and the
+  // paper's sentence, each object labelled by its caption (appearance) or category.
+  ToolResult retrieval_result(const std::string& q, int k,
+                              const std::vector<std::pair<double, const ObjectEntry*>>& scored,
+                              bool appearance_tool) const {
+    json hits = json::array();
+    std::string list;
+    for (const auto& [s, e] : scored) {
+      if (int(hits.size()) == k) break;
+      json h = summary(*e);
+      h["score"] = s;
+      const std::string label =
+          appearance_tool ? h["caption"].get<std::string>() : e->category;  // caption made once
+      list += (list.empty() ? "" : ", ") + std::to_string(e->id) + ": '" + label + "'";
+      hits.push_back(std::move(h));
+    }
+    std::string text;
+    if (appearance_tool) {
+      text = hits.empty() ? "No object satisfies '" + q + "'."
+                          : "The objects that satisfy '" + q + "' are " + list + ".";
+    } else {
+      text = hits.empty() ? "No object is in the environment '" + q + "'."
+                          : "The objects in the environment '" + q + "' are " + list + ".";
+    }
+    return {{{"query", q}, {"method", method(appearance_tool)}, {"objects", hits}}, text};
+  }
+
   ToolResult retrieve_by_appearance(const json& args) const {
     const std::string q = text_arg(args, "text", "retrieve_objects_by_appearance");
     const int k = k_of(args);
-    auto scored = appearance(q);
-    json hits = json::array();
-    std::string text = "The objects that satisfy '" + q + "' are ";
-    int n = 0;
-    for (const auto& [s, e] : scored) {
-      if (n == k) break;
-      json h = summary(*e);
-      h["score"] = s;
-      hits.push_back(h);
-      text += (n ? ", " : "") + std::to_string(e->id) + ": '" + caption(*e) + "'";
-      ++n;
-    }
-    if (n == 0)
-      text = "No object satisfies '" + q + "'.";
-    else
-      text += ".";
-    return {{{"query", q}, {"method", method(true)}, {"objects", hits}}, text};
+    return retrieval_result(q, k, appearance(q), true);
   }
 
   ToolResult retrieve_by_environment(const json& args) const {
     const std::string q = text_arg(args, "text", "retrieve_objects_by_environment");
     const int k = k_of(args);
-    auto scored = environment(q);
-    json hits = json::array();
-    std::string text = "The objects in the environment '" + q + "' are ";
-    int n = 0;
-    for (const auto& [s, e] : scored) {
-      if (n == k) break;
-      json h = summary(*e);
-      h["score"] = s;
-      hits.push_back(h);
-      text += (n ? ", " : "") + std::to_string(e->id) + ": '" + e->category + "'";
-      ++n;
-    }
-    if (n == 0)
-      text = "No object is in the environment '" + q + "'.";
-    else
-      text += ".";
-    return {{{"query", q}, {"method", method(false)}, {"objects", hits}}, text};
+    return retrieval_result(q, k, environment(q), false);
   }
 
   std::string method(bool appearance) const {
