@@ -56,7 +56,7 @@ class ToolServer : public Node {
   ToolServer(NodeContext& ctx, const Options& o)
       : ctx_(ctx),
         options_(o),
-        service_(make_toolbox(ctx, o), ctx.options().resolve(o.store), o.http.threads),
+        service_(make_toolbox(ctx, o), ctx.options().resolve(o.store)),
         objects_(ctx.reader<pom_msgs_ObjectEntry>(topics::kObject)),
         records_(ctx.reader<pom_msgs_FrameRecord>(topics::kFrameRecord)),
         requests_(ctx.reader<pom_msgs_ToolRequest>(topics::kToolRequest)),

@@ -7,11 +7,9 @@
 
 namespace pom::node {
 
-ToolService::ToolService(std::shared_ptr<tools::Toolbox> toolbox, std::string store_path,
-                         int readers)
-    : toolbox_(std::move(toolbox)), store_path_(std::move(store_path)) {
-  (void)readers;  // connections are opened on demand and kept (one per concurrent call)
-}
+// Store connections are opened on demand and kept, one per concurrent call.
+ToolService::ToolService(std::shared_ptr<tools::Toolbox> toolbox, std::string store_path)
+    : toolbox_(std::move(toolbox)), store_path_(std::move(store_path)) {}
 
 std::unique_ptr<StoreReader> ToolService::acquire() {
   if (store_path_.empty()) return nullptr;

@@ -30,7 +30,7 @@ struct ToolReplyData {
 class ToolService {
  public:
   //! `store_path` "" = no store (query_db, keyframes and history answer 503).
-  ToolService(std::shared_ptr<tools::Toolbox> toolbox, std::string store_path, int readers);
+  ToolService(std::shared_ptr<tools::Toolbox> toolbox, std::string store_path);
 
   //! Runs one tool; never throws (errors become a status and a message).
   ToolReplyData call(const std::string& tool, const nlohmann::json& args);
