@@ -1,6 +1,6 @@
 # pom::tools: the perception tools of Appendix F over the memory (no DDS, no HTTP): what the
 # tool server (nodes/tool_server) serves and the tests call directly.
-add_library(pom_tools STATIC src/action_tools.cpp src/text_match.cpp src/toolbox.cpp src/vqa.cpp)
+add_library(pom_tools STATIC src/action_tools.cpp src/object_index.cpp src/text_match.cpp src/toolbox.cpp src/vqa.cpp)
 add_library(pom::tools ALIAS pom_tools)
 set_target_properties(pom_tools PROPERTIES EXPORT_NAME tools)
 target_include_directories(pom_tools PUBLIC

@@ -89,7 +89,7 @@ class ToolServer : public Node {
     });
     std::uint64_t version = 0;
     service_.update([&](Memory& memory, std::vector<FrameRecord>& frames) {
-      int got;
+      int got, objects = 0;
       do {
         got = objects_.take(
             [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
@@ -99,9 +99,11 @@ class ToolServer : public Node {
               memory.replicate_removal(m.id, m.memory_version);
             },
             256);
+        objects += std::max(got, 0);
       } while (got > 0);
       ToolService::add_frames(frames, std::move(fresh));
       version = memory.version();
+      return objects > 0;
     });
     ctx_.health().set_memory_version(version);
     // The frame-record topic is volatile: what was published before this node started, or
@@ -152,11 +154,13 @@ class ToolServer : public Node {
       FrameId last = -1;
       service_.update([&](Memory&, std::vector<FrameRecord>& frames) {
         if (!frames.empty()) last = frames.back().frame_id;
+        return false;
       });
       std::vector<FrameRecord> fresh = store.frames_after(last);
       if (fresh.empty()) return;
       service_.update([&](Memory&, std::vector<FrameRecord>& frames) {
         ToolService::add_frames(frames, std::move(fresh));
+        return false;
       });
     } catch (const StoreError& e) {
       if (!store_warned_) ctx_.log(std::string("store not readable yet: ") + e.what());

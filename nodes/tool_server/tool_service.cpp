@@ -58,6 +58,7 @@ ToolReplyData ToolService::call(const std::string& tool, const nlohmann::json& a
     src.frames = &frames_;
     src.store = store.get();
     src.memory_version = memory_.version();
+    src.generation = generation_;
     src.release_before_vlm = [&lock] { lock.unlock(); };
     out.memory_version = memory_.version();
     try {

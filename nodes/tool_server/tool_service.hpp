@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <shared_mutex>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "pom/memory/memory.hpp"
@@ -39,10 +40,25 @@ class ToolService {
   nlohmann::json health();
 
   //! Writer side (the node's loop): `f` changes the memory or the frames under the write lock.
+  //! An `f` that returns bool says whether it changed the objects (false: frames only or
+  //! nothing), so the tools keep their object index; any other `f` is taken to change them.
   template <typename F>
   void update(F&& f) {
     std::unique_lock<std::shared_mutex> lock(mu_);
-    f(memory_, frames_);
+    if constexpr (std::is_same_v<std::invoke_result_t<F, Memory&, std::vector<FrameRecord>&>,
+                                 bool>) {
+      bool changed = true;  // a throwing f may have changed part of the memory
+      try {
+        changed = f(memory_, frames_);
+      } catch (...) {
+        ++generation_;
+        throw;
+      }
+      if (changed) ++generation_;
+    } else {
+      ++generation_;
+      f(memory_, frames_);
+    }
   }
   //! Adds frame records (kept sorted by frame id; known ids are skipped). Caller holds no lock.
   static void add_frames(std::vector<FrameRecord>& frames, std::vector<FrameRecord> fresh);
@@ -58,6 +74,7 @@ class ToolService {
   std::shared_mutex mu_;
   Memory memory_;
   std::vector<FrameRecord> frames_;
+  std::uint64_t generation_ = 1;  // of memory_, for the tools' object index (never 0)
   std::mutex pool_mu_;
   std::vector<std::unique_ptr<StoreReader>> pool_;
 };

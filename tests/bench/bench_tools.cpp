@@ -129,6 +129,7 @@ int main(int argc, char** argv) {
   src.objects = &memory;
   src.frames = &memory.frames();
   src.store = &reader;
+  src.generation = 1;  // the memory does not change between calls (as in the tool server)
   const std::int64_t mid = a.objects / 2, frame = a.frames / 2;
   const std::vector<std::pair<std::string, json>> calls = {
       {"query_db", {{"sql", "SELECT count(*) FROM Objects WHERE category = 'mug'"}}},
@@ -157,10 +158,12 @@ int main(int argc, char** argv) {
       "matching, no VLM)\n",
       a.objects, a.frames, a.calls);
   std::printf("%-34s %9s %9s %9s\n", "tool", "p50_ms", "p99_ms", "max_ms");
-  for (const auto& [tool, args] : calls) {
-    if (!a.only.empty() && tool != a.only) continue;
+  // `changed`: the memory changes before every call, so the call also makes the tools' object
+  // index (the first call after an update in the tool server).
+  auto run = [&](const std::string& tool, const json& args, bool changed) {
     std::vector<double> ms;
     for (int i = 0; i < a.calls; ++i) {
+      if (changed) ++src.generation;
       const auto t0 = std::chrono::steady_clock::now();
       const tools::ToolResult r = box.call(tool, args, src);
       ms.push_back(
@@ -171,8 +174,18 @@ int main(int argc, char** argv) {
     if (tool == "query_db" || tool == "list_objects" || tool == "check_action") {
       label += " (" + args.begin().value().dump().substr(0, 14) + ")";
     }
+    if (changed) label += " (after a change)";
     std::printf("%-34s %9.3f %9.3f %9.3f\n", label.c_str(), percentile(ms, 0.5),
                 percentile(ms, 0.99), percentile(ms, 1.0));
+  };
+  for (const auto& [tool, args] : calls) {
+    if (a.only.empty() || tool == a.only) run(tool, args, false);
+  }
+  for (const auto& [tool, args] : calls) {
+    const bool indexed = tool == "retrieve_objects_by_appearance" ||
+                         tool == "retrieve_objects_by_environment" || tool == "temporal_loc" ||
+                         tool == "spatial_loc";
+    if (indexed && (a.only.empty() || tool == a.only)) run(tool, args, true);
   }
   if (a.keep_db.empty()) std::filesystem::remove(db);
   return 0;

@@ -9,11 +9,13 @@
 #include <sqlite3.h>
 
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "demo_scene.hpp"
 #include "pom/llm/chat.hpp"
 #include "pom/memory/memory_updater.hpp"
 #include "pom/memory/object_store.hpp"
+#include "pom/tools/object_index.hpp"
 #include "temp_dir.hpp"
 
 namespace pom {
@@ -123,6 +125,58 @@ TEST_F(ToolboxTest, SpatialLocLandsAtTheNamedFurniture) {
   const Eigen::Vector3d c = only("vase")->box.center();
   // The vase's cluster holds what stands within 0.5 m of it, so its centre is near the vase.
   EXPECT_LT((Eigen::Vector3d(p[0], p[1], p[2]) - c).norm(), 0.5) << r.dump();
+}
+
+// The retrieval tools keep their object index per generation of the sources: a change under
+// the same generation would be missed, a new generation is seen.
+TEST_F(ToolboxTest, TheObjectIndexFollowsTheGeneration) {
+  Memory copy;
+  copy.load(demo().memory.snapshot());
+  src_.objects = &copy;
+  src_.generation = 7;
+  const json before = call("retrieve_objects_by_environment", {{"text", "vase"}});
+  ASSERT_FALSE(before["objects"].empty()) << before.dump();
+  const ObjectId vase = only("vase")->id;
+  EXPECT_EQ(before["objects"][0]["object_id"].get<ObjectId>(), vase) << before.dump();
+  // The vase leaves the memory; the next generation no longer names it.
+  copy.replicate_removal(vase, copy.version() + 1);
+  src_.generation = 8;
+  const json after = call("retrieve_objects_by_environment", {{"text", "vase"}});
+  for (const json& o : after["objects"]) EXPECT_NE(o["object_id"].get<ObjectId>(), vase);
+  // Generation 0 (unknown) makes the index for the call.
+  src_.generation = 0;
+  EXPECT_EQ(call("retrieve_objects_by_environment", {{"text", "vase"}}), after);
+}
+
+// The grid finds what a scan of every point finds: clustered, spread and far-away queries.
+TEST(NearestGrid, EqualsABruteForceScan) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (const double spread : {0.5, 5.0, 200.0}) {
+    std::vector<Eigen::Vector3d> points;
+    for (int i = 0; i < 400; ++i) {
+      const double cluster = i % 4 == 0 ? 0.0 : spread;  // a dense clump and a spread field
+      points.emplace_back(cluster * u(rng), cluster * u(rng), u(rng));
+    }
+    const double radius = 3.2;
+    const tools::NearestGrid grid(points, radius);
+    int found = 0;
+    for (int q = 0; q < 2000; ++q) {
+      const Eigen::Vector3d p(-8 + (spread + 16) * u(rng), -8 + (spread + 16) * u(rng), 2 * u(rng));
+      double best = std::numeric_limits<double>::infinity();
+      for (const Eigen::Vector3d& x : points) best = std::min(best, (x - p).squaredNorm());
+      if (best > radius * radius) best = std::numeric_limits<double>::infinity();
+      const double got = grid.nearest_squared(p);
+      if (std::isinf(best)) {
+        EXPECT_TRUE(std::isinf(got)) << p.transpose();
+      } else {
+        ++found;
+        EXPECT_DOUBLE_EQ(got, best) << p.transpose();
+      }
+    }
+    EXPECT_GT(found, 100) << spread;  // the test reaches points, not only empty space
+  }
+  EXPECT_TRUE(std::isinf(tools::NearestGrid({}, 1.0).nearest_squared(Eigen::Vector3d::Zero())));
 }
 
 TEST_F(ToolboxTest, QueryDbCountsAndRefusesHostileSql) {

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
@@ -15,6 +16,7 @@
 #include "action_tools.hpp"
 #include "pom/llm/chat.hpp"
 #include "pom/memory/errors.hpp"
+#include "pom/tools/object_index.hpp"
 #include "vqa.hpp"
 
 namespace pom::tools {
@@ -118,6 +120,15 @@ struct Toolbox::Call {
   const ToolSources& src;
   const ToolboxConfig& cfg;
   const TextMatcher& matcher;
+  mutable std::shared_ptr<const ObjectIndex> ix;  // made on first use
+
+  const ObjectIndex& index() const {
+    if (!ix) {
+      memory();  // 503 when there is none
+      ix = box.index_of(src);
+    }
+    return *ix;
+  }
 
   const Memory& memory() const {
     if (!src.objects) throw ToolError(503, "the memory is not available yet");
@@ -211,67 +222,112 @@ struct Toolbox::Call {
     }
   };
 
-  // The text feature per feature model (computed once per model and call; nullopt: no text
-  // model for that space, the built-in matcher is used).
+  // The text feature per feature model of the index (computed once per model and call;
+  // nullopt: no text model for that space, the built-in matcher is used).
   struct TextFeatures {
     const Call& call;
+    const ObjectIndex& index;
     const std::string& text;
-    std::string last_model;
-    const std::optional<Feature>* last = nullptr;
-    std::map<std::string, std::optional<Feature>> by_model;
-    const std::optional<Feature>& operator()(const std::string& model) {
-      if (last && model == last_model) return *last;
-      auto it = by_model.find(model);
-      if (it == by_model.end()) it = by_model.emplace(model, call.text_feature(text, model)).first;
-      last_model = model;
-      last = &it->second;
-      return it->second;
+    std::vector<std::optional<std::optional<Feature>>> by_model;
+    const std::optional<Feature>& operator()(std::int32_t model) {
+      if (by_model.empty()) by_model.resize(index.models.size());
+      auto& slot = by_model[std::size_t(model)];
+      if (!slot) slot = call.text_feature(text, index.models[std::size_t(model)]);
+      return *slot;
     }
   };
 
-  static void sort_by_score(std::vector<std::pair<double, const ObjectEntry*>>& scored) {
-    // Ties keep id order (entries are visited in id order).
-    std::stable_sort(scored.begin(), scored.end(),
-                     [](const auto& a, const auto& b) { return a.first > b.first; });
+  // A per-category score of the index, computed on first use (a memory holds thousands of
+  // objects but a few dozen categories).
+  struct PerCategory {
+    std::vector<double> value;
+    std::function<double(const std::string&)> score;
+    const ObjectIndex& index;
+    double operator()(std::int32_t c) {
+      if (value.empty()) value.assign(index.categories.size(), std::nan(""));
+      double& v = value[std::size_t(c)];
+      if (std::isnan(v)) v = score(index.categories[std::size_t(c)]);
+      return v;
+    }
+  };
+
+  using Scored = std::vector<std::pair<double, const ObjectEntry*>>;
+
+  // The `limit` best of `scored`, best first; ties in id order.
+  static void keep_best(Scored& scored, std::size_t limit) {
+    auto better = [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second->id < b.second->id;
+    };
+    if (scored.size() > limit) {
+      std::partial_sort(scored.begin(), scored.begin() + std::ptrdiff_t(limit), scored.end(),
+                        better);
+      scored.resize(limit);
+    } else {
+      std::sort(scored.begin(), scored.end(), better);
+    }
   }
 
-  // Appearance (text vs OBJ feat): CLIP cosine when the text model matches the features,
-  // otherwise the built-in: category words, colour, and the categories of related objects.
-  std::vector<std::pair<double, const ObjectEntry*>> appearance(const std::string& text) const {
-    std::vector<std::pair<double, const ObjectEntry*>> scored;
-    TextFeatures clip{*this, text, {}, nullptr, {}};
+  // Appearance (text vs OBJ feat), in id order: CLIP cosine when the text model matches the
+  // features, otherwise the built-in: category words, colour, and the categories of related
+  // objects.
+  Scored appearance_scores(const std::string& text) const {
+    const ObjectIndex& x = index();
+    Scored scored;
+    TextFeatures clip{*this, x, text, {}};
     // "mug on the desk": the object is named before the first relation word, its support or
     // container after it. A text without one ("red mug") is all head.
     const auto [head, context] = split_at_relation(text);
-    CategoryScores names{matcher, head, {}};
-    CategoryScores context_names{matcher, context.empty() ? text : context, {}};
-    std::vector<const Feature*> patches;
+    const std::string& around = context.empty() ? text : context;
+    PerCategory names{{}, [&](const std::string& c) { return matcher.category_score(head, c); }, x};
+    PerCategory context_names{
+        {}, [&](const std::string& c) { return matcher.category_score(around, c); }, x};
+    std::vector<std::pair<const Feature*, std::int32_t>> patches;  // colour, its model in x
     for (const std::string& c : matcher.colours_in(head)) {
-      if (const Feature* f = matcher.colour_feature(c)) patches.push_back(f);
+      if (const Feature* f = matcher.colour_feature(c)) {
+        const std::int32_t m = x.model_index(f->model);
+        if (m != ObjectIndex::kNone) patches.emplace_back(f, m);
+      }
     }
     // When the text names a category the memory has ("red mug"), only objects it names are
     // candidates and colour ranks them; otherwise ("something red") colour alone decides.
     bool names_a_category = false;
-    for (const auto& [id, e] : memory().entries()) {
-      if (listed(e) && names(e.category) > 0) {
-        names_a_category = true;
-        break;
-      }
+    for (std::size_t c = 0; c < x.categories.size() && !names_a_category; ++c) {
+      names_a_category = x.category_listed[c] && names(std::int32_t(c)) > 0;
     }
-    for (const auto& [id, e] : memory().entries()) {
-      if (!listed(e)) continue;
-      if (!e.obj_feat.empty()) {
-        if (const std::optional<Feature>& t = clip(e.obj_feat.model)) {
+    // Weights: the category decides, colour ranks objects of a category (and alone, "something
+    // red", finds coloured objects), a named support or container breaks the remaining ties.
+    constexpr double kColourWeight = 0.5, kRelationWeight = 0.25;
+    for (std::size_t i = 0; i < x.entries.size(); ++i) {
+      const ObjectEntry& e = *x.entries[i];
+      const std::int32_t model = x.obj_model[i];
+      if (model != ObjectIndex::kNone) {
+        if (const std::optional<Feature>& t = clip(model)) {
           const double s = cosine(*t, e.obj_feat);
           if (s >= cfg.clip_threshold) scored.emplace_back(s, &e);
           continue;
         }
       }
-      if (names_a_category && names(e.category) == 0) continue;
-      const double s = builtin_appearance(names, context_names, patches, e);
-      if (s > 0) scored.emplace_back(s, &e);
+      const double cat = names(x.category[i]);
+      if (names_a_category && cat == 0) continue;
+      double colour = 0;
+      for (const auto& [patch, patch_model] : patches) {
+        if (model == patch_model && e.obj_feat.values.size() == patch->values.size()) {
+          colour = std::max(colour, std::max(0.0, cosine(*patch, e.obj_feat)));
+        }
+      }
+      if (cat == 0 && colour == 0) continue;
+      double rel = 0;
+      for (std::uint32_t j = x.related_begin[i]; j < x.related_begin[i + 1]; ++j) {
+        rel = std::max(rel, context_names(x.related_category[j]));
+      }
+      scored.emplace_back(cat + kColourWeight * colour + kRelationWeight * rel, &e);
     }
-    sort_by_score(scored);
+    return scored;
+  }
+
+  Scored appearance(const std::string& text, std::size_t limit) const {
+    Scored scored = appearance_scores(text);
+    keep_best(scored, limit);
     return scored;
   }
 
@@ -294,119 +350,61 @@ struct Toolbox::Call {
     return {head, context};
   }
 
-  double builtin_appearance(CategoryScores& names, CategoryScores& context_names,
-                            const std::vector<const Feature*>& patches,
-                            const ObjectEntry& e) const {
-    // Weights: the category decides, colour ranks objects of a category (and alone, "something
-    // red", finds coloured objects), a named support or container breaks the remaining ties.
-    constexpr double kColourWeight = 0.5, kRelationWeight = 0.25;
-    const double cat = names(e.category);
-    double colour = 0;
-    for (const Feature* patch : patches) {
-      if (e.obj_feat.model == patch->model && e.obj_feat.values.size() == patch->values.size()) {
-        colour = std::max(colour, std::max(0.0, cosine(*patch, e.obj_feat)));
-      }
-    }
-    if (cat == 0 && colour == 0) return 0;
-    double rel = 0;
-    for (const RelatedObject& r : e.related) {
-      const ObjectEntry* o = memory().find(r.other_id);
-      if (o && o->category != e.category) rel = std::max(rel, context_names(o->category));
-    }
-    return cat + kColourWeight * colour + kRelationWeight * rel;
-  }
-
-  // Environment (text vs CTX feat): CLIP cosine when possible; built-in: nearness to objects
-  // the text names, or to the objects that make the room it names.
-  std::vector<std::pair<double, const ObjectEntry*>> environment(const std::string& text) const {
-    std::vector<std::pair<double, const ObjectEntry*>> scored;
-    TextFeatures clip{*this, text, {}, nullptr, {}};
-    CategoryScores names{matcher, text, {}};
+  // Environment (text vs CTX feat), the `limit` best: CLIP cosine when possible; built-in:
+  // nearness to objects the text names, or to the objects that make the room it names.
+  Scored environment(const std::string& text, std::size_t limit) const {
+    const ObjectIndex& x = index();
+    Scored scored;
+    TextFeatures clip{*this, x, text, {}};
     // A room's category must be named whole by the object's ("office chair" is not any chair).
     const std::vector<std::string> room = matcher.room_categories(text);
     // The anchor weight of a category: 1 for a category of the named room, else how well the
-    // text names it (one lookup per object, computed once per category).
-    std::unordered_map<std::string, double> weight_of;
-    auto anchor_weight = [&](const std::string& category) {
-      const auto it = weight_of.find(category);
-      if (it != weight_of.end()) return it->second;
-      bool in_room = false;
-      for (const std::string& c : room)
-        in_room = in_room || matcher.category_score(category, c) >= 1;
-      return weight_of[category] = in_room ? 1.0 : names(category);
-    };
-    std::vector<std::pair<double, const ObjectEntry*>> anchors;
-    std::vector<std::size_t> builtin;  // indices into `scored` still to be scored
-    for (const auto& [id, e] : memory().entries()) {
-      if (!listed(e) || !present(e)) continue;
-      if (!e.ctx_feat.empty()) {
-        if (const std::optional<Feature>& t = clip(e.ctx_feat.model)) {
-          scored.emplace_back(cosine(*t, e.ctx_feat), &e);
+    // text names it.
+    PerCategory anchor_weight{{},
+                              [&](const std::string& category) {
+                                for (const std::string& c : room) {
+                                  if (matcher.category_score(category, c) >= 1) return 1.0;
+                                }
+                                return matcher.category_score(text, category);
+                              },
+                              x};
+    std::vector<std::size_t> builtin;                        // entries scored by the built-in
+    std::map<double, std::vector<Eigen::Vector3d>> anchors;  // centres by weight
+    for (std::size_t i = 0; i < x.entries.size(); ++i) {
+      if (!x.present[i]) continue;
+      if (x.ctx_model[i] != ObjectIndex::kNone) {
+        if (const std::optional<Feature>& t = clip(x.ctx_model[i])) {
+          // CLIP scores keep VideoAgent's threshold.
+          const double s = cosine(*t, x.entries[i]->ctx_feat);
+          if (s >= cfg.clip_threshold) scored.emplace_back(s, x.entries[i]);
           continue;
         }
       }
-      builtin.push_back(scored.size());
-      scored.emplace_back(0.0, &e);
-      const double w = anchor_weight(e.category);
-      if (w >= 0.5) anchors.emplace_back(w, &e);
+      builtin.push_back(i);
+      const double w = anchor_weight(x.category[i]);
+      if (w >= 0.5) anchors[w].push_back(x.centre[i]);
     }
     // Each object takes the best w exp(-d^2 / 2 sigma^2) over the anchors within the radius where
-    // it still reaches environment_min_score. The anchors go into a hash grid over x, y of that
-    // cell size (a room's height is less than the radius), so an object looks at the anchors of
-    // its 9 neighbouring cells only.
+    // it still reaches environment_min_score. Anchors of one weight give their best through the
+    // nearest of them, found in a grid: a few lookups per object, not one per anchor.
     const double two_sigma2 = 2 * cfg.environment_sigma_m * cfg.environment_sigma_m;
     const double radius = std::sqrt(two_sigma2 * std::log(1 / cfg.environment_min_score));
-    auto cell_key = [radius](double x, double y, int dx, int dy) {
-      const std::int64_t cx = std::int64_t(std::floor(x / radius)) + dx;
-      const std::int64_t cy = std::int64_t(std::floor(y / radius)) + dy;
-      // Unsigned: shifting a negative cell index is undefined.
-      return std::int64_t((std::uint64_t(cx) << 32) ^ (std::uint64_t(cy) & 0xffffffffu));
-    };
-    // Per cell, the anchors as float arrays (x, y, z, log w): the inner loop is most of the cost.
-    struct Cell {
-      std::vector<float> x, y, z, log_w;
-    };
-    std::unordered_map<std::int64_t, Cell> grid;
-    // The best anchor maximises log w - d^2 / 2 sigma^2: one exp per object, not per pair.
-    for (const auto& [w, a] : anchors) {
-      const Eigen::Vector3d c = a->box.center();
-      Cell& cell = grid[cell_key(c.x(), c.y(), 0, 0)];
-      cell.x.push_back(float(c.x()));
-      cell.y.push_back(float(c.y()));
-      cell.z.push_back(float(c.z()));
-      cell.log_w.push_back(float(std::log(w)));
+    std::vector<std::pair<double, NearestGrid>> by_weight;  // log w, its anchors
+    for (auto& [w, centres] : anchors) {
+      by_weight.emplace_back(std::log(w), NearestGrid(std::move(centres), radius));
     }
-    if (!anchors.empty()) {
-      const float r2 = float(radius * radius), inv = float(1 / two_sigma2);
+    if (!by_weight.empty()) {
       for (std::size_t i : builtin) {
-        const Eigen::Vector3d p = scored[i].second->box.center();
-        const float px = float(p.x()), py = float(p.y()), pz = float(p.z());
-        float best = -std::numeric_limits<float>::infinity();
-        for (int dx = -1; dx <= 1; ++dx) {
-          for (int dy = -1; dy <= 1; ++dy) {
-            const auto it = grid.find(cell_key(p.x(), p.y(), dx, dy));
-            if (it == grid.end()) continue;
-            const Cell& c = it->second;
-            for (std::size_t j = 0; j < c.x.size(); ++j) {
-              const float ex = c.x[j] - px, ey = c.y[j] - py, ez = c.z[j] - pz;
-              const float d2 = ex * ex + ey * ey + ez * ez;
-              if (d2 <= r2) best = std::max(best, c.log_w[j] - d2 * inv);
-            }
-          }
+        double best = -std::numeric_limits<double>::infinity();
+        for (const auto& [log_w, grid] : by_weight) {
+          const double d2 = grid.nearest_squared(x.centre[i]);
+          if (std::isfinite(d2)) best = std::max(best, log_w - d2 / two_sigma2);
         }
-        scored[i].first = std::exp(double(best));  // 0 when no anchor is near
+        const double s = std::exp(best);  // 0 when no anchor is near
+        if (s >= cfg.environment_min_score) scored.emplace_back(s, x.entries[i]);
       }
     }
-    // CLIP scores keep VideoAgent's threshold, the built-in ones environment_min_score.
-    std::vector<bool> is_builtin(scored.size(), false);
-    for (std::size_t i : builtin) is_builtin[i] = true;
-    std::size_t kept = 0;
-    for (std::size_t i = 0; i < scored.size(); ++i) {
-      const double gate = is_builtin[i] ? cfg.environment_min_score : cfg.clip_threshold;
-      if (scored[i].first >= gate) scored[kept++] = scored[i];
-    }
-    scored.resize(kept);
-    sort_by_score(scored);
+    keep_best(scored, limit);
     return scored;
   }
 
@@ -486,13 +484,13 @@ struct Toolbox::Call {
   ToolResult retrieve_by_appearance(const json& args) const {
     const std::string q = text_arg(args, "text", "retrieve_objects_by_appearance");
     const int k = k_of(args);
-    return retrieval_result(q, k, appearance(q), true);
+    return retrieval_result(q, k, appearance(q, std::size_t(k)), true);
   }
 
   ToolResult retrieve_by_environment(const json& args) const {
     const std::string q = text_arg(args, "text", "retrieve_objects_by_environment");
     const int k = k_of(args);
-    return retrieval_result(q, k, environment(q), false);
+    return retrieval_result(q, k, environment(q, std::size_t(k)), false);
   }
 
   std::string method(bool appearance) const {
@@ -506,8 +504,9 @@ struct Toolbox::Call {
     const auto& fr = frames();
     // Score of a frame: CLIP text vs its CTX feature when the model matches; otherwise the
     // best appearance score of the objects visible in it (more matching objects first on ties).
-    std::unordered_map<ObjectId, double> object_score;
-    for (const auto& [s, e] : appearance(q)) object_score[e->id] = s;
+    const ObjectIndex& x = index();
+    std::vector<double> object_score(x.entries.size(), std::nan(""));  // per entry; NaN: no match
+    for (const auto& [s, e] : appearance_scores(q)) object_score[std::size_t(x.slot(e->id))] = s;
     std::vector<std::tuple<double, int, std::size_t>> scored;  // score, matches, index
     std::optional<Feature> clip;
     bool clip_tried = false;
@@ -524,9 +523,9 @@ struct Toolbox::Call {
       double best = 0;
       int matches = 0;
       for (ObjectId id : f.visible_ids) {
-        const auto it = object_score.find(id);
-        if (it == object_score.end()) continue;
-        best = std::max(best, it->second);
+        const std::int32_t slot = x.slot(id);
+        if (slot == ObjectIndex::kNone || std::isnan(object_score[std::size_t(slot)])) continue;
+        best = std::max(best, object_score[std::size_t(slot)]);
         ++matches;
       }
       if (best > 0) scored.emplace_back(best, matches, i);
@@ -580,7 +579,7 @@ struct Toolbox::Call {
 
   ToolResult spatial_loc(const json& args) const {
     const std::string q = text_arg(args, "text", "spatial_loc");
-    auto scored = environment(q);
+    auto scored = environment(q, std::size_t(std::max(0, cfg.spatial_top_objects)));
     // Appendix F clusters "objects that have strong CTX similarities": those within
     // spatial_strong_fraction of the best score. Weak matches (objects a room away from what the
     // text names) would otherwise outweigh a few strong ones by their number.
@@ -590,7 +589,6 @@ struct Toolbox::Call {
                                 [&](const auto& p) { return p.first < strong; }),
                    scored.end());
     }
-    if (int(scored.size()) > cfg.spatial_top_objects) scored.resize(cfg.spatial_top_objects);
     // DBSCAN with min_samples 1 is single-linkage clustering at radius eps: grow each cluster
     // from a seed through every point within eps of a member. At most spatial_top_objects
     // points, so the quadratic scan is cheaper than building a tree.
@@ -1160,6 +1158,18 @@ Toolbox::Toolbox(ToolboxConfig config, std::shared_ptr<const TextEncoder> text,
 
 Toolbox::~Toolbox() = default;
 
+std::shared_ptr<const ObjectIndex> Toolbox::index_of(const ToolSources& sources) const {
+  if (sources.generation == 0)
+    return ObjectIndex::build(*sources.objects, config_.include_tentative);
+  std::lock_guard<std::mutex> lock(index_mu_);
+  if (!index_ || index_memory_ != sources.objects || index_generation_ != sources.generation) {
+    index_ = ObjectIndex::build(*sources.objects, config_.include_tentative);
+    index_memory_ = sources.objects;
+    index_generation_ = sources.generation;
+  }
+  return index_;
+}
+
 std::vector<std::string> Toolbox::categories(const Memory& memory) const {
   std::set<std::string> out;
   for (const auto& [id, e] : memory.entries()) {
@@ -1172,7 +1182,7 @@ ToolResult Toolbox::call(const std::string& name, const json& raw,
                          const ToolSources& sources) const {
   const ToolSpec& spec = spec_of(name);
   const json args = checked_args(spec, raw);
-  const Call c{*this, sources, config_, matcher_};
+  const Call c{*this, sources, config_, matcher_, nullptr};
   try {
     if (name == "query_db") return c.query_db(args);
     if (name == "retrieve_objects_by_appearance") return c.retrieve_by_appearance(args);

@@ -10,6 +10,7 @@
 
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
@@ -93,10 +94,15 @@ struct ToolSources {
   const std::vector<FrameRecord>* frames = nullptr;  //!< temporal memory, by frame id
   const StoreReader* store = nullptr;  //!< SQL, keyframes, history (nullptr: not available)
   std::uint64_t memory_version = 0;
+  //! Bumped by the owner of `objects` on every change to it: the retrieval tools keep a flat
+  //! index of the objects per generation. 0: unknown, the index is made for each call.
+  std::uint64_t generation = 0;
   //! Called by the VQA tools once they have taken what they need and before they wait for the
   //! VLM (seconds): the caller's lock on the sources can be released there. May be empty.
   std::function<void()> release_before_vlm;
 };
+
+struct ObjectIndex;
 
 class Toolbox {
  public:
@@ -122,10 +128,16 @@ class Toolbox {
 
  private:
   struct Call;
+  std::shared_ptr<const ObjectIndex> index_of(const ToolSources& sources) const;
+
   ToolboxConfig config_;
   std::shared_ptr<const TextEncoder> text_;
   std::shared_ptr<llm::ChatBackend> vlm_;
   TextMatcher matcher_;
+  mutable std::mutex index_mu_;
+  mutable std::shared_ptr<const ObjectIndex> index_;  // of index_memory_ at index_generation_
+  mutable const Memory* index_memory_ = nullptr;
+  mutable std::uint64_t index_generation_ = 0;
 };
 
 }  // namespace pom::tools
