@@ -15,6 +15,7 @@ endif()
 option(POM_BUILD_TESTS "Build the unit and integration tests" ON)
 option(POM_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(POM_WERROR "Treat compiler warnings as errors (CI)" OFF)
+option(POM_BUILD_FUZZERS "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package POM needs. Idempotent: when everything is present it
-# prints nothing and returns in well under a second.
+# prints nothing and returns in well under a second. `setup.sh --fuzz` adds clang and its
+# libFuzzer runtime (tests/fuzz/run_fuzzers.sh, CI).
 set -euo pipefail
 
 PACKAGES=(
@@ -11,6 +12,7 @@ PACKAGES=(
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
   zlib1g-dev python3 python3-numpy python3-onnx
 )
+if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=(clang libclang-rt-dev); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -65,6 +65,8 @@ pom_add_test(launch_file_test unit/launch_file_test.cpp pom_launch_file)
 # pom::llm: the chat client against a local fake endpoint, the ReAct parsers and loop.
 pom_add_test(chat_client_test unit/chat_client_test.cpp pom_llm PkgConfig::HTTPLIB)
 pom_add_test(react_test unit/react_test.cpp pom_llm)
+# The recording reader on malformed files (cases the fuzzer found).
+pom_add_test(recording_reader_test unit/recording_reader_test.cpp pom_recording)
 
 # Integration tests run the real executables.
 set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector
@@ -96,6 +98,9 @@ add_dependencies(tools_answer_on_a_simulated_apartment_test pom_sim pom_offline)
 
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(POM_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # The build installs as a package that an outside project can use.

@@ -123,7 +123,16 @@ void RecordingWriter::close() {
 }
 
 // ---------------------------------------------------------------------------------------------
-RecordingReader::RecordingReader(const std::string& path) : path_(path) { open(); }
+RecordingReader::RecordingReader(const std::string& path) : path_(path) {
+  try {
+    open();
+  } catch (...) {
+    // No destructor runs for a constructor that throws: close the file open() opened.
+    if (log_) lcm_eventlog_destroy(log_);
+    log_ = nullptr;
+    throw;
+  }
+}
 
 RecordingReader::~RecordingReader() {
   if (log_) lcm_eventlog_destroy(log_);
@@ -161,34 +170,40 @@ void RecordingReader::open() {
   } catch (const std::exception& ex) {
     throw RecordingError(path_ + ": the recording header is not JSON (" + ex.what() + ")");
   }
-  if (!header_.is_object() || header_.value("format", "") != kRecordingFormat) {
-    throw RecordingError(path_ + ": the header's format is not '" + kRecordingFormat + "'");
-  }
-  if (!header_["version"].is_number_integer() ||
-      header_["version"].get<int>() != kRecordingVersion) {
-    throw RecordingError(path_ + ": recording format version " + header_["version"].dump() +
-                         ", this build reads version " + std::to_string(kRecordingVersion));
-  }
-  // The types must be the ones this build was compiled with (same IDL), or the bytes would be
-  // read as something else.
-  if (header_.contains("topics") && header_["topics"].is_array()) {
-    for (const auto& t : header_["topics"]) {
-      const std::string name = t.value("topic", std::string());
-      const TopicInfo* info = nullptr;
-      try {
-        info = &find_topic(name);
-      } catch (const InputError& e) {
-        throw RecordingError(path_ + ": header: " + e.what());
-      }
-      const std::string hash = t.value("type_hash", std::string());
-      if (t.value("type", std::string()) != info->type_name() ||
-          (!hash.empty() && !info->type_hash().empty() && hash != info->type_hash())) {
-        throw RecordingError(path_ + ": " + name + " was recorded with another definition of " +
-                             t.value("type", std::string("?")) + " (type hash " + hash +
-                             ", this build's " + info->type_name() + " is " + info->type_hash() +
-                             "): the IDL changed since");
+  // A header of the wrong shape ("format": [], a topic that is not an object) is refused, not
+  // thrown out of the reader as a JSON type error.
+  try {
+    if (!header_.is_object() || header_.value("format", "") != kRecordingFormat) {
+      throw RecordingError(path_ + ": the header's format is not '" + kRecordingFormat + "'");
+    }
+    if (!header_["version"].is_number_integer() ||
+        header_["version"].get<int>() != kRecordingVersion) {
+      throw RecordingError(path_ + ": recording format version " + header_["version"].dump() +
+                           ", this build reads version " + std::to_string(kRecordingVersion));
+    }
+    // The types must be the ones this build was compiled with (same IDL), or the bytes would be
+    // read as something else.
+    if (header_.contains("topics") && header_["topics"].is_array()) {
+      for (const auto& t : header_["topics"]) {
+        const std::string name = t.value("topic", std::string());
+        const TopicInfo* info = nullptr;
+        try {
+          info = &find_topic(name);
+        } catch (const InputError& e) {
+          throw RecordingError(path_ + ": header: " + e.what());
+        }
+        const std::string hash = t.value("type_hash", std::string());
+        if (t.value("type", std::string()) != info->type_name() ||
+            (!hash.empty() && !info->type_hash().empty() && hash != info->type_hash())) {
+          throw RecordingError(path_ + ": " + name + " was recorded with another definition of " +
+                               t.value("type", std::string("?")) + " (type hash " + hash +
+                               ", this build's " + info->type_name() + " is " + info->type_hash() +
+                               "): the IDL changed since");
+        }
       }
     }
+  } catch (const nlohmann::json::exception& ex) {
+    throw RecordingError(path_ + ": the recording header is malformed (" + ex.what() + ")");
   }
   last_event_ = 0;
 }
