@@ -57,7 +57,9 @@ const ToolSpec& spec_of(const std::string& name) {
 json checked_args(const ToolSpec& spec, const json& args) {
   if (!args.is_object()) throw ToolError(400, spec.name + ": arguments must be a JSON object");
   json out = json::object();
-  for (const auto& [key, value] : args.items()) {
+  for (const auto& item : args.items()) {
+    const std::string& key = item.key();
+    const json& value = item.value();
     const auto p = std::find_if(spec.params.begin(), spec.params.end(),
                                 [&](const ParamSpec& ps) { return ps.name == key; });
     if (p == spec.params.end()) {
@@ -276,8 +278,9 @@ struct Toolbox::Call {
     TextFeatures clip{*this, x, text, {}};
     // "mug on the desk": the object is named before the first relation word, its support or
     // container after it. A text without one ("red mug") is all head.
-    const auto [head, context] = split_at_relation(text);
-    const std::string& around = context.empty() ? text : context;
+    const std::pair<std::string, std::string> parts = split_at_relation(text);
+    const std::string& head = parts.first;  // a reference the lambdas below may capture
+    const std::string& around = parts.second.empty() ? text : parts.second;
     PerCategory names{{}, [&](const std::string& c) { return matcher.category_score(head, c); }, x};
     PerCategory context_names{
         {}, [&](const std::string& c) { return matcher.category_score(around, c); }, x};
