@@ -191,7 +191,7 @@ std::vector<Eigen::Vector2d> NavGrid::plan(const Eigen::Vector2d& from,
   const int start = index(sx, sy), goal = index(gx, gy);
   g[start] = 0;
   open.push({0, start});
-  auto h = [&](int ix, int iy) { return std::hypot(ix - gx, iy - gy); };
+  auto h = [gx = gx, gy = gy](int ix, int iy) { return std::hypot(ix - gx, iy - gy); };
   while (!open.empty()) {
     const auto [f, cur] = open.top();
     open.pop();
