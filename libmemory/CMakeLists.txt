@@ -36,7 +36,10 @@ add_library(pom_memory STATIC
   src/state_rules.cpp
   src/statement_cache.cpp
   src/store_codec.cpp
+  src/store_load.cpp
+  src/store_lock.cpp
   src/store_reader.cpp
+  src/store_row.cpp
   src/store_schema.cpp
   src/up_axis.cpp
   src/visual.cpp

@@ -36,10 +36,11 @@ endfunction()
 foreach(name camera_test config_test dynamic_split_test image_encoder_test lifting_test
              matching_test memory_test memory_updater_test merge_test object_store_test
              relations_test spatial_test state_rules_test tracks_test history_test drift_test
-             action_buffer_test)
+             action_buffer_test store_lock_test store_validation_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)
+target_link_libraries(store_validation_test PRIVATE SQLite::SQLite3)
 target_link_libraries(action_buffer_test PRIVATE SQLite::SQLite3)
 # pom::actions: Appendix D's LLM / VLM steps against a scripted chat backend.
 pom_add_test(action_decider_test unit/action_decider_test.cpp pom_actions)
@@ -74,7 +75,9 @@ foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
              narrated_actions_are_recorded_test node_options_are_checked_test
              launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
-             offline_cli_test owner_restart_loses_nothing_test
+             offline_cli_test offline_out_never_destroys_a_memory_test
+             one_owner_per_database_test corrupt_store_is_refused_test
+             owner_restart_loses_nothing_test
              recording_round_trip_is_byte_exact_test swap_lifting_node_test
              tool_server_answers_over_http_and_dds_test)
   pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation

@@ -105,12 +105,35 @@ Role owner_of(OpKind k) {
 
 namespace {
 
+// A category name as the store keeps it (it refuses to load others: docs/protocol.md).
+void check_category(const std::string& name, const std::string& what) {
+  if (name.empty()) throw InputError(what + " is empty");
+  if (name.size() > kMaxCategoryBytes) {
+    throw InputError(what + " has " + std::to_string(name.size()) + " bytes (at most " +
+                     std::to_string(kMaxCategoryBytes) + ")");
+  }
+}
+
+// Finite values, and the name of the model that made them (features of two models are never
+// compared, so one without a name cannot be stored).
+void check_feature(const Feature& f, const std::string& what) {
+  check_finite(f, what.c_str());
+  if (!f.values.empty() && f.model.empty()) throw InputError(what + " names no model");
+}
+
 void check_reid_fields(const ObjectEntry& e, const std::string& where) {
   if (!e.box.valid()) throw InputError(where + ": box is not finite or has min > max");
-  if (e.category.empty()) throw InputError(where + ": category is empty");
-  check_finite(e.obj_feat, (where + ": obj_feat").c_str());
-  check_finite(e.dino_feat, (where + ": dino_feat").c_str());
-  check_finite(e.ctx_feat, (where + ": ctx_feat").c_str());
+  check_category(e.category, where + ": category");
+  for (const auto& [name, votes] : e.category_votes) {
+    check_category(name, where + ": a category vote's name");
+    if (votes < 1) {
+      throw InputError(where + ": category '" + name + "' has " + std::to_string(votes) +
+                       " votes (at least 1)");
+    }
+  }
+  check_feature(e.obj_feat, where + ": obj_feat");
+  check_feature(e.dino_feat, where + ": dino_feat");
+  check_feature(e.ctx_feat, where + ": ctx_feat");
 }
 
 void check_same_model(const Feature& now, const Feature& next, const char* slot,
@@ -422,7 +445,7 @@ FrameRecord frame_record(const Batch& b, const FrameRecord& record) {
   if (!f.pose.t.allFinite() || !f.pose.R.allFinite()) {
     throw InputError(who + ": frame record pose is not finite");
   }
-  check_finite(f.ctx_feat, (who + ": frame ctx_feat").c_str());
+  check_feature(f.ctx_feat, who + ": frame ctx_feat");
   std::vector<ObjectId> visible;
   for (ObjectId v : f.visible_ids) {
     ObjectId id = b.resolve(v);
@@ -453,6 +476,9 @@ FrameRecord frame_record(const Batch& b, const FrameRecord& record) {
       const auto s = b.survivor_of.find(id);
       if (s == b.survivor_of.end() || s->second < 0) continue;
       id = s->second;
+    }
+    if (!b.work.count(id) && !b.entries.count(id)) {
+      throw UpdateRejected(who + ": frame observation names unknown object " + std::to_string(id));
     }
     seen.push_back({o.detection, id});
   }

@@ -4,35 +4,58 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <map>
+#include <filesystem>
 #include <string>
+#include <system_error>
 #include <utility>
 #include <vector>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/store_lock.hpp"
 #include "query_guard.hpp"
 #include "statement_cache.hpp"
 #include "store_codec.hpp"
 #include "store_schema.hpp"
 
 // The store is split by concern: the schema in store_schema.cpp, rows <-> entries in
-// store_codec.cpp, the cached statements of commit() in statement_cache.cpp and the sandbox of
-// query() in query_guard.cpp. This file opens the store and commits, saves and loads.
+// store_codec.cpp, the loader and what it checks in store_load.cpp, the cached statements of
+// commit() in statement_cache.cpp, the sandbox of query() in query_guard.cpp and the one-writer
+// lock in store_lock.cpp. This file opens the store and commits and saves.
 
 namespace pom {
 
-using store::column_string;
-using store::decode_floats;
 using store::prepare;
 using store::Stmt;
 
 namespace {
 
 constexpr int kDefaultBusyTimeoutMs = 2000;
+constexpr const char* kFileSuffixes[] = {"", "-wal", "-shm", "-journal"};
 
 }  // namespace
 
-ObjectStore::ObjectStore(const std::string& path) : path_(path) {
+bool ObjectStore::exists(const std::string& path) {
+  std::error_code ec;
+  return std::filesystem::exists(path, ec) || std::filesystem::exists(path + "-wal", ec);
+}
+
+ObjectStore::ObjectStore(const std::string& path, OpenMode mode) : path_(path) {
+  if (path != ":memory:" && !path.empty()) {  // "" is SQLite's private temporary database
+    lock_ = std::make_unique<StoreLock>(path);
+    if (mode == OpenMode::kCreateNew && exists(path)) {
+      throw StoreError(store::prefix(path_) + "already holds a memory");
+    }
+    if (mode == OpenMode::kReplace) {
+      for (const char* suffix : kFileSuffixes) {
+        std::error_code ec;
+        std::filesystem::remove(path + suffix, ec);
+        if (ec) {
+          throw StoreError(store::prefix(path_) + "cannot remove " + path + suffix + ": " +
+                           ec.message());
+        }
+      }
+    }
+  }
   const int rc =
       sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
   if (rc != SQLITE_OK) {
@@ -94,11 +117,43 @@ void ObjectStore::commit(const PreparedUpdate& prepared) {
   }
 }
 
+ObjectStore::Group::Group(ObjectStore& store)
+    : store_(store), keyframe_bytes_(store.stmts_->keyframe_bytes) {
+  Statements& s = *store_.stmts_;
+  s.context = "a group of batches";
+  s.run(s.begin.get(), "BEGIN IMMEDIATE");
+  s.in_group = true;
+}
+
+ObjectStore::Group::~Group() {
+  if (!open_) return;
+  Statements& s = *store_.stmts_;
+  if (!sqlite3_get_autocommit(s.db)) s.step_quietly(s.rollback.get());
+  s.keyframe_bytes = keyframe_bytes_;  // rolled back with the group
+  s.in_group = false;
+}
+
+void ObjectStore::Group::commit() {
+  Statements& s = *store_.stmts_;
+  s.context = "commit of a group of batches";
+  s.run(s.commit.get(), "COMMIT");  // on failure the group stays open: the destructor rolls back
+  s.in_group = false;
+  open_ = false;
+}
+
 void ObjectStore::set_keyframe_budget_bytes(std::uint64_t bytes) {
   stmts_->keyframe_budget = bytes;
 }
 
 std::uint64_t ObjectStore::keyframe_bytes() const { return stmts_->keyframe_bytes; }
+
+std::optional<StampNs> ObjectStore::last_keyframe_stamp() const {
+  Stmt s = prepare(db_, path_, "SELECT max(stamp_ns) FROM keyframes");
+  if (sqlite3_step(s.get()) != SQLITE_ROW || sqlite3_column_type(s.get(), 0) == SQLITE_NULL) {
+    return std::nullopt;
+  }
+  return sqlite3_column_int64(s.get(), 0);
+}
 
 void ObjectStore::thin_keyframes() {
   // Oldest thinned first: every second keyframe from the oldest is deleted until the total is
@@ -160,167 +215,6 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
 }
 
 MemorySnapshot ObjectStore::load() const { return store::load_snapshot(db_, path_); }
-
-MemorySnapshot store::load_snapshot(sqlite3* db_, const std::string& path_) {
-  const std::string where = store::prefix(path_) + "load";
-  auto step = [&](sqlite3_stmt* st) {
-    const int rc = sqlite3_step(st);
-    if (rc != SQLITE_ROW && rc != SQLITE_DONE) {
-      throw StoreError(where + ": " + sqlite3_errmsg(db_));
-    }
-    return rc == SQLITE_ROW;
-  };
-
-  // One read transaction, so that the snapshot is of one commit.
-  store::exec(db_, path_, "BEGIN");
-  struct EndRead {
-    sqlite3* db;
-    ~EndRead() {
-      if (!sqlite3_get_autocommit(db)) sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr);
-    }
-  } end_read{db_};
-
-  MemorySnapshot out;
-  try {
-    std::map<ObjectId, std::size_t> index;
-    {
-      Stmt st = prepare(db_, path_, store::kEntrySelectSql);
-      sqlite3_stmt* s = st.get();
-      while (step(s)) {
-        ObjectEntry e = store::read_entry_row(s, where);
-        index[e.id] = out.entries.size();
-        out.entries.push_back(std::move(e));
-      }
-    }
-    auto entry_of = [&](ObjectId id, const char* table) -> ObjectEntry& {
-      const auto it = index.find(id);
-      if (it == index.end()) {
-        throw StoreError(where + ": " + table + " has a row of object " + std::to_string(id) +
-                         ", which is not in Objects");
-      }
-      return out.entries[it->second];
-    };
-    {
-      Stmt st = prepare(db_, path_,
-                        "SELECT object_id, category, votes FROM object_category_votes "
-                        "ORDER BY object_id, category");
-      while (step(st.get())) {
-        ObjectEntry& e = entry_of(sqlite3_column_int64(st.get(), 0), "object_category_votes");
-        e.category_votes[column_string(st.get(), 1)] =
-            static_cast<int>(sqlite3_column_int64(st.get(), 2));
-      }
-    }
-    {
-      Stmt st =
-          prepare(db_, path_, "SELECT object_id, slot, model, dim, data FROM object_features");
-      sqlite3_stmt* s = st.get();
-      while (step(s)) {
-        const ObjectId id = sqlite3_column_int64(s, 0);
-        ObjectEntry& e = entry_of(id, "object_features");
-        const std::string slot = column_string(s, 1);
-        Feature* f = store::feature_slot(e, slot);
-        if (f == nullptr) {
-          throw StoreError(where + ": object " + std::to_string(id) + " has a feature in slot '" +
-                           slot + "'");
-        }
-        f->model = column_string(s, 2);
-        const void* data = sqlite3_column_blob(s, 4);
-        const int bytes = sqlite3_column_bytes(s, 4);
-        f->values = decode_floats(data, bytes, sqlite3_column_int64(s, 3),
-                                  where + ": object " + std::to_string(id) + " " + slot);
-      }
-    }
-    {
-      Stmt st = prepare(db_, path_, "SELECT object_id, relation, other_id FROM object_relations");
-      while (step(st.get())) {
-        ObjectEntry& e = entry_of(sqlite3_column_int64(st.get(), 0), "object_relations");
-        e.related.push_back(
-            {relation_from_string(column_string(st.get(), 1)), sqlite3_column_int64(st.get(), 2)});
-      }
-      for (ObjectEntry& e : out.entries) std::sort(e.related.begin(), e.related.end());
-    }
-    {
-      Stmt st = prepare(db_, path_, store::kFrameSelectSql);
-      sqlite3_stmt* s = st.get();
-      while (step(s)) {
-        FrameRecord f = store::read_frame_row(s, where);
-        out.frames.push_back(std::move(f));
-      }
-    }
-    {
-      Stmt st = prepare(db_, path_,
-                        "SELECT frame_id, object_id FROM Objects_Frames "
-                        "ORDER BY frame_id, object_id");
-      std::size_t i = 0;  // both sorted by frame_id: one merge pass
-      while (step(st.get())) {
-        const FrameId fid = sqlite3_column_int64(st.get(), 0);
-        while (i < out.frames.size() && out.frames[i].frame_id < fid) ++i;
-        if (i < out.frames.size() && out.frames[i].frame_id == fid) {
-          out.frames[i].visible_ids.push_back(sqlite3_column_int64(st.get(), 1));
-        }
-      }
-    }
-    {
-      Stmt st = prepare(db_, path_,
-                        "SELECT frame_id, detection, object_id FROM frame_observations "
-                        "ORDER BY frame_id, detection");
-      std::size_t i = 0;
-      while (step(st.get())) {
-        const FrameId fid = sqlite3_column_int64(st.get(), 0);
-        while (i < out.frames.size() && out.frames[i].frame_id < fid) ++i;
-        if (i < out.frames.size() && out.frames[i].frame_id == fid) {
-          out.frames[i].observations.push_back(
-              {int(sqlite3_column_int64(st.get(), 1)), sqlite3_column_int64(st.get(), 2)});
-        }
-      }
-    }
-    {
-      Stmt st = prepare(db_, path_, "SELECT key, value FROM meta");
-      while (step(st.get())) {
-        const std::string key = column_string(st.get(), 0);
-        const std::string value = column_string(st.get(), 1);
-        try {
-          if (key == "memory_version") out.version = std::stoull(value);
-          if (key == "next_id") out.next_id = std::stoll(value);
-        } catch (const std::exception&) {
-          throw StoreError(where + ": meta." + key + " = '" + value + "' is not an integer");
-        }
-      }
-    }
-    {
-      // In the order they were written (rowid), which is the order they were made.
-      Stmt st = prepare(db_, path_,
-                        "SELECT object_id, field, frame_id, stamp_ns, value FROM object_history "
-                        "ORDER BY rowid");
-      while (step(st.get())) {
-        HistoryEvent h;
-        h.object_id = sqlite3_column_int64(st.get(), 0);
-        h.field = history_field_from_string(column_string(st.get(), 1));
-        h.frame = sqlite3_column_int64(st.get(), 2);
-        h.stamp = sqlite3_column_int64(st.get(), 3);
-        h.value = column_string(st.get(), 4);
-        out.history.push_back(std::move(h));
-      }
-    }
-    {
-      // A read-only reader may open a version 2 store, which has no action buffer.
-      Stmt has = prepare(db_, path_,
-                         "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'actions'");
-      if (step(has.get())) {
-        Stmt st = prepare(db_, path_, store::kActionSelectSql);
-        while (step(st.get())) out.actions.push_back(store::read_action_row(st.get(), where));
-      }
-    }
-    {
-      Stmt st =
-          prepare(db_, path_, "SELECT update_id FROM applied_updates ORDER BY version, rowid");
-      while (step(st.get())) out.applied_update_ids.push_back(column_string(st.get(), 0));
-    }
-  } catch (const InputError& e) {  // a state or relation name this build does not know
-    throw StoreError(where + ": " + e.what());
-  }
-  return out;
-}
 
 std::vector<std::vector<std::string>> ObjectStore::query(const std::string& sql) const {
   return store::run_read_only_query(db_, sql, kMaxQueryRows, kMaxQuerySeconds);

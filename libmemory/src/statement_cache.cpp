@@ -37,6 +37,9 @@ ObjectStore::Statements::Statements(sqlite3* d, const std::string& p) : db(d), p
   begin = prep("BEGIN IMMEDIATE");
   commit = prep("COMMIT");
   rollback = prep("ROLLBACK");
+  savepoint = prep("SAVEPOINT batch");
+  release = prep("RELEASE batch");
+  rollback_to = prep("ROLLBACK TO batch");
   upsert_object = prep(
       "INSERT INTO Objects(object_id, category, volume) VALUES(?1, ?2, ?3) "
       "ON CONFLICT(object_id) DO UPDATE SET category = excluded.category, "

@@ -39,6 +39,8 @@ struct ObjectStore::Statements {
   std::vector<unsigned char> blob;  // reused encoding buffer
 
   Stmt begin, commit, rollback;
+  Stmt savepoint, release, rollback_to;  // one batch inside an ObjectStore::Group
+  bool in_group = false;
   Stmt upsert_object, upsert_details;
   Stmt delete_votes, insert_vote;
   Stmt delete_features, insert_feature;
@@ -79,29 +81,49 @@ struct ObjectStore::Statements {
   void write_meta(std::uint64_t version, ObjectId next_id);
   void record_update(const std::string& update_id, std::uint64_t version);
 
-  // BEGIN IMMEDIATE ... COMMIT, rolled back when left without commit() (an exception).
+  // BEGIN IMMEDIATE ... COMMIT, rolled back when left without commit() (an exception); inside
+  // an ObjectStore::Group a savepoint of the group's transaction instead.
   class Transaction {
    public:
-    explicit Transaction(Statements& s) : s_(s) { s_.run(s_.begin.get(), "BEGIN IMMEDIATE"); }
+    explicit Transaction(Statements& s) : s_(s), nested_(s.in_group) {
+      if (nested_) {
+        s_.run(s_.savepoint.get(), "SAVEPOINT");
+      } else {
+        s_.run(s_.begin.get(), "BEGIN IMMEDIATE");
+      }
+    }
     ~Transaction() {
       if (done_) return;
       // Some errors (SQLITE_FULL, IOERR, ...) already rolled back; ROLLBACK would then fail.
-      if (!sqlite3_get_autocommit(s_.db)) {
-        sqlite3_step(s_.rollback.get());
-        sqlite3_reset(s_.rollback.get());
+      if (sqlite3_get_autocommit(s_.db)) return;
+      if (nested_) {
+        s_.step_quietly(s_.rollback_to.get());
+        s_.step_quietly(s_.release.get());
+      } else {
+        s_.step_quietly(s_.rollback.get());
       }
     }
     Transaction(const Transaction&) = delete;
     Transaction& operator=(const Transaction&) = delete;
     void commit() {
-      s_.run(s_.commit.get(), "COMMIT");
+      if (nested_) {
+        s_.run(s_.release.get(), "RELEASE");
+      } else {
+        s_.run(s_.commit.get(), "COMMIT");
+      }
       done_ = true;
     }
 
    private:
     Statements& s_;
+    const bool nested_;
     bool done_ = false;
   };
+  //! Steps a statement whose failure has nowhere to go (rollbacks in destructors).
+  void step_quietly(sqlite3_stmt* s) const {
+    sqlite3_step(s);
+    sqlite3_reset(s);
+  }
 };
 
 }  // namespace pom

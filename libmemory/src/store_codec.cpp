@@ -1,13 +1,17 @@
 #include "store_codec.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <string_view>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/memory_update.hpp"
 #include "statement_cache.hpp"
+#include "store_row.hpp"
 
 namespace pom {
 namespace store {
@@ -55,43 +59,60 @@ std::string real_text(double v) {
   return buf;
 }
 
-const char* const kEntrySelectSql =
-    "SELECT o.object_id, o.category, d.state, d.dynamic, d.revision, "
-    "d.observation_count, d.box_observation_count, d.first_seen_frame, "
-    "d.last_seen_frame, d.first_seen_stamp_ns, d.last_seen_stamp_ns, "
-    "d.min_x, d.min_y, d.min_z, d.max_x, d.max_y, d.max_z, "
-    "d.object_id IS NULL, d.reid_revision, d.status, d.carried, d.camera_x, d.camera_y, "
-    "d.camera_z, d.absent_evidence, d.camera_vx, d.camera_vy, d.camera_vz FROM Objects o LEFT JOIN "
-    "object_details d "
-    "ON d.object_id = o.object_id ORDER BY o.object_id";
+const char* const kObjectSelectSql =
+    "SELECT object_id, category, volume FROM Objects ORDER BY object_id";
 
-ObjectEntry read_entry_row(sqlite3_stmt* s, const std::string& where) {
+ObjectEntry read_object_row(Row& r) {
   ObjectEntry e;
-  e.id = sqlite3_column_int64(s, 0);
-  if (sqlite3_column_int(s, 17) != 0) {
-    throw StoreError(where + ": object " + std::to_string(e.id) + " has no object_details row");
-  }
-  e.category = column_string(s, 1);
-  e.state = object_state_from_string(column_string(s, 2));
-  e.dynamic = sqlite3_column_int64(s, 3) != 0;
-  e.revision = static_cast<std::uint64_t>(sqlite3_column_int64(s, 4));
-  e.observation_count = static_cast<std::uint32_t>(sqlite3_column_int64(s, 5));
-  e.box_observation_count = static_cast<std::uint32_t>(sqlite3_column_int64(s, 6));
-  e.first_seen_frame = sqlite3_column_int64(s, 7);
-  e.last_seen_frame = sqlite3_column_int64(s, 8);
-  e.first_seen_stamp = sqlite3_column_int64(s, 9);
-  e.last_seen_stamp = sqlite3_column_int64(s, 10);
-  for (int k = 0; k < 3; ++k) {
-    e.box.min[k] = sqlite3_column_double(s, 11 + k);
-    e.box.max[k] = sqlite3_column_double(s, 14 + k);
-  }
-  e.reid_revision = static_cast<std::uint64_t>(sqlite3_column_int64(s, 18));
-  e.status = track_status_from_string(column_string(s, 19));
-  e.carried = sqlite3_column_int64(s, 20) != 0;
-  for (int k = 0; k < 3; ++k) e.seen_from_camera[k] = sqlite3_column_double(s, 21 + k);
-  e.absent_evidence = static_cast<std::uint32_t>(sqlite3_column_int64(s, 24));
-  for (int k = 0; k < 3; ++k) e.camera_velocity[k] = sqlite3_column_double(s, 25 + k);
+  e.id = r.integer(0);
+  r.name("object " + std::to_string(e.id));
+  e.category = r.name_text(1, kMaxCategoryBytes);
+  if (r.real(2) < 0) r.fail(2, "a volume is not negative");
   return e;
+}
+
+const char* const kDetailsSelectSql =
+    "SELECT object_id, state, dynamic, revision, observation_count, box_observation_count, "
+    "first_seen_frame, last_seen_frame, first_seen_stamp_ns, last_seen_stamp_ns, "
+    "min_x, min_y, min_z, max_x, max_y, max_z, reid_revision, status, carried, "
+    "camera_x, camera_y, camera_z, absent_evidence, camera_vx, camera_vy, camera_vz "
+    "FROM object_details ORDER BY object_id";
+
+void read_details_row(Row& r, ObjectEntry& e, std::uint64_t memory_version) {
+  constexpr std::int64_t kCountMax = std::numeric_limits<std::uint32_t>::max();
+  constexpr std::int64_t kInt64Max = std::numeric_limits<std::int64_t>::max();
+  e.state = r.parsed(1, [](const std::string& t) { return object_state_from_string(t); });
+  e.dynamic = r.flag(2);
+  e.revision = static_cast<std::uint64_t>(r.integer(3, 0, kInt64Max));
+  if (e.revision > memory_version) {
+    r.fail(3, std::to_string(e.revision) + " is above meta.memory_version " +
+                  std::to_string(memory_version) +
+                  " (every change of an object is a new memory version)");
+  }
+  e.observation_count = static_cast<std::uint32_t>(r.integer(4, 0, kCountMax));
+  e.box_observation_count = static_cast<std::uint32_t>(r.integer(5, 0, kCountMax));
+  e.first_seen_frame = r.integer(6);
+  e.last_seen_frame = r.integer(7);
+  e.first_seen_stamp = r.integer(8);
+  e.last_seen_stamp = r.integer(9);
+  for (int k = 0; k < 3; ++k) {
+    e.box.min[k] = r.real(10 + k);
+    e.box.max[k] = r.real(13 + k);
+    if (e.box.max[k] < e.box.min[k]) {
+      r.fail(13 + k, real_text(e.box.max[k]) + " is below " +
+                         sqlite3_column_name(r.stmt(), 10 + k) + " " + real_text(e.box.min[k]));
+    }
+  }
+  e.reid_revision = static_cast<std::uint64_t>(r.integer(16, 0, kInt64Max));
+  if (e.reid_revision > e.revision) {
+    r.fail(16, std::to_string(e.reid_revision) + " is above the object's revision " +
+                   std::to_string(e.revision));
+  }
+  e.status = r.parsed(17, [](const std::string& t) { return track_status_from_string(t); });
+  e.carried = r.flag(18);
+  for (int k = 0; k < 3; ++k) e.seen_from_camera[k] = r.real(19 + k);
+  e.absent_evidence = static_cast<std::uint32_t>(r.integer(22, 0, kCountMax));
+  for (int k = 0; k < 3; ++k) e.camera_velocity[k] = r.real(23 + k);
 }
 
 Feature* feature_slot(ObjectEntry& e, const std::string& slot) {
@@ -105,27 +126,30 @@ const char* const kFrameSelectSql =
     "SELECT frame_id, stamp_ns, tx, ty, tz, qx, qy, qz, qw, ctx_model, "
     "ctx_dim, ctx FROM frames ORDER BY frame_id";
 
-FrameRecord read_frame_row(sqlite3_stmt* s, const std::string& where) {
+FrameRecord read_frame_row(Row& r) {
   FrameRecord f;
-  f.frame_id = sqlite3_column_int64(s, 0);
-  f.stamp = sqlite3_column_int64(s, 1);
-  f.pose.t = {sqlite3_column_double(s, 2), sqlite3_column_double(s, 3),
-              sqlite3_column_double(s, 4)};
-  const Eigen::Quaterniond q(sqlite3_column_double(s, 8), sqlite3_column_double(s, 5),
-                             sqlite3_column_double(s, 6), sqlite3_column_double(s, 7));
+  f.frame_id = r.integer(0);
+  r.name("frame " + std::to_string(f.frame_id));
+  f.stamp = r.integer(1);
+  f.pose.t = {r.real(2), r.real(3), r.real(4)};
+  const Eigen::Quaterniond q(r.real(8), r.real(5), r.real(6), r.real(7));
+  // The writer stores the quaternion of a rotation; one far from unit length is not one.
+  constexpr double kUnitTolerance = 1e-3;
+  if (std::abs(q.norm() - 1.0) > kUnitTolerance) {
+    r.fail(8, "the quaternion (qx, qy, qz, qw) has norm " + real_text(q.norm()) +
+                  ", not 1: not a rotation");
+  }
   f.pose.R = q.normalized().toRotationMatrix();
-  if (sqlite3_column_type(s, 9) != SQLITE_NULL || sqlite3_column_type(s, 11) != SQLITE_NULL) {
-    f.ctx_feat.model = column_string(s, 9);
-    f.ctx_feat.values = decode_floats(sqlite3_column_blob(s, 11), sqlite3_column_bytes(s, 11),
-                                      sqlite3_column_int64(s, 10),
-                                      where + ": frame " + std::to_string(f.frame_id) + " ctx");
+  if (!r.is_null(9) || !r.is_null(10) || !r.is_null(11)) {
+    f.ctx_feat.model = r.name_text(9, std::string::npos);
+    f.ctx_feat.values = r.floats(11, 10);
   }
   return f;
 }
 
 const char* const kActionSelectSql =
-    "SELECT stamp_ns, frame_id, verb, state, object_ids, narration, decided_by, state_by, success "
-    "FROM actions ORDER BY rowid";
+    "SELECT stamp_ns, frame_id, verb, state, object_ids, narration, decided_by, state_by, "
+    "success, rowid FROM actions ORDER BY rowid";
 
 std::string ids_json(const std::vector<ObjectId>& ids) {
   std::string out = "[";
@@ -136,35 +160,31 @@ std::string ids_json(const std::vector<ObjectId>& ids) {
   return out + "]";
 }
 
-std::vector<ObjectId> ids_from_json(const std::string& text, const std::string& where) {
-  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (!j.is_array()) throw StoreError(where + ": object_ids '" + text + "' is not a JSON array");
-  std::vector<ObjectId> ids;
-  for (const nlohmann::json& v : j) {
-    if (!v.is_number_integer()) {
-      throw StoreError(where + ": object_ids '" + text + "' holds a non-integer");
-    }
-    ids.push_back(v.get<ObjectId>());
-  }
-  return ids;
-}
-
-ActionRecord read_action_row(sqlite3_stmt* s, const std::string& where) {
+ActionRecord read_action_row(Row& r) {
   ActionRecord a;
-  a.stamp = sqlite3_column_int64(s, 0);
-  a.frame = sqlite3_column_int64(s, 1);
-  a.verb = column_string(s, 2);
-  const std::string w = where + ": action of frame " + std::to_string(a.frame);
-  try {
-    a.state = object_state_from_string(column_string(s, 3));
-    a.decided_by = action_source_from_string(column_string(s, 6));
-    a.state_by = action_source_from_string(column_string(s, 7));
-    a.success = action_success_from_string(column_string(s, 8));
-  } catch (const InputError& e) {
-    throw StoreError(w + ": " + e.what());
+  r.name("rowid " + std::to_string(r.integer(9)));
+  a.stamp = r.integer(0);
+  a.frame = r.integer(1);
+  a.verb = r.name_text(2, kMaxActionVerb);
+  a.state = r.parsed(3, [](const std::string& t) { return object_state_from_string(t); });
+  const std::string ids = r.text(4);
+  const nlohmann::json j = nlohmann::json::parse(ids, nullptr, false);
+  if (!j.is_array() || j.empty() || j.size() > kMaxActionObjects) {
+    r.fail(4, "'" + ids + "' is not a JSON array of 1 to " + std::to_string(kMaxActionObjects) +
+                  " object ids");
   }
-  a.object_ids = ids_from_json(column_string(s, 4), w);
-  a.narration = column_string(s, 5);
+  for (const nlohmann::json& v : j) {
+    if (!v.is_number_integer()) r.fail(4, "'" + ids + "' holds a non-integer");
+    a.object_ids.push_back(v.get<ObjectId>());
+  }
+  a.narration = r.text(5);
+  if (a.narration.size() > kMaxActionText) {
+    r.fail(5, "has " + std::to_string(a.narration.size()) + " bytes (at most " +
+                  std::to_string(kMaxActionText) + ")");
+  }
+  a.decided_by = r.parsed(6, [](const std::string& t) { return action_source_from_string(t); });
+  a.state_by = r.parsed(7, [](const std::string& t) { return action_source_from_string(t); });
+  a.success = r.parsed(8, [](const std::string& t) { return action_success_from_string(t); });
   return a;
 }
 

@@ -6,10 +6,10 @@
 #include "query_guard.hpp"
 #include "statement_cache.hpp"
 #include "store_codec.hpp"
+#include "store_row.hpp"
 
 namespace pom {
 
-using store::column_string;
 using store::prepare;
 using store::Stmt;
 
@@ -71,8 +71,19 @@ bool step(sqlite3* db, sqlite3_stmt* s, const std::string& where) {
 
 std::uint64_t StoreReader::memory_version() const {
   Stmt s = prepare(db_, path_, "SELECT value FROM meta WHERE key = 'memory_version'");
-  if (!step(db_, s.get(), store::prefix(path_) + "memory_version")) return 0;
-  return std::stoull(column_string(s.get(), 0));
+  const std::string where = store::prefix(path_) + "memory_version";
+  if (!step(db_, s.get(), where)) return 0;
+  const store::Row r(s.get(), where, "meta");
+  const std::string value = r.text(0);
+  std::size_t end = 0;
+  try {
+    if (value.find_first_not_of("0123456789") == std::string::npos) {
+      const std::uint64_t v = std::stoull(value, &end);
+      if (end == value.size()) return v;
+    }
+  } catch (const std::exception&) {  // out of range
+  }
+  r.fail(0, "'" + value + "' is not a non-negative integer");
 }
 
 MemorySnapshot StoreReader::load() const { return store::load_snapshot(db_, path_); }
@@ -92,7 +103,8 @@ std::vector<FrameRecord> StoreReader::frames_after(FrameId after) const {
         sql.substr(0, sql.find(" ORDER BY")) + " WHERE frame_id > ?1 ORDER BY frame_id";
     Stmt st = prepare(db_, path_, filtered.c_str());
     sqlite3_bind_int64(st.get(), 1, after);
-    while (step(db_, st.get(), where)) out.push_back(store::read_frame_row(st.get(), where));
+    store::Row r(st.get(), where, "frames");
+    while (step(db_, st.get(), where)) out.push_back(store::read_frame_row(r));
   }
   Stmt st = prepare(db_, path_,
                     "SELECT frame_id, object_id FROM Objects_Frames WHERE frame_id > ?1 "
@@ -117,15 +129,21 @@ std::optional<Keyframe> StoreReader::keyframe(FrameId frame) const {
   if (!step(db_, s.get(), store::prefix(path_) + "reading keyframe " + std::to_string(frame))) {
     return std::nullopt;
   }
+  store::Row r(s.get(), store::prefix(path_) + "reading keyframes", "keyframes");
+  r.name("frame " + std::to_string(frame));
+  constexpr std::int64_t kMaxSide = 1 << 16;
   Keyframe k;
-  k.intrinsics.width = sqlite3_column_int(s.get(), 0);
-  k.intrinsics.height = sqlite3_column_int(s.get(), 1);
-  k.intrinsics.fx = sqlite3_column_double(s.get(), 2);
-  k.intrinsics.fy = sqlite3_column_double(s.get(), 3);
-  k.intrinsics.cx = sqlite3_column_double(s.get(), 4);
-  k.intrinsics.cy = sqlite3_column_double(s.get(), 5);
+  k.intrinsics.width = int(r.integer(0, 1, kMaxSide));
+  k.intrinsics.height = int(r.integer(1, 1, kMaxSide));
+  k.intrinsics.fx = r.real(2);
+  k.intrinsics.fy = r.real(3);
+  k.intrinsics.cx = r.real(4);
+  k.intrinsics.cy = r.real(5);
+  if (sqlite3_column_type(s.get(), 6) != SQLITE_BLOB || sqlite3_column_bytes(s.get(), 6) == 0) {
+    r.fail(6, "is not a JPEG (an empty or non-BLOB value)");
+  }
   const auto* data = static_cast<const char*>(sqlite3_column_blob(s.get(), 6));
-  k.jpeg.assign(data ? data : "", std::size_t(sqlite3_column_bytes(s.get(), 6)));
+  k.jpeg.assign(data, std::size_t(sqlite3_column_bytes(s.get(), 6)));
   return k;
 }
 
@@ -153,17 +171,19 @@ std::vector<FrameId> StoreReader::frames_of(ObjectId object) const {
 std::vector<HistoryEvent> StoreReader::history_of(ObjectId object) const {
   std::vector<HistoryEvent> out;
   Stmt s = prepare(db_, path_,
-                   "SELECT field, frame_id, stamp_ns, value FROM object_history "
+                   "SELECT field, frame_id, stamp_ns, value, rowid FROM object_history "
                    "WHERE object_id = ?1 ORDER BY rowid");
   sqlite3_bind_int64(s.get(), 1, object);
   const std::string where = store::prefix(path_) + "reading object_history";
+  store::Row r(s.get(), where, "object_history");
   while (step(db_, s.get(), where)) {
+    r.name("rowid " + r.id_text(4));
     HistoryEvent h;
     h.object_id = object;
-    h.field = history_field_from_string(column_string(s.get(), 0));
-    h.frame = sqlite3_column_int64(s.get(), 1);
-    h.stamp = sqlite3_column_int64(s.get(), 2);
-    h.value = column_string(s.get(), 3);
+    h.field = r.parsed(0, [](const std::string& t) { return history_field_from_string(t); });
+    h.frame = r.integer(1);
+    h.stamp = r.integer(2);
+    h.value = r.text(3);
     out.push_back(std::move(h));
   }
   return out;

@@ -158,6 +158,10 @@ class ToolServer : public Node {
       service_.update([&](Memory&, std::vector<FrameRecord>& frames) {
         ToolService::add_frames(frames, std::move(fresh));
       });
+    } catch (const StoreCorrupt&) {
+      // A store that breaks its rules (docs/protocol.md, What the store checks on load) is not
+      // served at all: the node ends with the error, as the memory owner does.
+      throw;
     } catch (const StoreError& e) {
       if (!store_warned_) ctx_.log(std::string("store not readable yet: ") + e.what());
       store_warned_ = true;

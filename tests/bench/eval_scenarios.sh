@@ -25,7 +25,7 @@ printf '|---|---|%s\n' "$(for k in "${keys[@]}"; do printf -- '---|'; done)"
       d="$out/$scenario-$noise-$seed"
       "$build/bin/pom_sim" --scenario "$scenario" --seed "$seed" --noise "$noise" \
         --out "$d/data" --quiet >/dev/null
-      "$build/bin/pom_offline" --dataset "$d/data" --out "$d/out" --quiet >/dev/null 2>&1 || true
+      "$build/bin/pom_offline" --dataset "$d/data" --out "$d/out" --overwrite --quiet >/dev/null 2>&1 || true
       "$build/bin/pom_eval" --ground-truth "$d/data/ground_truth.json" \
         --memory "$d/out/memory.db" --json "$d/scores.json" --quiet >/dev/null
       files+=("$d/scores.json")

@@ -4,14 +4,17 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "memory_compare.hpp"
 #include "pom/memory/object_store.hpp"
+#include "pom/memory/store_reader.hpp"
 #include "process.hpp"
 #include "temp_dir.hpp"
 
@@ -76,6 +79,17 @@ struct Graph {
 inline std::string read_file(const std::string& path) {
   std::ifstream in(path);
   return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+//! Waits up to `timeout` until the file at `path` contains `text`; false if it never did.
+inline bool wait_for_text(const std::string& path, const std::string& text,
+                          std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (read_file(path).find(text) == std::string::npos) {
+    if (std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
 }
 
 }  // namespace pom::test

@@ -36,7 +36,7 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   ASSERT_TRUE(frames.wait_for_readers(3, std::chrono::seconds(10)));
   ASSERT_TRUE(updates.wait_for_readers(1, std::chrono::seconds(10)));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const MemorySnapshot before = ObjectStore(g.db).load();
+  const MemorySnapshot before = StoreReader(g.db).load();
 
   const Dataset ds = Dataset::open(ref.dataset);
   FrameInput good = ds.load(30);
@@ -125,7 +125,7 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   for (Process* n : {&g.owner, &g.detector, &g.lifting, &g.reid, &g.relations})
     EXPECT_TRUE(n->running());
   g.stop();
-  const MemorySnapshot after = ObjectStore(g.db).load();
+  const MemorySnapshot after = StoreReader(g.db).load();
   ASSERT_EQ(after.entries.size(), before.entries.size());
   for (std::size_t i = 0; i < after.entries.size(); ++i) {
     EXPECT_EQ(after.entries[i].box, before.entries[i].box);

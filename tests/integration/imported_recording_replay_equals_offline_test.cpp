@@ -45,8 +45,8 @@ TEST(ImportedRecording, LosslessReplayThroughTheGraphEqualsOffline) {
   std::cout << "graph run took "
             << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
             << " s\n";
-  const MemorySnapshot graph = ObjectStore(db).load();
-  const MemorySnapshot offline = ObjectStore(d / "offline/memory.db").load();
+  const MemorySnapshot graph = StoreReader(db).load();
+  const MemorySnapshot offline = StoreReader(d / "offline/memory.db").load();
   EXPECT_EQ(graph.entries.size(), 7u);
   expect_same_memory(graph, offline);
 }

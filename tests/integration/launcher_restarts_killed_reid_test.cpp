@@ -73,7 +73,7 @@ pid_t read_pid(const std::string& path) {
 
 std::uint64_t db_version(const std::string& db) {
   try {
-    return ObjectStore(db).load().version;
+    return StoreReader(db).load().version;
   } catch (const std::exception&) {
     return 0;  // being created
   }
@@ -168,7 +168,7 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
   // Everything it started is gone, and so are the pid files.
   EXPECT_FALSE(fs::exists(run_dir + "/launch.pid"));
   EXPECT_TRUE(fs::is_empty(run_dir + "/pids")) << r.launch_log;
-  r.memory = ObjectStore(run_dir + "/memory.db").load();
+  r.memory = StoreReader(run_dir + "/memory.db").load();
   return r;
 }
 

@@ -36,12 +36,12 @@ TEST(LosslessReplay, EqualsOfflineObjectForObjectAndLateJoinerGetsTheMemory) {
       });
       dds_sleepfor(DDS_MSECS(20));
     }
-    const MemorySnapshot offline = ObjectStore(ref.offline_db).load();
+    const MemorySnapshot offline = StoreReader(ref.offline_db).load();
     ASSERT_EQ(got.size(), offline.entries.size());
     for (const ObjectEntry& e : offline.entries) EXPECT_EQ(got[e.id], e.category);
   }
   g.stop();
-  expect_same_memory(ObjectStore(g.db).load(), ObjectStore(ref.offline_db).load());
+  expect_same_memory(StoreReader(g.db).load(), StoreReader(ref.offline_db).load());
 }
 
 }  // namespace

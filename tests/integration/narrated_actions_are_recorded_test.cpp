@@ -19,7 +19,7 @@ constexpr int kDomain = 47;
 using Step = std::tuple<std::string, std::string, std::string>;
 
 std::vector<Step> steps_in(const std::string& db) {
-  const MemorySnapshot s = ObjectStore(db).load();
+  const MemorySnapshot s = StoreReader(db).load();
   std::map<ObjectId, std::string> category;
   for (const ObjectEntry& e : s.entries) category[e.id] = e.category;
   std::vector<Step> out;
@@ -83,7 +83,7 @@ TEST(NarratedActions, FridgeOpenTakeCloseFillsTheActionBuffer) {
   vlm_state.stop();
   g.stop();
   EXPECT_EQ(steps_in(g.db), offline) << read_file(dir / "vlm_state.log");
-  const MemorySnapshot graph = ObjectStore(g.db).load();
+  const MemorySnapshot graph = StoreReader(g.db).load();
   for (const ActionRecord& a : graph.actions) {
     EXPECT_EQ(a.decided_by, ActionSource::kRules);
     EXPECT_EQ(a.success, ActionSuccess::kUnchecked);

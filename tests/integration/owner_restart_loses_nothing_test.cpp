@@ -50,7 +50,7 @@ TEST(OwnerRestart, KillNineMidReplayLosesNothing) {
   const auto second = log.find("serving", log.find("serving") + 1);
   ASSERT_NE(second, std::string::npos) << log;
   EXPECT_NE(log.substr(second, 10), "serving 0 ") << log;
-  expect_same_memory(ObjectStore(g.db).load(), ObjectStore(ref.offline_db).load());
+  expect_same_memory(StoreReader(g.db).load(), StoreReader(ref.offline_db).load());
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 
 #include "memory_compare.hpp"
 #include "pom/memory/object_store.hpp"
+#include "pom/memory/store_reader.hpp"
 #include "process.hpp"
 #include "temp_dir.hpp"
 

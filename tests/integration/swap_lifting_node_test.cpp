@@ -20,8 +20,8 @@ TEST(SwapLifting, AnotherImplementationOfTheIdlDrivesThePipeline) {
                  dir / "replay.log");
   ASSERT_EQ(replay.wait(std::chrono::seconds(120)), 0) << read_file(dir / "replay.log");
   for (Process* p : {&relations, &reid, &alt, &owner}) p->stop();
-  const MemorySnapshot swapped = ObjectStore(dir / "owner.db").load();
-  const MemorySnapshot offline = ObjectStore(ref.offline_db).load();
+  const MemorySnapshot swapped = StoreReader(dir / "owner.db").load();
+  const MemorySnapshot offline = StoreReader(ref.offline_db).load();
   EXPECT_EQ(swapped.frames.size(), offline.frames.size());
   // The same scene objects come out, with boxes close to the engine's own lifting (the other
   // implementation does not trim along the mean ray and makes no features).

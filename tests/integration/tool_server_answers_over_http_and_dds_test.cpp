@@ -63,7 +63,7 @@ struct Served {
       Process replay = graph->replay();
       EXPECT_EQ(replay.wait(120s), 0) << read_file(dir / "replay.log");
     }
-    version = ObjectStore(graph->db).load().version;
+    version = StoreReader(graph->db).load().version;
     server.start(bin("pom_tool_server"),
                  {"--domain", std::to_string(domain), "--store", graph->db, "--port", "0",
                   "--port-file", dir / "port", "--token-env", "POM_TEST_TOKEN"},
@@ -105,7 +105,7 @@ Served& served() {
 TEST(ToolServer, ServesTheOwnersMemoryOverHttp) {
   Served& s = served();
   ASSERT_TRUE(s.caught_up()) << read_file(s.dir / "tool_server.log");
-  const MemorySnapshot memory = ObjectStore(s.graph->db).load();
+  const MemorySnapshot memory = StoreReader(s.graph->db).load();
   const json mugs = s.post("list_objects", {{"category", "mug"}});
   int mug_count = 0;
   for (const ObjectEntry& e : memory.entries) mug_count += e.category == "mug";
@@ -126,7 +126,7 @@ TEST(ToolServer, ServesTheOwnersMemoryOverHttp) {
   EXPECT_NE(std::find(catalog["categories"].begin(), catalog["categories"].end(), "vase"),
             catalog["categories"].end());
   // The server never wrote the store.
-  EXPECT_EQ(ObjectStore(s.graph->db).load().version, s.version);
+  EXPECT_EQ(StoreReader(s.graph->db).load().version, s.version);
 }
 
 TEST(ToolServer, RefusesHostileRequestsAndKeepsServing) {

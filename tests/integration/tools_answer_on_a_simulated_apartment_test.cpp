@@ -8,7 +8,7 @@
 
 #include "pom/eval/evaluation.hpp"
 #include "pom/eval/ground_truth.hpp"
-#include "pom/memory/object_store.hpp"
+#include "pom/memory/store_reader.hpp"
 #include "pom/sim/apartment.hpp"
 #include "pom/tools/toolbox.hpp"
 #include "process.hpp"
@@ -48,7 +48,7 @@ class SimulatedApartment : public ::testing::Test {
     scenario_ = nullptr;
   }
   SimulatedApartment()
-      : snapshot_(ObjectStore(scenario_->db).load()),
+      : snapshot_(StoreReader(scenario_->db).load()),
         reader_(scenario_->db),
         box_(tools::ToolboxConfig{}, nullptr, nullptr) {
     memory_.load(snapshot_);

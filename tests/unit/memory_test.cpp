@@ -211,6 +211,42 @@ TEST(Memory, RelationsToMissingObjectsAreRefused) {
   EXPECT_THROW(m.apply(batch("r2", Role::kRelations, {rel})), UpdateRejected);  // itself
 }
 
+// What the store would refuse to load (docs/protocol.md, What the store checks on load) is
+// refused before it is committed, so an owner never writes a file it cannot restart from.
+TEST(Memory, WhatTheStoreWouldNotLoadIsRefusedAtPrepare) {
+  Memory m;
+  auto refused = [&](const ObjectEntry& e, const std::string& why) {
+    try {
+      m.prepare(batch("bad", Role::kReid, {create(-1, e)}));
+      ADD_FAILURE() << "prepared: " << why;
+    } catch (const InputError& err) {
+      EXPECT_NE(std::string(err.what()).find(why), std::string::npos) << err.what();
+    }
+  };
+  refused(entry(std::string(kMaxCategoryBytes + 1, 'x'), 0), "category has 129 bytes");
+  ObjectEntry votes = entry("mug", 0);
+  votes.category_votes["cup"] = 0;
+  refused(votes, "category 'cup' has 0 votes");
+  votes.category_votes = {{"mug", 1}, {"", 2}};
+  refused(votes, "a category vote's name is empty");
+  ObjectEntry unnamed = entry("mug", 0);
+  unnamed.dino_feat.values = {0.5f, 0.5f};
+  refused(unnamed, "dino_feat names no model");
+  EXPECT_EQ(m.version(), 0u);
+  // A category of exactly the bound is fine.
+  m.apply(batch("ok", Role::kReid, {create(-1, entry(std::string(kMaxCategoryBytes, 'x'), 0))}));
+  EXPECT_EQ(m.size(), 1u);
+
+  // A frame record's observation names an object that exists.
+  MemoryUpdate u = batch("f1", Role::kReid, {});
+  FrameRecord f;
+  f.frame_id = 1;
+  f.stamp = 1;
+  f.observations = {{0, 42}};
+  u.frame = f;
+  EXPECT_THROW(m.prepare(u), UpdateRejected);
+}
+
 TEST(Memory, SnapshotLoadRoundTrip) {
   Memory m;
   m.apply(batch("u1", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("cup", 1))}));

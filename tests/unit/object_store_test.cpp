@@ -20,6 +20,8 @@
 #include <vector>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/store_reader.hpp"
+#include "store_dump.hpp"
 #include "temp_dir.hpp"
 
 namespace pom {
@@ -28,6 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // A fresh folder, removed with everything in it at the end of the test.
+using test::dump;
 using test::TempDir;
 
 Feature make_feature(const std::string& model, std::size_t dim, float seed) {
@@ -44,7 +47,6 @@ ObjectEntry make_entry(ObjectId id, const std::string& category) {
   e.category = category;
   e.category_votes = {{category, 5 + int(id)}, {"other thing", 2}};
   e.state = static_cast<ObjectState>(id % 4);
-  e.related = {{Relation::kOn, id + 100}, {Relation::kContain, id + 101}};
   e.box.min = {0.1 * double(id), 1.0 / 3.0, -2.5e-7};
   e.box.max = {0.1 * double(id) + 0.7, 2.0 / 3.0, 1e300};
   e.obj_feat = make_feature("onnx:clip-vit-b32", 8, 1.0f + float(id));
@@ -62,7 +64,7 @@ ObjectEntry make_entry(ObjectId id, const std::string& category) {
   e.last_seen_frame = 90 + id;
   e.first_seen_stamp = 1'700'000'000'123'456'789LL + id;
   e.last_seen_stamp = 1'700'000'009'987'654'321LL + id;
-  e.revision = 3 + std::uint64_t(id);
+  e.revision = 1;  // a new object (a store refuses revisions above its memory version)
   return e;
 }
 
@@ -146,68 +148,6 @@ PreparedUpdate make_batch(const std::string& id, std::uint64_t version, ObjectId
   return p;
 }
 
-// Every row of every table (and the schema itself), read through a separate connection, with
-// exact encodings of reals and blobs: "the file is exactly as before" means this is equal.
-std::vector<std::string> dump(const std::string& path) {
-  sqlite3* db = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  std::vector<std::string> out;
-  std::vector<std::string> tables;
-  sqlite3_stmt* s = nullptr;
-  sqlite3_prepare_v2(db, "SELECT name, sql FROM sqlite_master ORDER BY name", -1, &s, nullptr);
-  while (sqlite3_step(s) == SQLITE_ROW) {
-    const char* sql = reinterpret_cast<const char*>(sqlite3_column_text(s, 1));
-    out.push_back(std::string("schema ") +
-                  reinterpret_cast<const char*>(sqlite3_column_text(s, 0)) + ": " +
-                  (sql ? sql : ""));
-    if (sql && std::strncmp(sql, "CREATE TABLE", 12) == 0) {
-      tables.push_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
-    }
-  }
-  sqlite3_finalize(s);
-  for (const std::string& t : tables) {
-    sqlite3_prepare_v2(db, ("SELECT * FROM \"" + t + "\" ORDER BY rowid").c_str(), -1, &s, nullptr);
-    while (sqlite3_step(s) == SQLITE_ROW) {
-      std::string row = t + ":";
-      for (int i = 0; i < sqlite3_column_count(s); ++i) {
-        char buf[64];
-        switch (sqlite3_column_type(s, i)) {
-          case SQLITE_INTEGER:
-            row += " i" + std::to_string(sqlite3_column_int64(s, i));
-            break;
-          case SQLITE_FLOAT: {
-            const double d = sqlite3_column_double(s, i);
-            std::uint64_t u;
-            std::memcpy(&u, &d, 8);
-            std::snprintf(buf, sizeof buf, " r%016llx", static_cast<unsigned long long>(u));
-            row += buf;
-            break;
-          }
-          case SQLITE_TEXT:
-            row +=
-                " t'" + std::string(reinterpret_cast<const char*>(sqlite3_column_text(s, i))) + "'";
-            break;
-          case SQLITE_BLOB: {
-            const auto* b = static_cast<const unsigned char*>(sqlite3_column_blob(s, i));
-            row += " b";
-            for (int k = 0; k < sqlite3_column_bytes(s, i); ++k) {
-              std::snprintf(buf, sizeof buf, "%02x", b[k]);
-              row += buf;
-            }
-            break;
-          }
-          default:
-            row += " NULL";
-        }
-      }
-      out.push_back(row);
-    }
-    sqlite3_finalize(s);
-  }
-  sqlite3_close(db);
-  return out;
-}
-
 // The journal mode as another connection sees it (it is stored in the file).
 std::string journal_mode(const std::string& path) {
   sqlite3* db = nullptr;
@@ -232,8 +172,10 @@ std::string scalar(const ObjectStore& store, const std::string& sql) {
 MemorySnapshot three_objects() {
   MemorySnapshot s;
   s.entries = {make_entry(0, "table"), make_entry(1, "mug"), make_entry(2, "chair")};
-  s.entries[2].related.clear();  // an object without relations
-  s.entries[1].dino_feat = {};   // and one with an unset slot
+  // Relations name objects of the memory (the store refuses others); 2 has none.
+  s.entries[0].related = {{Relation::kUphold, 1}};
+  s.entries[1].related = {{Relation::kOn, 0}, {Relation::kContain, 2}};
+  s.entries[1].dino_feat = {};  // and one with an unset slot
   s.frames = {make_frame(10, {0, 1}), make_frame(20, {0, 1, 2})};
   s.frames[1].ctx_feat = {};  // a frame without a ctx feature
   s.version = 2;
@@ -294,8 +236,7 @@ TEST(ObjectStore, SaveReplacesEverything) {
   // And back; save(load()) keeps the memory (the pose quaternion may move by an ulp).
   store.save(three_objects());
   store.save(store.load());
-  ObjectStore reopened(path);
-  expect_snapshot(reopened.load(), three_objects());
+  expect_snapshot(StoreReader(path).load(), three_objects());  // through another connection
 }
 
 TEST(ObjectStore, PaperTablesHaveExactlyThePapersColumns) {
@@ -374,8 +315,7 @@ TEST(ObjectStore, MergeRepointsFramesAndRemovalDeletesEverything) {
         "0")
         << table;
   }
-  ObjectStore reopened(path);
-  EXPECT_EQ(reopened.load().entries.size(), 2u);
+  EXPECT_EQ(StoreReader(path).load().entries.size(), 2u);
 }
 
 TEST(ObjectStore, DuplicateBatchIsANoOp) {
@@ -466,6 +406,54 @@ TEST(ObjectStore, BatchFailsWhileAnotherConnectionHoldsTheWriteLock) {
 
   store.commit(batch);  // the lock is gone: the same batch now goes through
   EXPECT_EQ(store.load().version, 3u);
+}
+
+// pom_offline writes the batches of one frame as a group: all of them reach the file, or none.
+TEST(ObjectStore, GroupedBatchesReachTheFileTogetherOrNotAtAll) {
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
+  ObjectStore store(path);
+  commit_three_objects(store);
+  const std::vector<std::string> before = dump(path);
+  auto two_batches = [&] {
+    PreparedUpdate a = make_batch("reid-30", 3, 4);
+    a.upserts = {make_entry(3, "sofa")};
+    a.frame = make_frame(30, {3});
+    store.commit(a);
+    PreparedUpdate b = make_batch("rel-30", 4, 4);
+    ObjectEntry sofa = make_entry(3, "sofa");
+    sofa.revision = 2;
+    sofa.related = {{Relation::kOn, 0}};
+    b.upserts = {sofa};
+    store.commit(b);
+  };
+  {
+    ObjectStore::Group group(store);
+    two_batches();
+    EXPECT_EQ(StoreReader(path).memory_version(), 2u);  // nothing visible before the end
+  }  // left without commit(): both are rolled back
+  EXPECT_EQ(dump(path), before);
+  {
+    ObjectStore::Group group(store);
+    two_batches();
+    group.commit();
+  }
+  const MemorySnapshot s = StoreReader(path).load();
+  EXPECT_EQ(s.version, 4u);
+  ASSERT_EQ(s.entries.size(), 4u);
+  EXPECT_EQ(s.entries[3].related, (std::vector<RelatedObject>{{Relation::kOn, 0}}));
+
+  // A batch that fails inside a group is undone alone; the group goes on.
+  ObjectStore::Group group(store);
+  PreparedUpdate bad = make_batch("reid-31", 5, 5);
+  bad.upserts = {make_entry(4, "bed")};
+  bad.upserts[0].box.min.x() = std::nan("");
+  EXPECT_THROW(store.commit(bad), StoreError);
+  PreparedUpdate good = make_batch("reid-32", 5, 5);
+  good.upserts = {make_entry(4, "bed")};
+  store.commit(good);
+  group.commit();
+  EXPECT_EQ(StoreReader(path).load().entries.size(), 5u);
 }
 
 TEST(ObjectStore, HostileSqlIsRefusedAndChangesNothing) {

@@ -1,6 +1,9 @@
 // pom_offline: the whole memory pipeline (Algorithm 4) in one process over a dataset folder.
-//   pom_offline --dataset DIR [--config FILE] --out DIR [--max-frames N] [--quiet]
-// Writes DIR/memory.db (SQLite, written frame by frame) and DIR/memory.json.
+//   pom_offline --dataset DIR [--config FILE] --out DIR [--overwrite | --resume] [--max-frames N]
+//               [--quiet]
+// Writes DIR/memory.db (SQLite, written frame by frame) and DIR/memory.json. A DIR that already
+// holds a memory is refused unless --overwrite (replace it) or --resume (continue it) says what
+// to do with it.
 
 #include <unistd.h>
 
@@ -13,6 +16,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "pom/io/dataset.hpp"
@@ -32,6 +36,8 @@ struct Args {
   bool quiet = false;
   bool print = false;
   bool trace = false;
+  bool overwrite = false;  //!< replace the memory OUT holds
+  bool resume = false;     //!< continue the memory OUT holds
 };
 
 void print_memory(const pom::Memory& memory) {
@@ -59,12 +65,20 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
       "pom_offline",
       "Runs the persistent object memory over a dataset folder (POM, TUM RGB-D or TUM keyframe\n"
       "layout) and writes OUT/memory.db and OUT/memory.json. Without --config the paper's\n"
-      "values are used (config/memory.yaml lists them). --print lists the final memory.");
+      "values are used (config/memory.yaml lists them). --print lists the final memory.\n"
+      "An OUT that already holds a memory (memory.db) is refused: --overwrite replaces it,\n"
+      "--resume continues it (frames whose id the memory has recorded are skipped; run it with\n"
+      "the same dataset and config). Neither works while another process has the memory open.");
   std::string max_frames;
   opts.add_cli_only("dataset", a.dataset, "dataset folder (required)")->type_name("DIR");
   opts.add_cli_only("config", a.config, "engine config (config/memory.yaml's keys)")
       ->type_name("FILE");
   opts.add_cli_only("out", a.out, "output folder (required)")->type_name("DIR");
+  opts.add_flag("overwrite", a.overwrite,
+                "replace the memory OUT holds (refused while another process has it open)");
+  opts.add_flag("resume", a.resume,
+                "continue the memory OUT holds: load it, skip the frames it has recorded, "
+                "process the others");
   opts.add_cli_only("max_frames", max_frames, "process only the first N frames (default: all)")
       ->type_name("N");
   opts.add_flag("quiet", a.quiet, "no progress lines");
@@ -82,6 +96,9 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
     if (a.dataset.empty() || a.out.empty()) {
       throw pom::options::OptionError("--dataset and --out are required");
     }
+    if (a.overwrite && a.resume) {
+      throw pom::options::OptionError("--overwrite and --resume exclude each other");
+    }
   });
   return opts.parse(argc, argv);
 }
@@ -98,11 +115,34 @@ int main(int argc, char** argv) {
     const pom::Dataset dataset = pom::Dataset::open(args.dataset);
     fs::create_directories(args.out);
     const fs::path db_path = fs::path(args.out) / "memory.db";
-    for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db_path.string() + suffix);
-
+    const bool holds_memory = pom::ObjectStore::exists(db_path.string());
+    if (holds_memory && !args.overwrite && !args.resume) {
+      throw pom::InputError(args.out + " already holds a memory (" + db_path.string() +
+                            "): --resume continues it, --overwrite replaces it, or choose "
+                            "another --out");
+    }
+    if (args.resume && !holds_memory) {
+      throw pom::InputError("--resume: " + args.out + " holds no memory to continue (no " +
+                            db_path.string() + ")");
+    }
+    // The store's lock first: --overwrite deletes the old file only once no one else has it.
+    using Mode = pom::ObjectStore::OpenMode;
+    pom::ObjectStore store(db_path.string(), args.overwrite ? Mode::kReplace
+                                             : args.resume  ? Mode::kOpenOrCreate
+                                                            : Mode::kCreateNew);
     pom::Memory memory(config.index);
-    pom::ObjectStore store(db_path.string());
     pom::MemoryUpdater updater(config);
+    // --resume: the frames the memory has recorded (by id, with their stamps) are skipped.
+    std::map<pom::FrameId, pom::StampNs> recorded;
+    if (args.resume) {
+      pom::MemorySnapshot snapshot = store.load();
+      for (const pom::FrameRecord& f : snapshot.frames) recorded[f.frame_id] = f.stamp;
+      memory.load(std::move(snapshot));
+      if (const auto k = store.last_keyframe_stamp()) updater.continue_keyframes_after(*k);
+      std::cerr << "pom_offline: resuming " << db_path.string() << ": " << memory.size()
+                << " objects, " << recorded.size() << " frames recorded, version "
+                << memory.version() << "\n";
+    }
     const std::size_t n = args.max_frames >= 0
                               ? std::min<std::size_t>(dataset.size(), std::size_t(args.max_frames))
                               : dataset.size();
@@ -135,10 +175,25 @@ int main(int argc, char** argv) {
     int state_changes = 0;
     const bool tty = isatty(STDERR_FILENO);
     std::map<std::string, int> rejected;
-    int bad_frames = 0, detections = 0, lifted = 0, dynamic_matches = 0, duplicates = 0;
+    int bad_frames = 0, resumed = 0, detections = 0, lifted = 0, dynamic_matches = 0,
+        duplicates = 0;
     double update_seconds = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (std::size_t i = 0; i < n; ++i) {
+      const pom::DatasetFrameSpec& spec = dataset.spec(i);
+      if (const auto it = recorded.find(spec.frame_id); it != recorded.end()) {
+        if (it->second != spec.stamp) {
+          throw pom::InputError("--resume: frame " + std::to_string(spec.frame_id) +
+                                " of the memory has stamp " + std::to_string(it->second) +
+                                " ns, the dataset's has " + std::to_string(spec.stamp) +
+                                ": the memory was not made from this dataset");
+        }
+        ++resumed;
+        continue;
+      }
+      // The frame's batches (re-ID, relations, narrations) reach the file together: a run
+      // killed half-way stops between two frames, where --resume goes on.
+      pom::ObjectStore::Group group(store);
       pom::FrameInput frame;
       try {
         frame = dataset.load(i);
@@ -180,8 +235,10 @@ int main(int argc, char** argv) {
         ++bad_frames;
         std::cerr << (tty ? "\r" : "") << "pom_offline: skipped frame " << i << ": " << e.what()
                   << "\n";
+        group.commit();  // what the frame changed before the error is in the memory: keep it
         continue;
       }
+      group.commit();
       if (!args.quiet && (tty || (i + 1) % 25 == 0 || i + 1 == n)) {
         std::fprintf(stderr, "%sframe %zu/%zu  objects %zu  dynamic %zu  version %llu%s",
                      tty ? "\r" : "", i + 1, n, memory.size(), memory.dynamic_ids().size(),
@@ -199,15 +256,17 @@ int main(int argc, char** argv) {
     }
     std::map<std::string, int> by_category;
     for (const auto& [id, e] : memory.entries()) ++by_category[e.category];
-    std::cout << "pom_offline: " << n - bad_frames << "/" << n << " frames in " << total
-              << " s (update "
-              << (n > std::size_t(bad_frames) ? 1000.0 * update_seconds / double(n - bad_frames)
-                                              : 0.0)
+    const std::size_t updated = n - std::size_t(bad_frames) - std::size_t(resumed);
+    std::cout << "pom_offline: " << updated << "/" << n << " frames in " << total << " s (update "
+              << (updated > 0 ? 1000.0 * update_seconds / double(updated) : 0.0)
               << " ms/frame); detections " << detections << ", lifted " << lifted
               << ", dynamic re-IDs " << dynamic_matches << ", duplicates merged " << duplicates
               << ", state changes " << state_changes << "\n";
     for (const auto& [why, count] : rejected)
       std::cout << "  dropped (" << why << "): " << count << "\n";
+    if (args.resume) {
+      std::cout << "  resumed: " << resumed << " frames the memory had recorded were skipped\n";
+    }
     std::cout << "  memory: " << memory.size() << " objects (" << memory.dynamic_ids().size()
               << " dynamic), version " << memory.version() << ":";
     for (const auto& [c, k] : by_category) std::cout << " " << c << " x" << k;

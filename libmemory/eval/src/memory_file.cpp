@@ -11,7 +11,7 @@
 #include "final_frame.hpp"
 #include "pom/eval/evaluation.hpp"
 #include "pom/memory/errors.hpp"
-#include "pom/memory/object_store.hpp"
+#include "pom/memory/store_reader.hpp"
 
 // Memories to score: pom_offline's memory.json, a POM SQLite file, and the oracle's memory.
 
@@ -143,7 +143,7 @@ LoadedMemory load_memory(const std::string& path) {
   if (std::string(head, sizeof head) == std::string("SQLite format 3\0", 16)) {
     out.kind = "sqlite";
     out.has_observations = true;
-    out.snapshot = ObjectStore(path).load();
+    out.snapshot = StoreReader(path).load();  // read-only: the owner may still be writing it
   } else {
     out.kind = "json";
     out.has_observations = false;

@@ -32,4 +32,13 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+//! A store's content breaks a rule of its schema (a TEXT where a REAL belongs, an infinite box,
+//! an unknown STATE, a reference to a missing object, versions that disagree): the message names
+//! the file, the table, the row and the column. Not a passing condition: reading again gives
+//! the same answer.
+class StoreCorrupt : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
+
 }  // namespace pom

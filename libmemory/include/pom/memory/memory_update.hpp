@@ -73,6 +73,10 @@ struct ActionRecord {
   }
 };
 
+//! Bytes of a category name (ObjectEntry::category and the names of its category_votes):
+//! Memory::prepare refuses longer ones and the store refuses to load them.
+constexpr std::size_t kMaxCategoryBytes = 128;
+
 //! Bounds Memory::prepare holds an action to (a narration is one sentence).
 constexpr std::size_t kMaxActionText = 1024;   //!< bytes of ActionRecord::narration
 constexpr std::size_t kMaxActionVerb = 64;     //!< bytes of ActionRecord::verb

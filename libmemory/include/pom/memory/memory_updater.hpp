@@ -133,6 +133,11 @@ class MemoryUpdater {
   //! same step when given). A bad frame throws InputError and changes nothing.
   FrameReport process(const FrameInput& frame, Memory& memory, ObjectStore* store = nullptr);
 
+  //! Goes on with the keyframe cadence of a run whose last keyframe was made at `stamp` (a run
+  //! resumed from its store: ObjectStore::last_keyframe_stamp), so that it makes the keyframes
+  //! one uninterrupted run makes.
+  void continue_keyframes_after(StampNs stamp) { last_keyframe_ = stamp; }
+
  private:
   //! The frame's keyframe when the cadence (config.keyframes) says it is one, else nullptr.
   std::shared_ptr<const Keyframe> make_keyframe(const FrameInput& f);

@@ -192,9 +192,9 @@ struct LoadedMemory {
   bool has_observations = false;
   std::string kind;  //!< "sqlite" | "json"
 };
-//! Reads a POM SQLite file (ObjectStore::load; recognised by its header) or pom_offline's
-//! memory.json. Throws InputError (missing file, bad JSON naming the entry and field) or
-//! StoreError (a SQLite file that is not POM's).
+//! Reads a POM SQLite file (StoreReader::load, read-only; recognised by its header) or
+//! pom_offline's memory.json. Throws InputError (missing file, bad JSON naming the entry and field)
+//! or StoreError (a SQLite file that is not POM's).
 LoadedMemory load_memory(const std::string& path);
 //! memory.json (memory_to_json) back into entries; no frames. Throws InputError naming the file
 //! and the JSON path ("[3].min").

@@ -1,0 +1,103 @@
+// pom_offline --out never destroys a memory: a folder that holds one is refused (the files are
+// left byte for byte), --overwrite replaces it (only when no other process has it open: see
+// one_owner_per_database_test), --resume continues it and ends with the memory one uninterrupted
+// run makes, table for table. On the demo scene (pom_demo_scene, 320x240); no DDS but one owner
+// as the other process (domain 79).
+#include <filesystem>
+
+#include "graph_fixture.hpp"
+#include "store_dump.hpp"
+
+namespace pom::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::string bytes_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// pom_offline over the demo scene into `out` with `extra` arguments; its exit code.
+int offline(const std::string& out, const std::vector<std::string>& extra, const std::string& log) {
+  std::vector<std::string> args = {"--dataset", reference().dataset, "--out", out, "--quiet"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return run(bin("pom_offline"), args, log);
+}
+
+TEST(OfflineOut, AFolderThatHoldsAMemoryIsRefusedAndLeftAsItWas) {
+  TempDir dir("offline_out");
+  const std::string out = dir / "out";
+  ASSERT_EQ(offline(out, {"--max-frames", "20"}, dir / "first.log"), 0)
+      << read_file(dir / "first.log");
+  const std::string db = bytes_of(out + "/memory.db");
+  const std::string json = bytes_of(out + "/memory.json");
+  ASSERT_FALSE(db.empty());
+  ASSERT_FALSE(fs::exists(out + "/memory.db-wal"));
+
+  EXPECT_EQ(offline(out, {}, dir / "again.log"), 1);
+  const std::string log = read_file(dir / "again.log");
+  for (const char* w : {"already holds a memory", "--resume", "--overwrite", "memory.db"}) {
+    EXPECT_NE(log.find(w), std::string::npos) << w << " not in:\n" << log;
+  }
+  EXPECT_EQ(bytes_of(out + "/memory.db"), db);
+  EXPECT_EQ(bytes_of(out + "/memory.json"), json);
+  EXPECT_FALSE(fs::exists(out + "/memory.db-wal"));
+  EXPECT_FALSE(fs::exists(out + "/memory.db.lock"));
+
+  // Bad combinations are argument errors; --resume needs a memory to continue.
+  EXPECT_EQ(offline(out, {"--resume", "--overwrite"}, dir / "both.log"), 2);
+  EXPECT_EQ(offline(dir / "empty", {"--resume"}, dir / "nothing.log"), 1);
+  EXPECT_NE(read_file(dir / "nothing.log").find("holds no memory to continue"), std::string::npos)
+      << read_file(dir / "nothing.log");
+  EXPECT_EQ(bytes_of(out + "/memory.db"), db);
+}
+
+TEST(OfflineOut, OverwriteReplacesTheMemory) {
+  TempDir dir("offline_out");
+  const std::string out = dir / "out";
+  ASSERT_EQ(offline(out, {"--max-frames", "20"}, dir / "first.log"), 0);
+  ASSERT_EQ(StoreReader(out + "/memory.db").load().frames.size(), 20u);
+  ASSERT_EQ(offline(out, {"--overwrite"}, dir / "overwrite.log"), 0)
+      << read_file(dir / "overwrite.log");
+  // The same memory as a run into a fresh folder: nothing of the 20-frame run is left.
+  EXPECT_EQ(dump(out + "/memory.db"), dump(reference().offline_db));
+}
+
+TEST(OfflineOut, OverwriteWhileAnOwnerHoldsTheMemoryIsRefused) {
+  TempDir dir("offline_out");
+  const std::string out = dir / "out";
+  ASSERT_EQ(offline(out, {"--max-frames", "20"}, dir / "first.log"), 0);
+  const std::string db = out + "/memory.db";
+  Process owner(bin("pom_memory_owner"), {"--db", db, "--domain", "79"}, dir / "owner.log");
+  ASSERT_TRUE(wait_for_text(dir / "owner.log", "serving", 20s)) << read_file(dir / "owner.log");
+  const std::vector<std::string> before = dump(db);
+  EXPECT_EQ(offline(out, {"--overwrite"}, dir / "overwrite.log"), 1);
+  EXPECT_NE(read_file(dir / "overwrite.log")
+                .find("is held by pid " + std::to_string(owner.pid()) + " (pom_memory_owner)"),
+            std::string::npos)
+      << read_file(dir / "overwrite.log");
+  EXPECT_TRUE(owner.running());
+  EXPECT_EQ(dump(db), before);
+  EXPECT_EQ(owner.stop(), 0);
+}
+
+TEST(OfflineOut, ResumeEndsWithTheMemoryOfOneUninterruptedRun) {
+  TempDir dir("offline_out");
+  const std::string out = dir / "out";
+  ASSERT_EQ(offline(out, {"--max-frames", "30"}, dir / "first.log"), 0);
+  ASSERT_EQ(offline(out, {"--resume"}, dir / "resume.log"), 0) << read_file(dir / "resume.log");
+  const std::string log = read_file(dir / "resume.log");
+  EXPECT_NE(log.find("resumed: 30 frames the memory had recorded were skipped"), std::string::npos)
+      << log;
+  // Every table, row for row (keyframes, history, applied updates included), and memory.json.
+  EXPECT_EQ(dump(out + "/memory.db"), dump(reference().offline_db));
+  const fs::path ref_json = fs::path(reference().offline_db).parent_path() / "memory.json";
+  EXPECT_EQ(bytes_of(out + "/memory.json"), bytes_of(ref_json.string()));
+  // Resuming a memory that has every frame does nothing but say so.
+  ASSERT_EQ(offline(out, {"--resume"}, dir / "nothing_left.log"), 0);
+  EXPECT_EQ(dump(out + "/memory.db"), dump(reference().offline_db));
+}
+
+}  // namespace
+}  // namespace pom::test
