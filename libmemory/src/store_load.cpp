@@ -75,6 +75,12 @@ class Loader {
     if (it == index_.end()) r.fail(col, "object " + std::to_string(id) + " is not in Objects");
     return out_.entries[it->second];
   }
+  // The entry a row of an object's own table (column 0: its id) belongs to; names the row.
+  ObjectEntry& owner_of(Row& r) {
+    ObjectEntry& e = entry_of(r, 0);
+    r.name("object " + std::to_string(e.id));
+    return e;
+  }
 
   // The position in out_.frames of the frame id in column `col`, which must be in frames.
   std::size_t frame_of(const Row& r, int col) const {
@@ -127,8 +133,7 @@ class Loader {
   void read_details() {
     std::vector<bool> found(out_.entries.size(), false);
     each(kDetailsSelectSql, "object_details", [&](Row& r) {
-      ObjectEntry& e = entry_of(r, 0);
-      r.name("object " + std::to_string(e.id));
+      ObjectEntry& e = owner_of(r);
       read_details_row(r, e, out_.version);
       found[index_.at(e.id)] = true;
     });
@@ -145,8 +150,7 @@ class Loader {
         "SELECT object_id, category, votes FROM object_category_votes ORDER BY object_id, "
         "category",
         "object_category_votes", [&](Row& r) {
-          ObjectEntry& e = entry_of(r, 0);
-          r.name("object " + std::to_string(e.id));
+          ObjectEntry& e = owner_of(r);
           const std::string category = r.name_text(1, kMaxCategoryBytes);
           e.category_votes[category] = int(r.integer(2, 1, std::numeric_limits<int>::max()));
         });
@@ -170,8 +174,7 @@ class Loader {
         "SELECT object_id, relation, other_id FROM object_relations "
         "ORDER BY object_id, relation, other_id",
         "object_relations", [&](Row& r) {
-          ObjectEntry& e = entry_of(r, 0);
-          r.name("object " + std::to_string(e.id));
+          ObjectEntry& e = owner_of(r);
           const Relation rel =
               r.parsed(1, [](const std::string& t) { return relation_from_string(t); });
           const ObjectId other = entry_of(r, 2).id;

@@ -13,11 +13,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::string bytes_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 // The reference memory (pom_offline over the demo scene) in `dir`, with a text where the first
 // object's min_x belongs, as a hand edit would leave it. Returns the path.
 std::string corrupt_copy(const TempDir& dir, ObjectId* id) {
@@ -44,14 +39,14 @@ TEST(CorruptStore, OwnerExitsNamingTheBadCell) {
   TempDir dir("corrupt_store");
   ObjectId id = -1;
   const std::string db = corrupt_copy(dir, &id);
-  const std::string before = bytes_of(db);
+  const std::string before = read_file(db);
   Process owner(bin("pom_memory_owner"), {"--db", db, "--domain", "77"}, dir / "owner.log");
   EXPECT_EQ(owner.wait(30s), 1) << read_file(dir / "owner.log");
   const std::string log = read_file(dir / "owner.log");
   EXPECT_NE(log.find("fatal: "), std::string::npos) << log;
   EXPECT_EQ(log.find("serving"), std::string::npos) << log;  // it did not start empty
   expect_names_the_cell(log, id);
-  EXPECT_EQ(bytes_of(db), before);
+  EXPECT_EQ(read_file(db), before);
   EXPECT_FALSE(fs::exists(db + ".lock"));
 }
 
@@ -59,7 +54,7 @@ TEST(CorruptStore, ToolServerExitsNamingTheBadCell) {
   TempDir dir("corrupt_store");
   ObjectId id = -1;
   const std::string db = corrupt_copy(dir, &id);
-  const std::string before = bytes_of(db);
+  const std::string before = read_file(db);
   Process server(bin("pom_tool_server"),
                  {"--domain", "78", "--store", db, "--port", "0", "--port-file", dir / "port"},
                  dir / "server.log");
@@ -68,21 +63,21 @@ TEST(CorruptStore, ToolServerExitsNamingTheBadCell) {
   EXPECT_NE(log.find("fatal: "), std::string::npos) << log;
   expect_names_the_cell(log, id);
   EXPECT_FALSE(fs::exists(dir / "port"));  // it never served
-  EXPECT_EQ(bytes_of(db), before);
+  EXPECT_EQ(read_file(db), before);
 }
 
 TEST(CorruptStore, OfflineResumeRefusesIt) {
   TempDir dir("corrupt_store");
   ObjectId id = -1;
   const std::string db = corrupt_copy(dir, &id);
-  const std::string before = bytes_of(db);
+  const std::string before = read_file(db);
   EXPECT_EQ(run(bin("pom_offline"),
                 {"--dataset", reference().dataset, "--out", dir.str(), "--resume", "--quiet"},
                 dir / "offline.log"),
             1);
   const std::string log = read_file(dir / "offline.log");
   expect_names_the_cell(log, id);
-  EXPECT_EQ(bytes_of(db), before);
+  EXPECT_EQ(read_file(db), before);
   EXPECT_FALSE(fs::exists(dir / "memory.json"));
 }
 

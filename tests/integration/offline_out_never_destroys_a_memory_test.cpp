@@ -13,11 +13,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::string bytes_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 // pom_offline over the demo scene into `out` with `extra` arguments; its exit code.
 int offline(const std::string& out, const std::vector<std::string>& extra, const std::string& log) {
   std::vector<std::string> args = {"--dataset", reference().dataset, "--out", out, "--quiet"};
@@ -30,8 +25,8 @@ TEST(OfflineOut, AFolderThatHoldsAMemoryIsRefusedAndLeftAsItWas) {
   const std::string out = dir / "out";
   ASSERT_EQ(offline(out, {"--max-frames", "20"}, dir / "first.log"), 0)
       << read_file(dir / "first.log");
-  const std::string db = bytes_of(out + "/memory.db");
-  const std::string json = bytes_of(out + "/memory.json");
+  const std::string db = read_file(out + "/memory.db");
+  const std::string json = read_file(out + "/memory.json");
   ASSERT_FALSE(db.empty());
   ASSERT_FALSE(fs::exists(out + "/memory.db-wal"));
 
@@ -40,8 +35,8 @@ TEST(OfflineOut, AFolderThatHoldsAMemoryIsRefusedAndLeftAsItWas) {
   for (const char* w : {"already holds a memory", "--resume", "--overwrite", "memory.db"}) {
     EXPECT_NE(log.find(w), std::string::npos) << w << " not in:\n" << log;
   }
-  EXPECT_EQ(bytes_of(out + "/memory.db"), db);
-  EXPECT_EQ(bytes_of(out + "/memory.json"), json);
+  EXPECT_EQ(read_file(out + "/memory.db"), db);
+  EXPECT_EQ(read_file(out + "/memory.json"), json);
   EXPECT_FALSE(fs::exists(out + "/memory.db-wal"));
   EXPECT_FALSE(fs::exists(out + "/memory.db.lock"));
 
@@ -50,7 +45,7 @@ TEST(OfflineOut, AFolderThatHoldsAMemoryIsRefusedAndLeftAsItWas) {
   EXPECT_EQ(offline(dir / "empty", {"--resume"}, dir / "nothing.log"), 1);
   EXPECT_NE(read_file(dir / "nothing.log").find("holds no memory to continue"), std::string::npos)
       << read_file(dir / "nothing.log");
-  EXPECT_EQ(bytes_of(out + "/memory.db"), db);
+  EXPECT_EQ(read_file(out + "/memory.db"), db);
 }
 
 TEST(OfflineOut, OverwriteReplacesTheMemory) {
@@ -93,7 +88,7 @@ TEST(OfflineOut, ResumeEndsWithTheMemoryOfOneUninterruptedRun) {
   // Every table, row for row (keyframes, history, applied updates included), and memory.json.
   EXPECT_EQ(dump(out + "/memory.db"), dump(reference().offline_db));
   const fs::path ref_json = fs::path(reference().offline_db).parent_path() / "memory.json";
-  EXPECT_EQ(bytes_of(out + "/memory.json"), bytes_of(ref_json.string()));
+  EXPECT_EQ(read_file(out + "/memory.json"), read_file(ref_json.string()));
   // Resuming a memory that has every frame does nothing but say so.
   ASSERT_EQ(offline(out, {"--resume"}, dir / "nothing_left.log"), 0);
   EXPECT_EQ(dump(out + "/memory.db"), dump(reference().offline_db));

@@ -11,17 +11,12 @@ namespace {
 
 using namespace std::chrono_literals;
 
-std::string bytes_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 TEST(OneOwnerPerDatabase, SecondWriterRefusesNamingTheHoldersPid) {
   const Reference& ref = reference();
   TempDir dir("one_owner");
   const std::string db = dir / "memory.db";
   fs::copy_file(ref.offline_db, db);  // a memory with objects, as an owner would hold
-  const std::string before = bytes_of(db);
+  const std::string before = read_file(db);
   Process owner(bin("pom_memory_owner"), {"--db", db, "--domain", "75"}, dir / "owner.log");
   ASSERT_TRUE(wait_for_text(dir / "owner.log", "serving", 20s)) << read_file(dir / "owner.log");
   const std::string holder =
@@ -40,7 +35,7 @@ TEST(OneOwnerPerDatabase, SecondWriterRefusesNamingTheHoldersPid) {
     EXPECT_NE(read_file(log).find(holder), std::string::npos) << read_file(log);
   }
   EXPECT_TRUE(owner.running());
-  EXPECT_EQ(bytes_of(db), before);  // --overwrite deleted nothing
+  EXPECT_EQ(read_file(db), before);  // --overwrite deleted nothing
   EXPECT_EQ(owner.stop(), 0);
   EXPECT_FALSE(fs::exists(db + ".lock"));  // a clean stop removes the lock file
   expect_same_memory(StoreReader(db).load(), StoreReader(ref.offline_db).load());

@@ -65,9 +65,9 @@ class ObjectStore {
   void commit(const PreparedUpdate& prepared);
   //! Reads the whole memory back: entries by id (relations sorted), frames by frame_id with
   //! visible_ids sorted and unique (from Objects_Frames, so merges have re-pointed them).
-  //! Every row is checked first (types, finite boxes with min <= max, known names, blob sizes,
-  //! references, versions): a file that breaks a rule is refused with StoreCorrupt naming the
-  //! table, the row and the column.
+  //! Every row is checked as it is read (types, finite boxes with min <= max, known names, blob
+  //! sizes, references, versions); a file that breaks a rule gives nothing but a StoreCorrupt
+  //! naming the table, the row and the column.
   MemorySnapshot load() const;
   //! Replaces the whole content by `snapshot` in one transaction.
   void save(const MemorySnapshot& snapshot);
