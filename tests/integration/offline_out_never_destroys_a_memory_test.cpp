@@ -1,11 +1,13 @@
 // pom_offline --out never destroys a memory: a folder that holds one is refused (the files are
 // left byte for byte), --overwrite replaces it (only when no other process has it open: see
 // one_owner_per_database_test), --resume continues it and ends with the memory one uninterrupted
-// run makes, table for table. On the demo scene (pom_demo_scene, 320x240); no DDS but one owner
-// as the other process (domain 79).
+// run makes, table for table, also after a SIGKILL half-way. On the demo scene (pom_demo_scene,
+// 320x240) and a simulated scenario (pom_sim); no DDS but one owner as the other process
+// (domain 79).
 #include <filesystem>
 
 #include "graph_fixture.hpp"
+#include "pom/memory/errors.hpp"
 #include "store_dump.hpp"
 
 namespace pom::test {
@@ -92,6 +94,55 @@ TEST(OfflineOut, ResumeEndsWithTheMemoryOfOneUninterruptedRun) {
   // Resuming a memory that has every frame does nothing but say so.
   ASSERT_EQ(offline(out, {"--resume"}, dir / "nothing_left.log"), 0);
   EXPECT_EQ(dump(out + "/memory.db"), dump(reference().offline_db));
+}
+
+// A run killed by SIGKILL half-way stops between two frames (each frame's batches are one
+// transaction); --resume then ends with the memory of one run. On a simulated scenario with
+// narrations (STATE changes and actions are batches of their frame too).
+TEST(OfflineOut, RunKilledHalfWayResumesToTheMemoryOfOneRun) {
+  TempDir dir("offline_out");
+  const std::string data = dir / "data";
+  ASSERT_EQ(run(bin("pom_sim"),
+                {"--scenario", "fridge_open_take_close", "--out", data, "--width", "160",
+                 "--height", "120", "--quiet"},
+                dir / "sim.log"),
+            0)
+      << read_file(dir / "sim.log");
+  auto args = [&](const std::string& out, std::vector<std::string> extra = {}) {
+    extra.insert(extra.begin(), {"--dataset", data, "--out", out, "--quiet"});
+    return extra;
+  };
+  ASSERT_EQ(run(bin("pom_offline"), args(dir / "one"), dir / "one.log"), 0);
+  const std::size_t frames = StoreReader(dir / "one/memory.db").load().frames.size();
+
+  const std::string killed = dir / "killed";
+  {
+    Process p(bin("pom_offline"), args(killed), dir / "killed.log");
+    auto recorded = [&] {
+      try {
+        return StoreReader(killed + "/memory.db").load().frames.size();
+      } catch (const StoreError&) {  // not created yet
+        return std::size_t{0};
+      }
+    };
+    const auto end = std::chrono::steady_clock::now() + 60s;
+    while (recorded() < 100 && std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(10ms);
+    }
+    ASSERT_TRUE(p.running()) << "the run ended before it could be killed";
+    p.kill9();
+  }
+  const std::size_t at_kill = StoreReader(killed + "/memory.db").load().frames.size();
+  ASSERT_GE(at_kill, 100u);
+  ASSERT_LT(at_kill, frames);
+  ASSERT_EQ(run(bin("pom_offline"), args(killed, {"--resume"}), dir / "resume.log"), 0)
+      << read_file(dir / "resume.log");
+  EXPECT_NE(read_file(dir / "resume.log")
+                .find("resumed: " + std::to_string(at_kill) + " frames the memory had recorded"),
+            std::string::npos)
+      << read_file(dir / "resume.log");
+  EXPECT_EQ(dump(killed + "/memory.db"), dump(dir / "one/memory.db"));
+  EXPECT_EQ(read_file(killed + "/memory.json"), read_file(dir / "one/memory.json"));
 }
 
 }  // namespace

@@ -139,9 +139,6 @@ int main(int argc, char** argv) {
       for (const pom::FrameRecord& f : snapshot.frames) recorded[f.frame_id] = f.stamp;
       memory.load(std::move(snapshot));
       if (const auto k = store.last_keyframe_stamp()) updater.continue_keyframes_after(*k);
-      std::cerr << "pom_offline: resuming " << db_path.string() << ": " << memory.size()
-                << " objects, " << recorded.size() << " frames recorded, version "
-                << memory.version() << "\n";
     }
     const std::size_t n = args.max_frames >= 0
                               ? std::min<std::size_t>(dataset.size(), std::size_t(args.max_frames))
@@ -149,6 +146,11 @@ int main(int argc, char** argv) {
     std::cerr << "pom_offline: " << dataset.layout() << " dataset " << args.dataset << ", " << n
               << " frames, " << dataset.intrinsics().width << "x" << dataset.intrinsics().height
               << (args.config.empty() ? ", default config" : ", config " + args.config) << "\n";
+    if (args.resume) {
+      std::cerr << "pom_offline: resuming " << db_path.string() << ": " << memory.size()
+                << " objects, " << recorded.size() << " frames recorded, version "
+                << memory.version() << "\n";
+    }
     // Narrations (narrations.jsonl, when the folder has one) set STATE with the built-in rules
     // after the frame they belong to, as the vlm_state node does.
     std::multimap<long long, pom::Narration> narrations;
