@@ -81,6 +81,16 @@ inline std::string read_file(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 
+//! Renders pom_sim's `scenario` at `width` x `height` into the dataset folder `out`; its exit
+//! code.
+inline int simulate(const std::string& scenario, const std::string& out, int width, int height,
+                    const std::string& log) {
+  return run(bin("pom_sim"),
+             {"--scenario", scenario, "--out", out, "--width", std::to_string(width), "--height",
+              std::to_string(height), "--quiet"},
+             log, std::chrono::seconds(300));
+}
+
 //! Waits up to `timeout` until the file at `path` contains `text`; false if it never did.
 inline bool wait_for_text(const std::string& path, const std::string& text,
                           std::chrono::milliseconds timeout) {

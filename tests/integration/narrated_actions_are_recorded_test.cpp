@@ -38,11 +38,7 @@ std::string dump(const std::vector<Step>& steps) {
 TEST(NarratedActions, FridgeOpenTakeCloseFillsTheActionBuffer) {
   TempDir dir("narrated_actions");
   const std::string dataset = dir / "dataset";
-  ASSERT_EQ(run(bin("pom_sim"),
-                {"--scenario", "fridge_open_take_close", "--out", dataset, "--width", "320",
-                 "--height", "240", "--quiet"},
-                dir / "sim.log", std::chrono::seconds(300)),
-            0)
+  ASSERT_EQ(simulate("fridge_open_take_close", dataset, 320, 240, dir / "sim.log"), 0)
       << read_file(dir / "sim.log");
   ASSERT_EQ(run(bin("pom_offline"), {"--dataset", dataset, "--out", dir / "offline", "--quiet"},
                 dir / "offline.log", std::chrono::seconds(300)),

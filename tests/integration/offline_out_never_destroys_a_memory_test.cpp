@@ -102,11 +102,7 @@ TEST(OfflineOut, ResumeEndsWithTheMemoryOfOneUninterruptedRun) {
 TEST(OfflineOut, RunKilledHalfWayResumesToTheMemoryOfOneRun) {
   TempDir dir("offline_out");
   const std::string data = dir / "data";
-  ASSERT_EQ(run(bin("pom_sim"),
-                {"--scenario", "fridge_open_take_close", "--out", data, "--width", "160",
-                 "--height", "120", "--quiet"},
-                dir / "sim.log"),
-            0)
+  ASSERT_EQ(simulate("fridge_open_take_close", data, 160, 120, dir / "sim.log"), 0)
       << read_file(dir / "sim.log");
   auto args = [&](const std::string& out, std::vector<std::string> extra = {}) {
     extra.insert(extra.begin(), {"--dataset", data, "--out", out, "--quiet"});
