@@ -19,7 +19,7 @@ constexpr int kDomain = 47;
 using Step = std::tuple<std::string, std::string, std::string>;
 
 std::vector<Step> steps_in(const std::string& db) {
-  const MemorySnapshot s = ObjectStore(db).load();
+  const MemorySnapshot s = StoreReader(db).load();
   std::map<ObjectId, std::string> category;
   for (const ObjectEntry& e : s.entries) category[e.id] = e.category;
   std::vector<Step> out;
@@ -38,11 +38,7 @@ std::string dump(const std::vector<Step>& steps) {
 TEST(NarratedActions, FridgeOpenTakeCloseFillsTheActionBuffer) {
   TempDir dir("narrated_actions");
   const std::string dataset = dir / "dataset";
-  ASSERT_EQ(run(bin("pom_sim"),
-                {"--scenario", "fridge_open_take_close", "--out", dataset, "--width", "320",
-                 "--height", "240", "--quiet"},
-                dir / "sim.log", std::chrono::seconds(300)),
-            0)
+  ASSERT_EQ(simulate("fridge_open_take_close", dataset, 320, 240, dir / "sim.log"), 0)
       << read_file(dir / "sim.log");
   ASSERT_EQ(run(bin("pom_offline"), {"--dataset", dataset, "--out", dir / "offline", "--quiet"},
                 dir / "offline.log", std::chrono::seconds(300)),
@@ -83,7 +79,7 @@ TEST(NarratedActions, FridgeOpenTakeCloseFillsTheActionBuffer) {
   vlm_state.stop();
   g.stop();
   EXPECT_EQ(steps_in(g.db), offline) << read_file(dir / "vlm_state.log");
-  const MemorySnapshot graph = ObjectStore(g.db).load();
+  const MemorySnapshot graph = StoreReader(g.db).load();
   for (const ActionRecord& a : graph.actions) {
     EXPECT_EQ(a.decided_by, ActionSource::kRules);
     EXPECT_EQ(a.success, ActionSuccess::kUnchecked);
