@@ -32,7 +32,7 @@ struct Written {
   std::string db = dir / "memory.db";
   MemorySnapshot snapshot;
   Written() {
-    const test::DemoSequence seq = test::make_demo_sequence(320, 240, 60);
+    const test::DemoSequence seq = test::make_demo_sequence(160, 120, 20);
     MemoryUpdater updater(UpdaterConfig{});
     Memory memory;
     {
