@@ -1,7 +1,9 @@
 # POM engine configuration: every threshold and window of the memory update (Algorithm 4).
 # Values are the paper's (or the authors' implementation's, where the paper gives none); each
 # key names the appendix section it comes from (docs/algorithms.md follows those sections).
-# Unknown keys are an error. Units: metres, pixels.
+# Unknown keys are an error. Units: metres, pixels. Every number has a range (config/README.md
+# lists them): a value outside it, NaN included, stops the program at start with the key's
+# dotted name and the range ("key 'static_reid.iou_gate' must be a number in [0, 1], got -1").
 
 lifting:                    # Appendix B (docs/algorithms.md, B)
   border_fraction: 0.06     # the authors' implementation: boxes with x1 <= 0.06 W, y1 <= 0.06 H,
@@ -120,3 +122,9 @@ features:                   # A: OBJ / DINO / CTX features; builtin_* need no do
 
 index:
   cell_size: 0.5            # spatial hash grid cell (candidate generation, frustum culling)
+
+keyframes:                  # the temporal memory (docs/tools.md): reid stores a JPEG of a frame
+  enabled: true
+  min_interval_s: 0.5       # when this long has passed since the last keyframe
+  jpeg_quality: 85          # 1..100
+  max_width: 640            # px; wider frames are scaled down (0 = never)

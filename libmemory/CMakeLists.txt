@@ -18,6 +18,7 @@ add_library(pom_memory STATIC
   src/frame.cpp
   src/image_encoder.cpp
   src/lifting.cpp
+  src/limits.cpp
   src/matching.cpp
   src/memory.cpp
   src/memory_updater.cpp

@@ -40,6 +40,7 @@ foreach(name camera_test config_test dynamic_split_test image_encoder_test lifti
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 target_link_libraries(object_store_test PRIVATE SQLite::SQLite3)
+target_link_libraries(config_test PRIVATE yaml-cpp)
 target_link_libraries(action_buffer_test PRIVATE SQLite::SQLite3)
 # pom::actions: Appendix D's LLM / VLM steps against a scripted chat backend.
 pom_add_test(action_decider_test unit/action_decider_test.cpp pom_actions)

@@ -4,28 +4,124 @@
 
 #include <algorithm>
 #include <fstream>
-#include <set>
+#include <functional>
+#include <map>
 #include <sstream>
+#include <type_traits>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
 #include "pom/options/yaml_section.hpp"
 
 namespace pom {
 namespace {
 
 using Section = options::YamlSection;
+using options::Range;
 
-void read_encoder(Section s, EncoderConfig& e) {
-  s.get("type", e.type);
-  s.get("model", e.model_path);
-  s.get("name", e.name);
-  s.get("input_width", e.input_width);
-  s.get("input_height", e.input_height);
-  s.get("mean", e.mean);
-  s.get("std", e.stddev);
-  s.get("swap_rb", e.swap_rb);
-  s.get("output", e.output);
-  s.finish();
+// The ranges of the keys (docs: config/memory.yaml). Every numeric key has one, with a finite
+// upper bound: a value past it is a typo or a unit mistake, refused at load with the key's
+// dotted name and the range. Rules between keys (min_depth < max_depth, ...) are the configs'
+// validate().
+const Range kUnit = Range::closed(0, 1);         //!< a [0, 1] score, gate or share
+const Range kPositiveUnit = Range::above(0, 1);  //!< (0, 1]: a share that must be some
+const Range kBelowHalf = Range::below(0, 0.5);   //!< [0, 0.5): a fraction cut at both ends
+const Range kMetres = Range::closed(0, 100);     //!< a distance in a room or a building
+const Range kPositiveMetres = Range::above(0, 100);
+const Range kDepth = Range::closed(0, 1000);  //!< a sensor range, metres
+const Range kPositiveDepth = Range::above(0, 1000);
+const Range kSeconds = Range::closed(0, 3600);
+const Range kPositiveSeconds = Range::above(0, 3600);
+const Range kCount = Range::closed(1, 1e6);  //!< observations, windows, anchors
+const Range kPixels = Range::closed(0, double(kMaxImagePixels));
+const Range kStride = Range::closed(1, kMaxImageSide);
+const Range kDegrees = Range::closed(0, 180);
+
+//! Every numeric key of memory.yaml: its section (dotted), its name, the field it sets and the
+//! range it allows. The one table the loader reads with and UpdaterConfig::validate() checks a
+//! config built in code with; `key` is called as key(section, name, field, range).
+template <class Key>
+void numeric_keys(UpdaterConfig& c, Key&& key) {
+  LiftingConfig& l = c.lifting;  // Appendix B
+  key("lifting", "border_fraction", l.border_fraction, kBelowHalf);
+  key("lifting", "partial_min_pixels", l.partial_min_pixels, kPixels);
+  key("lifting", "depth_gap", l.depth_gap, kMetres);  // 0: off
+  key("lifting", "occlusion_margin", l.occlusion_margin, kMetres);
+  key("lifting", "unseen_face_fraction", l.unseen_face_fraction, kPositiveUnit);
+  key("lifting", "face_tolerance", l.face_tolerance, kPositiveMetres);
+  key("lifting", "trim_fraction", l.trim_fraction, kBelowHalf);
+  key("lifting", "min_points", l.min_points, Range::closed(1, double(kMaxImagePixels)));
+  key("lifting", "min_depth", l.min_depth, kDepth);
+  key("lifting", "max_depth", l.max_depth, kPositiveDepth);
+  key("lifting", "outlier_mean_k", l.outlier_mean_k, Range::closed(1, 1000));
+  key("lifting", "outlier_stddev", l.outlier_stddev, Range::above(0, 100));
+  key("lifting", "pixel_stride", l.pixel_stride, kStride);
+  BoxSegmentationConfig& g = c.segmentation;
+  key("segmentation", "pixel_stride", g.pixel_stride, kStride);
+  key("segmentation", "plane_distance", g.plane_distance, kPositiveMetres);
+  key("segmentation", "plane_max_iterations", g.plane_max_iterations, Range::closed(1, 1e5));
+  key("segmentation", "min_plane_fraction", g.min_plane_fraction, kPositiveUnit);
+  key("segmentation", "cluster_tolerance", g.cluster_tolerance, kPositiveMetres);
+  key("segmentation", "min_cluster_points", g.min_cluster_points,
+      Range::closed(1, double(kMaxImagePixels)));
+  SplitConfig& p = c.split;  // C.3
+  key("split", "depth_tolerance", p.depth_tolerance, kMetres);
+  key("split", "depth_samples", p.depth_samples, Range::closed(1, 9));  // 1 or 9: validate()
+  key("split", "see_through_fraction", p.see_through_fraction, kPositiveUnit);
+  key("split", "min_depth", p.min_depth, kPositiveDepth);
+  key("split", "max_depth", p.max_depth, kPositiveDepth);
+  key("split", "visual_threshold", p.visual_threshold, kUnit);
+  key("split", "min_crop_pixels", p.min_crop_pixels, kPixels);
+  StaticReidConfig& r = c.static_reid;  // Algorithm 2
+  key("static_reid", "iou_gate", r.iou_gate, kUnit);
+  key("static_reid", "ios_gate", r.ios_gate, kUnit);
+  key("static_reid", "swap_margin", r.swap_margin, kUnit);
+  key("static_reid", "swap_min_observations", r.swap_min_observations, kCount);
+  key("dynamic_reid", "visual_gate", c.dynamic_reid.visual_gate, kUnit);  // Algorithm 3
+  key("dynamic_reid", "volsim_gate", c.dynamic_reid.volsim_gate, kUnit);
+  VisualConfig& v = c.dynamic_reid.visual;  // C.1
+  key("visual", "clip_weight", v.clip_weight, kUnit);
+  key("visual", "dino_weight", v.dino_weight, kUnit);
+  key("visual", "clip_sigmoid_center", v.clip_sigmoid_center, Range::closed(-1, 1));  // a cosine
+  key("visual", "clip_sigmoid_slope", v.clip_sigmoid_slope, Range::above(0, 1000));
+  MergeConfig& m = c.merge;
+  key("merge", "static_window", m.static_window, kCount);
+  key("merge", "dynamic_window", m.dynamic_window, kCount);
+  key("merge", "static_rate", m.static_rate, kPositiveUnit);
+  key("merge", "dynamic_rate", m.dynamic_rate, kPositiveUnit);
+  TrackConfig& t = c.tracks;
+  key("tracks", "confirm_observations", t.confirm_observations, kCount);
+  key("tracks", "confirm_window_s", t.confirm_window_s, kPositiveSeconds);
+  key("tracks", "carry_max_gap_s", t.carry_max_gap_s, kPositiveSeconds);
+  key("tracks", "carry_gate_m", t.carry_gate_m, kPositiveMetres);
+  key("tracks", "carry_gate_size", t.carry_gate_size, Range::closed(0, 100));
+  key("tracks", "carry_volsim_gate", t.carry_volsim_gate, kUnit);
+  key("tracks", "absent_after_frames", t.absent_after_frames, Range::closed(0, 1e6));  // 0: never
+  DriftConfig& d = c.drift;
+  key("drift_correction", "drift_m_per_sqrt_s", d.drift_m_per_sqrt_s, Range::closed(0, 10));
+  key("drift_correction", "drift_deg_per_sqrt_s", d.drift_deg_per_sqrt_s, kDegrees);
+  key("drift_correction", "anchor_sigma_m", d.anchor_sigma_m, kPositiveMetres);
+  key("drift_correction", "min_anchors", d.min_anchors, kCount);
+  key("drift_correction", "anchor_min_observations", d.anchor_min_observations, kCount);
+  key("drift_correction", "max_residual", d.max_residual, kPositiveMetres);
+  key("drift_correction", "restart_sigma_m", d.restart_sigma_m, kMetres);
+  key("drift_correction", "restart_sigma_deg", d.restart_sigma_deg, kDegrees);
+  key("dedup", "iou_gate", c.dedup.iou_gate, kUnit);
+  key("dedup", "ios_gate", c.dedup.ios_gate, kUnit);
+  key("relations", "contact_tolerance", c.relations.contact_tolerance, kMetres);
+  for (auto [section, e] :
+       {std::pair{"features.obj", &c.obj_encoder}, std::pair{"features.dino", &c.dino_encoder},
+        std::pair{"features.ctx", &c.ctx_encoder}}) {
+    key(section, "input_width", e->input_width, Range::closed(1, 4096));
+    key(section, "input_height", e->input_height, Range::closed(1, 4096));
+    key(section, "mean", e->mean, kUnit);  // RGB, 0..1 scale
+    key(section, "std", e->stddev, kPositiveUnit);
+  }
+  key("index", "cell_size", c.index.cell_size, Range::closed(0.01, 100));
+  KeyframeConfig& k = c.keyframes;
+  key("keyframes", "min_interval_s", k.min_interval_s, kSeconds);
+  key("keyframes", "jpeg_quality", k.jpeg_quality, Range::closed(1, 100));
+  key("keyframes", "max_width", k.max_width, Range::closed(0, kMaxImageSide));  // 0: never scale
 }
 
 }  // namespace
@@ -43,8 +139,8 @@ void read_text_encoder(Section s, TextEncoderConfig& t) {
   s.get("vocab", t.vocab_path);
   s.get("name", t.name);
   s.get("prompt", t.prompt);
-  s.get("context_length", t.context_length);
-  s.get("dimension", t.dimension);
+  s.get("context_length", t.context_length, Range::closed(2, 4096));
+  s.get("dimension", t.dimension, Range::closed(0, 65536));  // 0: what the model gives
   s.finish();
 }
 
@@ -84,146 +180,51 @@ UpdaterConfig updater_config_from_yaml(const std::string& text, const std::strin
 static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std::string& source) {
   UpdaterConfig c;
   Section top(root, "", source);
-  {
-    Section s = top.child("lifting");
-    s.get("border_fraction", c.lifting.border_fraction);
-    s.get("border_policy", c.lifting.border_policy);
-    s.get("partial_min_pixels", c.lifting.partial_min_pixels);
-    s.get("depth_gap", c.lifting.depth_gap);
-    s.get("occlusion_margin", c.lifting.occlusion_margin);
-    s.get("unseen_face_fraction", c.lifting.unseen_face_fraction);
-    s.get("face_tolerance", c.lifting.face_tolerance);
-    s.get("trim_fraction", c.lifting.trim_fraction);
-    s.get("min_points", c.lifting.min_points);
-    s.get("min_depth", c.lifting.min_depth);
-    s.get("max_depth", c.lifting.max_depth);
-    s.get("outlier_removal", c.lifting.outlier_removal);
-    s.get("outlier_mean_k", c.lifting.outlier_mean_k);
-    s.get("outlier_stddev", c.lifting.outlier_stddev);
-    s.get("pixel_stride", c.lifting.pixel_stride);
-    s.finish();
-  }
-  {
-    Section s = top.child("segmentation");
-    s.get("enabled", c.segment_boxes);
-    s.get("pixel_stride", c.segmentation.pixel_stride);
-    s.get("plane_distance", c.segmentation.plane_distance);
-    s.get("plane_max_iterations", c.segmentation.plane_max_iterations);
-    s.get("min_plane_fraction", c.segmentation.min_plane_fraction);
-    s.get("cluster_tolerance", c.segmentation.cluster_tolerance);
-    s.get("min_cluster_points", c.segmentation.min_cluster_points);
-    s.finish();
-  }
+  // The sections by dotted name, made when first asked for ("features.obj" inside "features").
+  std::map<std::string, Section> sections;
+  std::function<Section&(const std::string&)> section = [&](const std::string& path) -> Section& {
+    const auto it = sections.find(path);
+    if (it != sections.end()) return it->second;
+    const auto dot = path.rfind('.');
+    Section& parent = dot == std::string::npos ? top : section(path.substr(0, dot));
+    const std::string name = dot == std::string::npos ? path : path.substr(dot + 1);
+    return sections.emplace(path, parent.child(name.c_str())).first->second;
+  };
+  numeric_keys(c, [&](const char* s, const char* key, auto& field, const Range& range) {
+    section(s).get(key, field, range);
+  });
+  // The keys that are not numbers.
+  section("lifting").get("border_policy", c.lifting.border_policy);
+  section("lifting").get("outlier_removal", c.lifting.outlier_removal);
+  section("segmentation").get("enabled", c.segment_boxes);
   top.get("dynamic_mode", c.dynamic_mode);
   top.get("up_axis", c.relations.up_axis);
   c.split.up_axis = c.relations.up_axis;
-  {
-    Section s = top.child("split");
-    s.get("method", c.split.method);
-    s.get("depth_tolerance", c.split.depth_tolerance);
-    s.get("depth_samples", c.split.depth_samples);
-    s.get("see_through_fraction", c.split.see_through_fraction);
-    s.get("min_depth", c.split.min_depth);
-    s.get("max_depth", c.split.max_depth);
-    s.get("visual_threshold", c.split.visual_threshold);
-    s.get("min_crop_pixels", c.split.min_crop_pixels);
-    s.get("visual_when_undecided", c.split.visual_when_undecided);
-    s.get("revalidate", c.split.revalidate);
-    s.get("late_dynamic_reid", c.late_dynamic_reid);
-    s.finish();
+  Section& split = section("split");
+  split.get("method", c.split.method);
+  split.get("visual_when_undecided", c.split.visual_when_undecided);
+  split.get("revalidate", c.split.revalidate);
+  split.get("late_dynamic_reid", c.late_dynamic_reid);
+  section("static_reid").get("swap_veto", c.static_reid.swap_veto);
+  section("dynamic_reid").get("require_known_category", c.dynamic_reid.require_known_category);
+  section("merge").get("averaging", c.merge.averaging);
+  section("merge").get("reset_box_on_move", c.merge.reset_box_on_move);
+  section("tracks").get("follow_carried", c.tracks.follow_carried);
+  section("drift_correction").get("enabled", c.drift.enabled);
+  section("relations").get("enabled", c.relations_enabled);
+  section("features").get("enabled", c.compute_features);
+  for (auto [name, e] :
+       {std::pair{"features.obj", &c.obj_encoder}, std::pair{"features.dino", &c.dino_encoder},
+        std::pair{"features.ctx", &c.ctx_encoder}}) {
+    Section& s = section(name);
+    s.get("type", e->type);
+    s.get("model", e->model_path);
+    s.get("name", e->name);
+    s.get("swap_rb", e->swap_rb);
+    s.get("output", e->output);
   }
-  {
-    Section s = top.child("static_reid");
-    s.get("iou_gate", c.static_reid.iou_gate);
-    s.get("ios_gate", c.static_reid.ios_gate);
-    s.get("swap_veto", c.static_reid.swap_veto);
-    s.get("swap_margin", c.static_reid.swap_margin);
-    s.get("swap_min_observations", c.static_reid.swap_min_observations);
-    s.finish();
-  }
-  {
-    Section s = top.child("dynamic_reid");
-    s.get("visual_gate", c.dynamic_reid.visual_gate);
-    s.get("volsim_gate", c.dynamic_reid.volsim_gate);
-    s.get("require_known_category", c.dynamic_reid.require_known_category);
-    s.finish();
-  }
-  {
-    Section s = top.child("visual");
-    s.get("clip_weight", c.dynamic_reid.visual.clip_weight);
-    s.get("dino_weight", c.dynamic_reid.visual.dino_weight);
-    s.get("clip_sigmoid_center", c.dynamic_reid.visual.clip_sigmoid_center);
-    s.get("clip_sigmoid_slope", c.dynamic_reid.visual.clip_sigmoid_slope);
-    s.finish();
-  }
-  {
-    Section s = top.child("merge");
-    s.get("averaging", c.merge.averaging);
-    s.get("static_window", c.merge.static_window);
-    s.get("dynamic_window", c.merge.dynamic_window);
-    s.get("static_rate", c.merge.static_rate);
-    s.get("dynamic_rate", c.merge.dynamic_rate);
-    s.get("reset_box_on_move", c.merge.reset_box_on_move);
-    s.finish();
-  }
-  {
-    Section s = top.child("tracks");
-    s.get("confirm_observations", c.tracks.confirm_observations);
-    s.get("confirm_window_s", c.tracks.confirm_window_s);
-    s.get("follow_carried", c.tracks.follow_carried);
-    s.get("carry_max_gap_s", c.tracks.carry_max_gap_s);
-    s.get("carry_gate_m", c.tracks.carry_gate_m);
-    s.get("carry_gate_size", c.tracks.carry_gate_size);
-    s.get("carry_volsim_gate", c.tracks.carry_volsim_gate);
-    s.get("absent_after_frames", c.tracks.absent_after_frames);
-    s.finish();
-  }
-  {
-    Section s = top.child("drift_correction");
-    s.get("enabled", c.drift.enabled);
-    s.get("drift_m_per_sqrt_s", c.drift.drift_m_per_sqrt_s);
-    s.get("drift_deg_per_sqrt_s", c.drift.drift_deg_per_sqrt_s);
-    s.get("anchor_sigma_m", c.drift.anchor_sigma_m);
-    s.get("min_anchors", c.drift.min_anchors);
-    s.get("anchor_min_observations", c.drift.anchor_min_observations);
-    s.get("max_residual", c.drift.max_residual);
-    s.get("restart_sigma_m", c.drift.restart_sigma_m);
-    s.get("restart_sigma_deg", c.drift.restart_sigma_deg);
-    s.finish();
-  }
-  {
-    Section s = top.child("dedup");
-    s.get("iou_gate", c.dedup.iou_gate);
-    s.get("ios_gate", c.dedup.ios_gate);
-    s.finish();
-  }
-  {
-    Section s = top.child("relations");
-    s.get("enabled", c.relations_enabled);
-    s.get("contact_tolerance", c.relations.contact_tolerance);
-    s.finish();
-  }
-  {
-    Section s = top.child("features");
-    s.get("enabled", c.compute_features);
-    read_encoder(s.child("obj"), c.obj_encoder);
-    read_encoder(s.child("dino"), c.dino_encoder);
-    read_encoder(s.child("ctx"), c.ctx_encoder);
-    s.finish();
-  }
-  {
-    Section s = top.child("index");
-    s.get("cell_size", c.index.cell_size);
-    s.finish();
-  }
-  {
-    Section s = top.child("keyframes");
-    s.get("enabled", c.keyframes.enabled);
-    s.get("min_interval_s", c.keyframes.min_interval_s);
-    s.get("jpeg_quality", c.keyframes.jpeg_quality);
-    s.get("max_width", c.keyframes.max_width);
-    s.finish();
-  }
+  section("keyframes").get("enabled", c.keyframes.enabled);
+  for (const auto& [name, s] : sections) s.finish();
   top.finish();
   try {
     c.validate();
@@ -231,6 +232,23 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     throw InputError("config " + source + ": " + e.what());
   }
   return c;
+}
+
+void check_numeric_ranges(const UpdaterConfig& config) {
+  UpdaterConfig c = config;  // the table takes fields it could write; this only reads them
+  numeric_keys(c, [](const char* section, const char* key, const auto& field, const Range& range) {
+    auto check = [&](double v, const std::string& item) {
+      if (!range.contains(v)) {
+        throw InputError(std::string(section) + "." + key + item + " must be in " + range.text() +
+                         ", got " + Range::format(v));
+      }
+    };
+    if constexpr (std::is_arithmetic_v<std::decay_t<decltype(field)>>) {
+      check(double(field), "");
+    } else {
+      for (std::size_t i = 0; i < field.size(); ++i) check(field[i], " item " + std::to_string(i));
+    }
+  });
 }
 
 UpdaterConfig load_updater_config(const std::string& path) {

@@ -7,6 +7,7 @@
 #include <set>
 #include <string>
 
+#include "pom/memory/config.hpp"
 #include "pom/memory/errors.hpp"
 #include "pom/memory/matching.hpp"
 #include "pom/memory/object_store.hpp"
@@ -26,40 +27,13 @@ void KeyframeConfig::validate() const {
 }
 
 void UpdaterConfig::validate() const {
-  if (!(lifting.trim_fraction >= 0 && lifting.trim_fraction < 0.5)) {
-    throw InputError("lifting.trim_fraction must be in [0, 0.5)");
-  }
-  if (!(lifting.border_fraction >= 0 && lifting.border_fraction < 0.5)) {
-    throw InputError("lifting.border_fraction must be in [0, 0.5)");
-  }
+  check_numeric_ranges(*this);  // one range per key, config.cpp
   if (lifting.border_policy != "drop" && lifting.border_policy != "partial") {
     throw InputError("lifting.border_policy must be 'drop' or 'partial', got '" +
                      lifting.border_policy + "'");
   }
-  if (lifting.partial_min_pixels < 0) throw InputError("lifting.partial_min_pixels must be >= 0");
-  if (!(lifting.depth_gap >= 0 && std::isfinite(lifting.depth_gap))) {
-    throw InputError("lifting.depth_gap must be >= 0 (0 disables the cut)");
-  }
-  if (!(lifting.occlusion_margin >= 0 && std::isfinite(lifting.occlusion_margin))) {
-    throw InputError("lifting.occlusion_margin must be >= 0 (0 disables occlusion faces)");
-  }
-  if (!(lifting.unseen_face_fraction > 0 && lifting.unseen_face_fraction <= 1)) {
-    throw InputError("lifting.unseen_face_fraction must be in (0, 1]");
-  }
-  if (!(lifting.face_tolerance > 0 && std::isfinite(lifting.face_tolerance))) {
-    throw InputError("lifting.face_tolerance must be > 0");
-  }
-  if (lifting.min_points < 1) throw InputError("lifting.min_points must be >= 1");
-  if (lifting.pixel_stride < 1) throw InputError("lifting.pixel_stride must be >= 1");
-  if (!(lifting.min_depth >= 0 && lifting.max_depth > lifting.min_depth)) {
+  if (!(lifting.max_depth > lifting.min_depth)) {
     throw InputError("lifting.min_depth/max_depth must satisfy 0 <= min_depth < max_depth");
-  }
-  if (segmentation.pixel_stride < 1) throw InputError("segmentation.pixel_stride must be >= 1");
-  if (!(static_reid.swap_margin >= 0 && static_reid.swap_margin <= 1)) {
-    throw InputError("static_reid.swap_margin must be in [0, 1]");
-  }
-  if (static_reid.swap_min_observations < 1) {
-    throw InputError("static_reid.swap_min_observations must be >= 1");
   }
   split.validate();
   keyframes.validate();
@@ -67,7 +41,6 @@ void UpdaterConfig::validate() const {
   tracks.validate();
   drift.validate();
   relations.validate();
-  if (!(index.cell_size > 0)) throw InputError("index.cell_size must be > 0");
 }
 
 MemoryUpdater::MemoryUpdater(UpdaterConfig config)

@@ -29,8 +29,8 @@ class Reid : public Node {
     set.add("engine", o.engine, "engine config file (default: built-in values)");
     set.add("wait_for_relations", o.wait_for_relations,
             "wait for the relations update of each frame (default: true in lossless mode)");
-    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)")
-        ->check(CLI::Range(1, 3600000));
+    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)",
+            options::Range::closed(1, 3600000));
   }
 
   Reid(NodeContext& ctx, const Options& o)

@@ -22,8 +22,8 @@ class Relations : public Node {
   };
   static void declare(options::OptionSet& set, Options& o) {
     set.add("engine", o.engine, "engine config file (default: built-in values)");
-    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)")
-        ->check(CLI::Range(1, 3600000));
+    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)",
+            options::Range::closed(1, 3600000));
   }
 
   Relations(NodeContext& ctx, const Options& o)

@@ -33,17 +33,18 @@ class ToolServer : public Node {
   static void declare(options::OptionSet& set, Options& o) {
     set.add("store", o.store, "the memory owner's SQLite file, opened read-only");
     set.add("bind", o.http.bind, "HTTP bind address");
-    set.add("port", o.http.port, "HTTP port (0 = any free port)")->check(CLI::Range(0, 65535));
+    set.add("port", o.http.port, "HTTP port (0 = any free port)", options::Range::closed(0, 65535));
     set.add("token_env", o.token_env,
             "environment variable with the bearer token HTTP clients must send");
     set.add("port_file", o.port_file, "file to write the bound HTTP port to");
-    set.add("http_threads", o.http.threads, "concurrent HTTP requests")->check(CLI::Range(1, 256));
-    set.add("max_body_bytes", o.http.max_body_bytes, "largest HTTP request body")
-        ->check(CLI::Range(std::size_t(64), std::size_t(64) << 20));
-    set.add("max_rows", o.toolbox.max_rows, "query_db: rows returned at most")
-        ->check(CLI::Range(std::size_t(1), std::size_t(100000)));
-    set.add("max_query_seconds", o.toolbox.max_query_seconds, "query_db: time limit")
-        ->check(CLI::Range(0.01, 60.0));
+    set.add("http_threads", o.http.threads, "concurrent HTTP requests",
+            options::Range::closed(1, 256));
+    set.add("max_body_bytes", o.http.max_body_bytes, "largest HTTP request body",
+            options::Range::closed(64, 64 << 20));
+    set.add("max_rows", o.toolbox.max_rows, "query_db: rows returned at most",
+            options::Range::closed(1, 100000));
+    set.add("max_query_seconds", o.toolbox.max_query_seconds, "query_db: time limit",
+            options::Range::closed(0.01, 60));
     set.add("include_tentative", o.toolbox.include_tentative,
             "tools also list tentative (unconfirmed) objects");
     set.config_extra([&o](options::YamlSection& root) {

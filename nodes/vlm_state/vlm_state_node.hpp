@@ -39,20 +39,20 @@ class VlmState : public Node {
                  {{"rules", actions::Backend::kRules}, {"vlm", actions::Backend::kVlm}},
                  "who associates narrations with objects and decides STATE (rules: built-in; "
                  "vlm: the vlm endpoint over the frame with id markers)");
-    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)")
-        ->check(CLI::Range(1, 3600000));
-    set.add("frame_keep_s", o.frame_keep_s, "seconds of pom/frame kept for the VLM")
-        ->check(CLI::Range(0.1, 60.0));
-    set.add("max_frames", o.max_frames, "frames kept for the VLM at most")
-        ->check(CLI::Range(1, 1000));
+    set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)",
+            options::Range::closed(1, 3600000));
+    set.add("frame_keep_s", o.frame_keep_s, "seconds of pom/frame kept for the VLM",
+            options::Range::closed(0.1, 60));
+    set.add("max_frames", o.max_frames, "frames kept for the VLM at most",
+            options::Range::closed(1, 1000));
     set.add("frame_match_s", o.frame_match_s,
-            "a narration without a frame of its id takes the nearest frame within this (s)")
-        ->check(CLI::Range(0.0, 10.0));
-    set.add("frame_wait_ms", o.frame_wait_ms, "how long a narration waits for its frame (ms)")
-        ->check(CLI::Range(0, 60000));
+            "a narration without a frame of its id takes the nearest frame within this (s)",
+            options::Range::closed(0, 10));
+    set.add("frame_wait_ms", o.frame_wait_ms, "how long a narration waits for its frame (ms)",
+            options::Range::closed(0, 60000));
     set.add("max_image_width", o.decider.max_image_width,
-            "the marked frame sent to the VLM is scaled down to this width (px)")
-        ->check(CLI::Range(32, 8192));
+            "the marked frame sent to the VLM is scaled down to this width (px)",
+            options::Range::closed(32, kMaxImageSide));
     set.config_extra([&o](options::YamlSection& root) {
       options::YamlSection l = root.child("llm");
       llm::read_chat_config(l, o.llm);

@@ -417,9 +417,16 @@ TEST(ReadChatConfig, ReadsEveryKeyAndNamesABadOne) {
   };
   EXPECT_EQ(error_of("modle: x\n"), "config agent.yaml: key 'llm.modle' is not a known key");
   EXPECT_EQ(error_of("timeout_s: soon\n"),
-            "config agent.yaml: key 'llm.timeout_s' has the wrong type");
-  EXPECT_EQ(error_of("timeout_s: 0\n"), "config agent.yaml: key 'llm.timeout_s' must be > 0");
-  EXPECT_EQ(error_of("max_retries: -1\n"), "config agent.yaml: key 'llm.max_retries' must be >= 0");
+            "config agent.yaml: key 'llm.timeout_s' must be a number in (0, 3600], got soon");
+  EXPECT_EQ(error_of("timeout_s: 0\n"),
+            "config agent.yaml: key 'llm.timeout_s' must be a number in (0, 3600], got 0");
+  EXPECT_EQ(error_of("max_retries: -1\n"),
+            "config agent.yaml: key 'llm.max_retries' must be an integer in [0, 100], got -1");
+  EXPECT_EQ(error_of("backoff_s: .nan\n"),
+            "config agent.yaml: key 'llm.backoff_s' must be a number in [0, 600], got .nan");
+  EXPECT_EQ(error_of("max_reply_bytes: 0\n"),
+            "config agent.yaml: key 'llm.max_reply_bytes' must be an integer in [1, 1073741824], "
+            "got 0");
 }
 
 }  // namespace

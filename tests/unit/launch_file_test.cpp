@@ -159,9 +159,9 @@ TEST_F(LaunchFile, BadFilesAreRefusedWithTheProblemNamed) {
   EXPECT_REFUSED("nodes:\n  - {name: Reid-1, executable: pom_a}\n", "'nodes[0].name'",
                  "must be [a-z0-9_]+");
   EXPECT_REFUSED(std::string("max_restarts: many\n") + kNode, "'max_restarts'",
-                 "has the wrong type");
+                 "must be an integer in [0, 1000000], got many");
   EXPECT_REFUSED("nodes:\n  - {name: a, executable: pom_a, start_delay_s: soon}\n",
-                 "'nodes.a.start_delay_s'", "has the wrong type");
+                 "'nodes.a.start_delay_s'", "must be a number in [0, 3600], got soon");
   EXPECT_REFUSED(std::string("common_args: --domain\n") + kNode, "'common_args'", "must be a list");
   EXPECT_REFUSED(std::string("vars: [a, b]\n") + kNode, "'vars'", "must be a map");
   EXPECT_REFUSED("nodes:\n  - {name: a, executable: pom_a, restart: sometimes}\n",
@@ -176,13 +176,18 @@ TEST_F(LaunchFile, BadFilesAreRefusedWithTheProblemNamed) {
                  "'pom_none_such' is not found");
   EXPECT_REFUSED("nodes:\n  - {name: a, executable: bin/not_executable}\n", "'nodes.a.executable'",
                  "not executable");
-  EXPECT_REFUSED(std::string("restart_delay_s: -1\n") + kNode, "'restart_delay_s'", "must be >= 0");
+  EXPECT_REFUSED(std::string("restart_delay_s: -1\n") + kNode, "'restart_delay_s'",
+                 "must be a number in [0, 3600], got -1");
   EXPECT_REFUSED("nodes:\n  - {name: a, executable: pom_a, start_delay_s: -0.5}\n",
-                 "'nodes.a.start_delay_s'", "must be >= 0");
-  EXPECT_REFUSED(std::string("restart_window_s: 0\n") + kNode, "'restart_window_s'", "must be > 0");
-  EXPECT_REFUSED(std::string("stop_timeout_s: -2\n") + kNode, "'stop_timeout_s'", "must be > 0");
-  EXPECT_REFUSED(std::string("max_restarts: -1\n") + kNode, "'max_restarts'", "must be >= 0");
-  EXPECT_REFUSED(std::string("domain: 233\n") + kNode, "'domain'", "0..232");
+                 "'nodes.a.start_delay_s'", "must be a number in [0, 3600], got -0.5");
+  EXPECT_REFUSED(std::string("restart_window_s: 0\n") + kNode, "'restart_window_s'",
+                 "must be a number in (0, 86400], got 0");
+  EXPECT_REFUSED(std::string("stop_timeout_s: .nan\n") + kNode, "'stop_timeout_s'",
+                 "must be a number in (0, 3600], got .nan");
+  EXPECT_REFUSED(std::string("max_restarts: -1\n") + kNode, "'max_restarts'",
+                 "must be an integer in [0, 1000000], got -1");
+  EXPECT_REFUSED(std::string("domain: 233\n") + kNode, "'domain'",
+                 "must be an integer in [0, 232], got 233");
   EXPECT_REFUSED("run_dir: /tmp/x\n", "'nodes'", "is required");
   EXPECT_REFUSED("nodes: []\n", "'nodes'", "non-empty list");
   EXPECT_REFUSED("nodes:\n  - just_a_name\n", "'nodes[0]'", "must be a map");

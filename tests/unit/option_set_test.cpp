@@ -30,7 +30,7 @@ Parsed parse(const std::vector<std::string>& args, bool with_config = true) {
   std::ostringstream out, err;
   set.set_streams(out, err);
   if (with_config) set.config_file(p.config);
-  set.add("period_ms", p.period, "a number")->check(CLI::Range(1, 1000));
+  set.add("period_ms", p.period, "a number", Range::closed(1, 1000));
   set.add_enum("mode", p.mode, {{"lossless", Mode::kLossless}, {"realtime", Mode::kRealtime}},
                "an enum");
   set.add("wait", p.wait, "a tri-state");
@@ -83,6 +83,7 @@ TEST(OptionSet, BadFlagsAreExitTwoNamingThem) {
   EXPECT_NE(p.err.find("period-ms"), std::string::npos) << p.err;
   p = parse({"--period-ms", "5000"});
   EXPECT_EQ(p.code, 2);
+  EXPECT_NE(p.err.find("must be an integer in [1, 1000], got 5000"), std::string::npos) << p.err;
   p = parse({"--mode", "realtme"});
   EXPECT_EQ(p.code, 2);
   EXPECT_NE(p.err.find("realtme"), std::string::npos) << p.err;
@@ -98,7 +99,11 @@ TEST(OptionSet, BadYamlIsExitTwoNamingTheFileAndKey) {
     EXPECT_NE(p.err.find("node.yaml"), std::string::npos) << p.err;
   };
   fails_with("mode: realtme\n", "'mode' must be one of lossless, realtime");
-  fails_with("period_ms: many\n", "'period_ms' has the wrong type");
+  fails_with("period_ms: many\n", "'period_ms' must be an integer in [1, 1000], got many");
+  // The range holds for the key as for the flag (a CLI11 check alone covers only the flag).
+  fails_with("period_ms: 5000\n", "'period_ms' must be an integer in [1, 1000], got 5000");
+  fails_with("period_ms: -1\n", "'period_ms' must be an integer in [1, 1000], got -1");
+  fails_with("period_ms: .nan\n", "'period_ms' must be an integer in [1, 1000], got .nan");
   fails_with("wait: sometimes\n", "'wait' has the wrong type");
   fails_with("perod_ms: 3\n", "'perod_ms' is not a known key");
   fails_with("- a\n- b\n", "must be a map");

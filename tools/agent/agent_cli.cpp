@@ -55,7 +55,8 @@ std::optional<int> parse_agent_options(int argc, char** argv, AgentOptions& o) {
                     "(tool_server.token_env; default " +
                         o.tool_server.token_env + ")")
       ->type_name("VAR");
-  opts.add("max_iterations", o.max_iterations, "LLM turns before giving up (the paper's 100)")
+  opts.add("max_iterations", o.max_iterations, "LLM turns before giving up (the paper's 100)",
+           pom::options::Range::closed(1, 10000))
       ->type_name("N");
   opts.app().add_flag("--json", o.json, "print one JSON document with the trace");
   opts.config_file(o.config_path, [&o](pom::options::YamlSection& root) {
@@ -75,9 +76,6 @@ std::optional<int> parse_agent_options(int argc, char** argv, AgentOptions& o) {
     }
     if (o.command == "ask" && o.question.find_first_not_of(" \t\r\n") == std::string::npos) {
       throw OptionError("ask needs a QUESTION (pom_agent ask \"Where is the mug?\")");
-    }
-    if (o.max_iterations < 1) {
-      throw OptionError("--max-iterations must be >= 1, got " + std::to_string(o.max_iterations));
     }
     if (opts.given("tools")) o.tool_server.url = tools_url;
     if (opts.given("token_env")) o.tool_server.token_env = token_env;

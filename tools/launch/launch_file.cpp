@@ -111,12 +111,12 @@ LaunchSpec load_launch_file(const std::string& path, const Overrides& o) {
   const fs::path config_dir = fs::absolute(path).parent_path();
   root.has("name");  // informative only
 
+  using pom::options::Range;
   int domain = s.domain;
-  root.get("domain", domain);
+  root.get("domain", domain, Range::closed(0, 232));
   s.domain = o.domain ? *o.domain : domain;
   if (s.domain < 0 || s.domain > 232) {
-    if (o.domain) throw OptionError("--domain must be 0..232, got " + std::to_string(s.domain));
-    root.fail("domain", "must be 0..232, got " + std::to_string(s.domain));
+    throw OptionError("--domain must be 0..232, got " + std::to_string(s.domain));
   }
   std::map<std::string, std::string> vars = {{"domain", std::to_string(s.domain)},
                                              {"config_dir", config_dir.string()},
@@ -131,14 +131,10 @@ LaunchSpec load_launch_file(const std::string& path, const Overrides& o) {
   string_map(root, doc, "vars", vars, file_vars, true);
   for (const auto& [k, v] : o.vars) vars[k] = v;
 
-  root.get("restart_delay_s", s.restart_delay_s);
-  root.get("max_restarts", s.max_restarts);
-  root.get("restart_window_s", s.restart_window_s);
-  root.get("stop_timeout_s", s.stop_timeout_s);
-  if (s.restart_delay_s < 0) root.fail("restart_delay_s", "must be >= 0");
-  if (s.max_restarts < 0) root.fail("max_restarts", "must be >= 0");
-  if (!(s.restart_window_s > 0)) root.fail("restart_window_s", "must be > 0");
-  if (!(s.stop_timeout_s > 0)) root.fail("stop_timeout_s", "must be > 0");
+  root.get("restart_delay_s", s.restart_delay_s, Range::closed(0, 3600));
+  root.get("max_restarts", s.max_restarts, Range::closed(0, 1e6));
+  root.get("restart_window_s", s.restart_window_s, Range::above(0, 86400));
+  root.get("stop_timeout_s", s.stop_timeout_s, Range::above(0, 3600));
   const std::vector<std::string> common = string_list(root, doc, "common_args", vars);
 
   const bool has_nodes = root.has("nodes");
@@ -167,7 +163,7 @@ LaunchSpec load_launch_file(const std::string& path, const Overrides& o) {
     std::string exe, restart = "true";
     node.get("executable", exe);
     node.get("restart", restart);
-    node.get("start_delay_s", spec.start_delay_s);
+    node.get("start_delay_s", spec.start_delay_s, Range::closed(0, 3600));
     spec.args = string_list(node, n, "args", vars);
     std::map<std::string, std::string> env_vars = vars;
     string_map(node, n, "env", env_vars, spec.env, false);
@@ -188,7 +184,6 @@ LaunchSpec load_launch_file(const std::string& path, const Overrides& o) {
     } else {
       node.fail("restart", "must be true, false or always, got '" + restart + "'");
     }
-    if (spec.start_delay_s < 0) node.fail("start_delay_s", "must be >= 0");
     s.nodes.push_back(std::move(spec));
   }
   return s;

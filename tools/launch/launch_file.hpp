@@ -1,17 +1,19 @@
 #pragma once
 // A launch description (config/graph*.yaml): the nodes pom_launch starts, their arguments and
-// restart policy. Every key is checked (an unknown key, a value of the wrong type, an undefined
-// ${variable}, an executable that cannot be found are errors naming the file and the key).
+// restart policy. Every key is checked (an unknown key, a value of the wrong type or out of its
+// range, an undefined ${variable}, an executable that cannot be found are errors naming the file
+// and the key).
 //
 //   name: lossless_graph            # informative
 //   run_dir: /tmp/pom-run           # ${run_dir}; --run-dir overrides
 //   domain: 0                       # ${domain}, 0..232; --domain overrides
 //   vars: {db: "${run_dir}/memory.db"}   # more ${NAME}s, in order; --set NAME=VALUE overrides
 //   common_args: [--domain, "${domain}"]  # appended to every node's arguments
-//   restart_delay_s: 0.2            # crash -> restart, >= 0
-//   max_restarts: 5                 # within restart_window_s, else the node is given up
-//   restart_window_s: 30            # > 0
-//   stop_timeout_s: 5               # SIGTERM, then SIGKILL after this; > 0
+//   restart_delay_s: 0.2            # crash -> restart, [0, 3600]
+//   max_restarts: 5                 # within restart_window_s, else the node is given up;
+//                                   # [0, 1e6]
+//   restart_window_s: 30            # (0, 86400]
+//   stop_timeout_s: 5               # SIGTERM, then SIGKILL after this; (0, 3600]
 //   nodes:                          # at least one
 //     - name: reid                  # [a-z0-9_]+, unique
 //       executable: pom_reid        # found in the bin dir, else in PATH; a path with '/' is
@@ -19,7 +21,7 @@
 //       args: [--mode, lossless]
 //       restart: true               # true: after a crash (signal or non-zero exit);
 //                                   # always: after any exit; false: never
-//       start_delay_s: 0            # pause after starting it, before the next node; >= 0
+//       start_delay_s: 0            # pause after starting it, before the next node; [0, 3600]
 //       env: {KEY: value}
 // Built-in variables: ${run_dir}, ${domain}, ${config_dir}, ${data_dir}, ${bin_dir}.
 

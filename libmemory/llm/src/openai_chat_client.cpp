@@ -73,16 +73,11 @@ void read_chat_config(pom::options::YamlSection& s, ChatConfig& out) {
   s.get("base_url", out.base_url);
   s.get("model", out.model);
   s.get("api_key_env", out.api_key_env);
-  s.get("timeout_s", out.timeout_s);
-  s.get("max_retries", out.max_retries);
-  s.get("backoff_s", out.backoff_s);
-  long long max_reply_bytes = static_cast<long long>(out.max_reply_bytes);
-  s.get("max_reply_bytes", max_reply_bytes);
-  if (!(out.timeout_s > 0)) s.fail("timeout_s", "must be > 0");
-  if (out.max_retries < 0) s.fail("max_retries", "must be >= 0");
-  if (!(out.backoff_s >= 0)) s.fail("backoff_s", "must be >= 0");
-  if (max_reply_bytes <= 0) s.fail("max_reply_bytes", "must be > 0");
-  out.max_reply_bytes = static_cast<std::size_t>(max_reply_bytes);
+  using pom::options::Range;
+  s.get("timeout_s", out.timeout_s, Range::above(0, 3600));
+  s.get("max_retries", out.max_retries, Range::closed(0, 100));
+  s.get("backoff_s", out.backoff_s, Range::closed(0, 600));
+  s.get("max_reply_bytes", out.max_reply_bytes, Range::closed(1, 1 << 30));
   s.finish();
 }
 

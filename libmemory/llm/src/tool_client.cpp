@@ -16,8 +16,7 @@ using nlohmann::json;
 void read_tool_server_config(pom::options::YamlSection& s, ToolServerConfig& out) {
   s.get("url", out.url);
   s.get("token_env", out.token_env);
-  s.get("timeout_s", out.timeout_s);
-  if (!(out.timeout_s > 0)) s.fail("timeout_s", "must be > 0");
+  s.get("timeout_s", out.timeout_s, pom::options::Range::above(0, 3600));
   s.finish();
 }
 

@@ -1,6 +1,7 @@
 #include "pom/options/option_set.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <iostream>
 
 namespace pom::options {
@@ -14,6 +15,19 @@ OptionSet::OptionSet(std::string program, std::string description)
   // (vectors) say TakeAll themselves.
   app_.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   app_.get_formatter()->column_width(32);
+}
+
+CLI::Validator OptionSet::range_check(const Range& range, bool integer) {
+  const std::string what = std::string(integer ? "an integer" : "a number") + " in " + range.text();
+  return CLI::Validator(
+      [range, what](std::string& in) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(in.c_str(), &end);
+        // Not a number at all: CLI11's conversion names the type.
+        if (end == in.c_str() || *end != '\0') return {};
+        return range.contains(v) ? std::string() : "must be " + what + ", got " + in;
+      },
+      what);
 }
 
 std::string OptionSet::flag(const std::string& name) {

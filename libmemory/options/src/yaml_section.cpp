@@ -1,5 +1,7 @@
 #include "pom/options/yaml_section.hpp"
 
+#include <sstream>
+
 namespace pom::options {
 
 YamlSection::YamlSection(YAML::Node node, std::string path, std::string source)
@@ -8,6 +10,26 @@ YamlSection::YamlSection(YAML::Node node, std::string path, std::string source)
     throw OptionError("config " + source_ + ": " +
                       (path_.empty() ? "the file" : "key '" + path_ + "'") + " must be a map");
   }
+}
+
+std::string Range::format(double v) {
+  if (std::isfinite(v) && v == std::floor(v) && std::abs(v) < 1e15) {
+    return std::to_string(static_cast<long long>(v));
+  }
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+std::string Range::text() const {
+  return std::string(lo_open ? "(" : "[") + format(lo) + ", " + format(hi) + (hi_open ? ")" : "]");
+}
+
+void YamlSection::out_of_range(const char* key, const YAML::Node& v, const Range& range,
+                               bool integer, const std::string& item) const {
+  const std::string got = v.IsScalar() ? v.Scalar() : v.IsMap() ? "a map" : "a list";
+  fail(key, item + "must be " + (integer ? "an integer" : "a number") + " in " + range.text() +
+                ", got " + got);
 }
 
 YAML::Node YamlSection::lookup(const char* key) const {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "pom/memory/camera.hpp"
+#include "pom/memory/limits.hpp"
 #include "pom/memory/object_entry.hpp"
 
 namespace pom {
@@ -73,10 +74,8 @@ struct ActionRecord {
   }
 };
 
-//! Bounds Memory::prepare holds an action to (a narration is one sentence).
-constexpr std::size_t kMaxActionText = 1024;   //!< bytes of ActionRecord::narration
-constexpr std::size_t kMaxActionVerb = 64;     //!< bytes of ActionRecord::verb
-constexpr std::size_t kMaxActionObjects = 16;  //!< ActionRecord::object_ids
+// Memory::prepare holds an action to kMaxActionText, kMaxActionVerb and kMaxActionObjects
+// (limits.hpp).
 
 struct MemoryOp {
   OpKind kind = OpKind::kUpdate;

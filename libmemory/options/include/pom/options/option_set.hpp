@@ -35,6 +35,18 @@ class OptionSet {
     return o;
   }
 
+  //! A numeric flag and YAML key whose value must be in `range`, on the command line and in the
+  //! config file alike (a CLI11 check() covers only the command line).
+  template <typename T>
+  CLI::Option* add(const std::string& name, T& value, const std::string& help, const Range& range) {
+    CLI::Option* o = app_.add_option(flag(name), value, help);
+    if (has_default(value)) o->capture_default_str();
+    o->check(range_check(range, std::is_integral_v<T>));
+    keys_.push_back(
+        {name, o, [&value, range](YamlSection& s, const char* key) { s.get(key, value, range); }});
+    return o;
+  }
+
   //! An option with no default (unset unless the flag or the key is given).
   template <typename T>
   CLI::Option* add(const std::string& name, std::optional<T>& value, const std::string& help) {
@@ -139,6 +151,7 @@ class OptionSet {
     std::function<void(YamlSection&, const char*)> read;
   };
   static std::string flag(const std::string& name);
+  static CLI::Validator range_check(const Range& range, bool integer);
   template <typename T>
   static bool has_default(const T&) {
     return CLI::detail::is_istreamable<T>::value && CLI::detail::is_ostreamable<T>::value;
