@@ -55,7 +55,10 @@ pom_add_test(action_tools_test unit/action_tools_test.cpp pom_tools)
 # Needs the real TUM fixtures (read with pom::io).
 pom_add_test(box_segmentation_test unit/box_segmentation_test.cpp pom_memory pom_io)
 # pom::io, pom::eval, pom::sim.
-pom_add_test(dataset_test unit/dataset_test.cpp pom_io)
+pom_add_test(dataset_test unit/dataset_test.cpp pom_io ZLIB::ZLIB)
+pom_add_test(image_header_test unit/image_header_test.cpp pom_io)
+# The node graph's IDL conversions (in process: no DDS domain is joined).
+pom_add_test(convert_test unit/convert_test.cpp pom_node_common)
 pom_add_test(dataset_roundtrip_test unit/dataset_roundtrip_test.cpp pom_io)
 pom_add_test(ground_truth_test unit/ground_truth_test.cpp pom_evaluation)
 pom_add_test(evaluation_test unit/evaluation_test.cpp pom_evaluation pom_io)
@@ -72,7 +75,8 @@ set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_det
     pom_lifting pom_reid pom_relations pom_replay alt_lifting pom_record pom_test_publisher
     pom_launch pom_vlm_state pom_sim pom_tool_server pom_agent)
 foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
-             hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
+             hostile_dataset_frames_are_refused_test hostile_input_is_rejected_test
+             imported_recording_replay_equals_offline_test
              narrated_actions_are_recorded_test node_options_are_checked_test
              launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
              offline_cli_test owner_restart_loses_nothing_test

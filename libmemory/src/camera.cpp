@@ -1,9 +1,11 @@
 #include "pom/memory/camera.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
 
 namespace pom {
 
@@ -31,8 +33,7 @@ void Intrinsics::validate() const {
   if (!(std::isfinite(fy) && fy > 0)) bad("fy", fy);
   if (!std::isfinite(cx)) bad("cx", cx);
   if (!std::isfinite(cy)) bad("cy", cy);
-  if (width <= 0 || width > 16384) bad("width", width);
-  if (height <= 0 || height > 16384) bad("height", height);
+  check_image_size(width, height, "intrinsics: the image");
 }
 
 Pose Pose::from_tum(double tx, double ty, double tz, double qx, double qy, double qz, double qw) {
@@ -49,11 +50,27 @@ Pose Pose::from_tum(double tx, double ty, double tz, double qx, double qy, doubl
   return p;
 }
 
+void check_unit_quaternion(double qx, double qy, double qz, double qw) {
+  const double n = std::sqrt(qx * qx + qy * qy + qz * qz + qw * qw);
+  if (!(std::abs(n - 1.0) <= kMaxRotationError)) {
+    throw InputError("pose: quaternion (" + std::to_string(qx) + ", " + std::to_string(qy) + ", " +
+                     std::to_string(qz) + ", " + std::to_string(qw) + ") has norm " +
+                     std::to_string(n) + " (must be 1 within " + std::to_string(kMaxRotationError) +
+                     ")");
+  }
+}
+
 void Pose::validate() const {
   if (!t.allFinite()) throw InputError("pose: translation is not finite");
   if (!R.allFinite()) throw InputError("pose: rotation is not finite");
+  if (t.stableNorm() > kMaxTranslationM) {  // stable: the norm of (1e300, 0, 0) is 1e300
+    char where[96];
+    std::snprintf(where, sizeof where, "(%g, %g, %g) is %g m", t.x(), t.y(), t.z(), t.stableNorm());
+    throw InputError(std::string("pose: translation ") + where + " from the origin (at most " +
+                     std::to_string(int(kMaxTranslationM)) + " m)");
+  }
   const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (ortho > 1e-3 || R.determinant() < 0) {
+  if (ortho > kMaxRotationError || !(R.determinant() > 0)) {
     throw InputError("pose: rotation is not a proper rotation (|RᵀR − I| = " +
                      std::to_string(ortho) + ", det = " + std::to_string(R.determinant()) + ")");
   }

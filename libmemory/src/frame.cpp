@@ -4,15 +4,40 @@
 #include <string>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
 
 namespace pom {
 namespace {
 
-std::string size_str(const cv::Mat& m) {
-  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+std::string size_str(cv::Size s) {
+  return std::to_string(s.width) + "x" + std::to_string(s.height);
 }
+std::string size_str(const cv::Mat& m) { return size_str(m.size()); }
 
 }  // namespace
+
+cv::Mat mask_over_box(const cv::Mat& mask, const cv::Rect& box, cv::Size image) {
+  if (mask.empty()) return mask;
+  const cv::Rect frame(cv::Point(0, 0), image);
+  if (mask.size() == image) return mask(box & frame);
+  if (mask.size() == box.size()) {
+    if ((box & frame) != box) {
+      throw InputError("box-sized mask: box (" + std::to_string(box.x) + ", " +
+                       std::to_string(box.y) + ", " + size_str(box.size()) + ") leaves the " +
+                       size_str(image) + " image");
+    }
+    return mask;
+  }
+  throw InputError("mask is " + size_str(mask) + ", neither the box (" + size_str(box.size()) +
+                   ") nor the image (" + size_str(image) + ")");
+}
+
+cv::Mat full_size_mask(const cv::Mat& mask, const cv::Rect& box, cv::Size image) {
+  if (mask.empty() || mask.size() == image) return mask;
+  cv::Mat full = cv::Mat::zeros(image, CV_8UC1);
+  mask_over_box(mask, box, image).copyTo(full(box));
+  return full;
+}
 
 void validate_frame(const FrameInput& f) {
   const std::string where = "frame " + std::to_string(f.frame_id) + ": ";
@@ -38,10 +63,15 @@ void validate_frame(const FrameInput& f) {
       throw InputError(where + "rgb is " + size_str(f.rgb) + ", depth is " + size_str(f.depth));
     }
   }
+  try {
+    check_detection_count(f.detections.size());
+  } catch (const InputError& e) {
+    throw InputError(where + e.what());
+  }
   for (std::size_t i = 0; i < f.detections.size(); ++i) {
     const Detection& d = f.detections[i];
+    check_category(d.category, where + "detection " + std::to_string(i));
     const std::string dw = where + "detection " + std::to_string(i) + " ('" + d.category + "'): ";
-    if (d.category.empty()) throw InputError(dw + "category is empty");
     if (!std::isfinite(d.score)) throw InputError(dw + "score is not finite");
     if (d.box.width <= 0 || d.box.height <= 0) {
       throw InputError(dw + "box has no area (" + std::to_string(d.box.width) + "x" +
@@ -52,9 +82,10 @@ void validate_frame(const FrameInput& f) {
     }
     if (!d.mask.empty()) {
       if (d.mask.type() != CV_8UC1) throw InputError(dw + "mask must be CV_8UC1");
-      if (d.mask.cols != W || d.mask.rows != H) {
-        throw InputError(dw + "mask is " + size_str(d.mask) + ", image is " + std::to_string(W) +
-                         "x" + std::to_string(H));
+      try {
+        mask_over_box(d.mask, d.box, cv::Size(W, H));
+      } catch (const InputError& e) {
+        throw InputError(dw + e.what());
       }
     }
   }

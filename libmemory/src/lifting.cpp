@@ -7,6 +7,7 @@
 #include <string>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/frame.hpp"
 #include "pom/memory/outlier_filter.hpp"
 
 namespace pom {
@@ -62,9 +63,10 @@ int cut_band(int width, int height) {
   return std::max(3, int(std::lround(0.01 * std::max(width, height))));
 }
 
-//! The pixel loop of collect_world_points. With `cut` non-null it also collects the world points
-//! of pixels at a cut: within the band of a truncated side (`sides`, see cut_sides), or next to
-//! a pixel outside the mask that is nearer by more than the occlusion margin.
+//! The pixel loop of collect_world_points. `mask` covers `box & image` (mask_over_box; empty:
+//! the whole box). With `cut` non-null it also collects the world points of pixels at a cut:
+//! within the band of a truncated side (`sides`, see cut_sides), or next to a pixel outside the
+//! mask that is nearer by more than the occlusion margin.
 void collect_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& box,
                     const Intrinsics& K, const Pose& pose, const LiftingConfig& config,
                     unsigned sides, std::vector<Eigen::Vector3d>& out,
@@ -81,13 +83,14 @@ void collect_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& b
   const bool has_mask = !mask.empty();
   const bool occlusion = cut && margin > 0;
   const int u_end = roi.x + roi.width, v_end = roi.y + roi.height;
-  // Row v of the mask (nullptr when the row is outside the box: everything there is outside).
+  // Row v of the mask, indexed by u - roi.x (nullptr when the row is outside the box:
+  // everything there is outside).
   auto mask_row = [&](int v) -> const std::uint8_t* {
-    return v >= roi.y && v < v_end && has_mask ? mask.ptr<std::uint8_t>(v) : nullptr;
+    return v >= roi.y && v < v_end && has_mask ? mask.ptr<std::uint8_t>(v - roi.y) : nullptr;
   };
   // Whether pixel (u, v) of a row whose mask row is `m` belongs to the detection.
   auto inside = [&](const std::uint8_t* m, int u, int v) {
-    return v >= roi.y && v < v_end && u >= roi.x && u < u_end && (!has_mask || m[u] != 0);
+    return v >= roi.y && v < v_end && u >= roi.x && u < u_end && (!has_mask || m[u - roi.x] != 0);
   };
   // True when the pixel (u, v), outside the detection, reads nearer than z − margin.
   auto nearer = [&](int u, int v, float z) {
@@ -104,7 +107,7 @@ void collect_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& b
     const bool row_cut = ((sides & 2) && v < band) || ((sides & 8) && v >= depth.rows - band);
     const bool rows_inside = v - step >= roi.y && v + step < v_end;
     for (int u = roi.x; u < u_end; u += stride) {
-      if (mrow && !mrow[u]) continue;
+      if (mrow && !mrow[u - roi.x]) continue;
       const float z = drow[u];
       if (!(z >= zmin && z <= zmax)) continue;  // also rejects NaN
       const Eigen::Vector3d pc((u - K.cx) * ifx * z, yn * z, z);
@@ -114,9 +117,9 @@ void collect_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& b
       if (!at_cut && occlusion) {
         // Only pixels at the edge of the detection can be next to an occluder; the interior
         // is ruled out first with four plain reads.
-        const bool interior =
-            rows_inside && u - step >= roi.x && u + step < u_end &&
-            (!has_mask || (mrow[u - step] && mrow[u + step] && mup[u] && mdown[u]));
+        const bool interior = rows_inside && u - step >= roi.x && u + step < u_end &&
+                              (!has_mask || (mrow[u - step - roi.x] && mrow[u + step - roi.x] &&
+                                             mup[u - roi.x] && mdown[u - roi.x]));
         at_cut = !interior && ((!inside(mrow, u - step, v) && nearer(u - step, v, z)) ||
                                (!inside(mrow, u + step, v) && nearer(u + step, v, z)) ||
                                (!inside(mup, u, v - step) && nearer(u, v - step, z)) ||
@@ -169,7 +172,8 @@ BoxFaces unseen_faces(const Aabb& box, const std::vector<Eigen::Vector3d>& point
 void collect_world_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& box,
                           const Intrinsics& K, const Pose& pose, const LiftingConfig& config,
                           std::vector<Eigen::Vector3d>& out) {
-  collect_points(depth, mask, box, K, pose, config, 0, out, nullptr);
+  collect_points(depth, mask_over_box(mask, box, depth.size()), box, K, pose, config, 0, out,
+                 nullptr);
 }
 
 std::size_t depth_gap_cut(std::vector<Eigen::Vector3d>& points,
@@ -270,11 +274,15 @@ LiftResult lift_detection(const cv::Mat& depth, const cv::Mat& mask, const cv::R
                           const Intrinsics& K, const Pose& pose, const LiftingConfig& config,
                           LiftScratch& scratch) {
   if (depth.type() != CV_32FC1) throw InputError("lifting: depth must be CV_32FC1 metres");
-  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != depth.size())) {
-    throw InputError("lifting: mask is " + std::to_string(mask.cols) + "x" +
-                     std::to_string(mask.rows) + " of type " + std::to_string(mask.type()) +
-                     ", expected CV_8UC1 " + std::to_string(depth.cols) + "x" +
-                     std::to_string(depth.rows));
+  if (!mask.empty() && mask.type() != CV_8UC1) {
+    throw InputError("lifting: mask is of type " + std::to_string(mask.type()) +
+                     ", expected CV_8UC1");
+  }
+  cv::Mat box_mask;
+  try {
+    box_mask = mask_over_box(mask, box, depth.size());
+  } catch (const InputError& e) {
+    throw InputError(std::string("lifting: ") + e.what());
   }
   LiftResult r;
   r.border_cut = touches_border(box, depth.cols, depth.rows, config.border_fraction);
@@ -283,7 +291,7 @@ LiftResult lift_detection(const cv::Mat& depth, const cv::Mat& mask, const cv::R
     return r;
   }
   const cv::Rect roi = box & cv::Rect(0, 0, depth.cols, depth.rows);
-  r.mask_pixels = mask.empty() ? roi.area() : cv::countNonZero(mask(roi));
+  r.mask_pixels = box_mask.empty() ? roi.area() : cv::countNonZero(box_mask);
   if (r.mask_pixels == 0) {
     r.status = LiftStatus::kEmptyMask;
     return r;
@@ -296,7 +304,8 @@ LiftResult lift_detection(const cv::Mat& depth, const cv::Mat& mask, const cv::R
       r.border_cut ? cut_sides(box, depth.cols, depth.rows, cut_band(depth.cols, depth.rows)) : 0;
   const bool faces = r.border_cut || config.occlusion_margin > 0;
   std::vector<Eigen::Vector3d>& points = scratch.points;
-  collect_points(depth, mask, box, K, pose, config, sides, points, faces ? &scratch.cut : nullptr);
+  collect_points(depth, box_mask, box, K, pose, config, sides, points,
+                 faces ? &scratch.cut : nullptr);
   if (config.outlier_removal && int(points.size()) > config.outlier_mean_k) {
     remove_statistical_outliers(points, config.outlier_mean_k, config.outlier_stddev);
   }

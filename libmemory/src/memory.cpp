@@ -107,7 +107,12 @@ namespace {
 
 void check_reid_fields(const ObjectEntry& e, const std::string& where) {
   if (!e.box.valid()) throw InputError(where + ": box is not finite or has min > max");
-  if (e.category.empty()) throw InputError(where + ": category is empty");
+  check_category(e.category, where);
+  if (e.category_votes.size() > kMaxCategoryVotes) {
+    throw InputError(where + ": votes for " + std::to_string(e.category_votes.size()) +
+                     " categories (at most " + std::to_string(kMaxCategoryVotes) + ")");
+  }
+  for (const auto& vote : e.category_votes) check_category(vote.first, where + ": vote");
   check_finite(e.obj_feat, (where + ": obj_feat").c_str());
   check_finite(e.dino_feat, (where + ": dino_feat").c_str());
   check_finite(e.ctx_feat, (where + ": ctx_feat").c_str());

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <tuple>
 
+#include "pom/memory/errors.hpp"
+
 namespace pom {
 namespace {
 
@@ -48,6 +50,20 @@ std::string singular(const std::string& w) {
 }
 
 }  // namespace
+
+void check_narration(const Narration& n, const std::string& where) {
+  if (n.objects.size() > kMaxActionObjects) {
+    throw InputError(where + ": " + std::to_string(n.objects.size()) + " object nouns (at most " +
+                     std::to_string(kMaxActionObjects) + ")");
+  }
+  for (std::size_t i = 0; i < n.objects.size(); ++i) {
+    check_category(n.objects[i], where + ": object noun " + std::to_string(i));
+  }
+  if (n.object_ids.size() > kMaxActionObjects) {
+    throw InputError(where + ": " + std::to_string(n.object_ids.size()) + " object ids (at most " +
+                     std::to_string(kMaxActionObjects) + ")");
+  }
+}
 
 Narration parse_narration(const std::string& text) {
   Narration n;

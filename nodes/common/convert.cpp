@@ -91,11 +91,23 @@ void to_msg(const ObjectEntry& e, pom_msgs_EntryFields& m) {
   m.last_seen_stamp_ns = e.last_seen_stamp;
 }
 
+//! A category of a message, refused past kMaxCategoryBytes before it is copied.
+std::string category_str(const char* s, const std::string& what) {
+  const std::string_view v = s ? std::string_view(s) : std::string_view();
+  check_category_length(v, what);
+  return std::string(v);
+}
+
 void from_msg(const pom_msgs_EntryFields& m, ObjectEntry& e) {
-  e.category = str(m.category);
+  e.category = category_str(m.category, "entry fields");
   e.category_votes.clear();
+  if (m.votes._length > kMaxCategoryVotes) {
+    throw InputError("entry fields: votes for " + std::to_string(m.votes._length) +
+                     " categories (at most " + std::to_string(kMaxCategoryVotes) + ")");
+  }
   for (std::uint32_t i = 0; i < m.votes._length; ++i) {
-    e.category_votes[str(m.votes._buffer[i].category)] = m.votes._buffer[i].votes;
+    e.category_votes[category_str(m.votes._buffer[i].category, "entry fields: vote")] =
+        m.votes._buffer[i].votes;
   }
   e.box = from_msg(m.box);
   e.obj_feat = from_msg(m.obj_feat);
@@ -118,7 +130,8 @@ void from_msg(const pom_msgs_EntryFields& m, ObjectEntry& e) {
   e.last_seen_stamp = m.last_seen_stamp_ns;
 }
 
-void to_msg(const Detection& d, pom_msgs_Detection& m) {
+//! A masked detection travels with its box clipped to the image and a mask of that size.
+void to_msg(const Detection& d, cv::Size image, pom_msgs_Detection& m) {
   m.category = dup(d.category);
   m.score = d.score;
   m.x = d.box.x;
@@ -129,7 +142,8 @@ void to_msg(const Detection& d, pom_msgs_Detection& m) {
   m.has_mask = !d.mask.empty();
   m.mask.width = m.mask.height = 0;
   if (m.has_mask) {
-    const cv::Rect roi = d.box & cv::Rect(0, 0, d.mask.cols, d.mask.rows);
+    const cv::Rect roi = d.box & cv::Rect(cv::Point(0, 0), image);
+    const cv::Mat mask = mask_over_box(d.mask, d.box, image);
     m.mask.width = std::uint32_t(roi.width);
     m.mask.height = std::uint32_t(roi.height);
     m.x = roi.x;
@@ -138,17 +152,14 @@ void to_msg(const Detection& d, pom_msgs_Detection& m) {
     m.h = roi.height;
     auto* b = alloc_seq(m.mask.data, std::size_t(roi.area()));
     for (int r = 0; r < roi.height; ++r) {
-      const std::uint8_t* row = d.mask.ptr<std::uint8_t>(roi.y + r) + roi.x;
+      const std::uint8_t* row = mask.ptr<std::uint8_t>(r);
       for (int c = 0; c < roi.width; ++c) b[std::size_t(r) * roi.width + c] = row[c] ? 1 : 0;
     }
   }
 }
 
 void check_image(const pom_msgs_Image& im, const char* which) {
-  if (im.width == 0 || im.height == 0 || im.width > kMaxImageSide || im.height > kMaxImageSide) {
-    throw InputError(std::string(which) + " image is " + std::to_string(im.width) + "x" +
-                     std::to_string(im.height));
-  }
+  check_image_size(im.width, im.height, std::string(which) + " image");
 }
 
 }  // namespace
@@ -190,24 +201,22 @@ void to_msg(const FrameInput& f, pom_msgs_Frame& m) {
   image(f.rgb, f.rgb.empty() ? "" : "bgr8", m.rgb);
   image(f.depth, "32FC1", m.depth);
   auto* d = alloc_seq(m.detections, f.detections.size());
-  for (std::size_t i = 0; i < f.detections.size(); ++i) to_msg(f.detections[i], d[i]);
+  const cv::Size size(f.intrinsics.width, f.intrinsics.height);
+  for (std::size_t i = 0; i < f.detections.size(); ++i) to_msg(f.detections[i], size, d[i]);
 }
 
 std::vector<Detection> from_msg(const dds_sequence_pom_msgs_Detection& m, int width, int height) {
-  if (m._length > kMaxDetections) {
-    throw InputError(std::to_string(m._length) + " detections (more than " +
-                     std::to_string(kMaxDetections) + ")");
-  }
+  check_detection_count(m._length);
   std::vector<Detection> out;
   for (std::uint32_t i = 0; i < m._length; ++i) {
     const pom_msgs_Detection& s = m._buffer[i];
     Detection d;
-    d.category = str(s.category);
+    d.category = category_str(s.category, "detection " + std::to_string(i));
     d.score = s.score;
     d.box = cv::Rect(s.x, s.y, s.w, s.h);
     if (s.has_mask) {
       const std::string w = "detection " + std::to_string(i) + " ('" + d.category + "'): ";
-      if (s.w <= 0 || s.h <= 0 || s.w > int(kMaxImageSide) || s.h > int(kMaxImageSide) ||
+      if (s.w <= 0 || s.h <= 0 || s.w > kMaxImageSide || s.h > kMaxImageSide ||
           s.mask.width != std::uint32_t(s.w) || s.mask.height != std::uint32_t(s.h) ||
           std::size_t(s.mask.data._length) != std::size_t(s.mask.width) * s.mask.height) {
         throw InputError(w + "mask is " + std::to_string(s.mask.width) + "x" +
@@ -224,16 +233,14 @@ std::vector<Detection> from_msg(const dds_sequence_pom_msgs_Detection& m, int wi
     }
     out.push_back(std::move(d));
   }
-  if (width > 0 && height > 0) expand_masks(out, width, height);
+  if (width > 0 && height > 0) check_mask_boxes(out, width, height);
   return out;
 }
 
-void expand_masks(std::vector<Detection>& dets, int width, int height) {
+void check_mask_boxes(const std::vector<Detection>& dets, int width, int height) {
   for (std::size_t i = 0; i < dets.size(); ++i) {
-    Detection& d = dets[i];
-    if (d.mask.empty() ||
-        (d.mask.cols == width && d.mask.rows == height && d.box.size() != d.mask.size()))
-      continue;
+    const Detection& d = dets[i];
+    if (d.mask.empty() || (d.mask.cols == width && d.mask.rows == height)) continue;
     if (d.box.x < 0 || d.box.y < 0 || d.box.x + d.box.width > width ||
         d.box.y + d.box.height > height) {
       throw InputError("detection " + std::to_string(i) + " ('" + d.category + "'): mask box (" +
@@ -242,9 +249,6 @@ void expand_masks(std::vector<Detection>& dets, int width, int height) {
                        ") is out of the " + std::to_string(width) + "x" + std::to_string(height) +
                        " image");
     }
-    cv::Mat full = cv::Mat::zeros(height, width, CV_8UC1);
-    d.mask.copyTo(full(d.box));
-    d.mask = full;
   }
 }
 
@@ -303,11 +307,12 @@ FrameInput from_msg(const pom_msgs_Frame& m) {
   return f;
 }
 
-void to_msg(FrameId frame, StampNs stamp, const std::vector<Detection>& d, pom_msgs_Detections& m) {
+void to_msg(FrameId frame, StampNs stamp, const std::vector<Detection>& d, cv::Size image,
+            pom_msgs_Detections& m) {
   m.frame_id = frame;
   m.stamp_ns = stamp;
   auto* b = alloc_seq(m.items, d.size());
-  for (std::size_t i = 0; i < d.size(); ++i) to_msg(d[i], b[i]);
+  for (std::size_t i = 0; i < d.size(); ++i) to_msg(d[i], image, b[i]);
 }
 
 void to_msg(const ObservationSet& o, pom_msgs_Observations& m) {
@@ -339,12 +344,15 @@ ObservationSet from_msg(const pom_msgs_Observations& m) {
   o.frame_id = m.frame_id;
   o.stamp = m.stamp_ns;
   o.ctx_feat = from_msg(m.ctx_feat);
-  if (m.items._length > kMaxDetections) throw InputError("too many observations");
+  if (m.items._length > kMaxDetectionsPerFrame) {
+    throw InputError(std::to_string(m.items._length) + " observations in one frame (at most " +
+                     std::to_string(kMaxDetectionsPerFrame) + ")");
+  }
   for (std::uint32_t i = 0; i < m.items._length; ++i) {
     const pom_msgs_Observation& s = m.items._buffer[i];
     Observation x;
     x.detection = s.detection;
-    x.category = str(s.category);
+    x.category = category_str(s.category, "observation " + std::to_string(i));
     x.score = s.score;
     x.box2d = cv::Rect(s.x, s.y, s.w, s.h);
     x.box = from_msg(s.box);

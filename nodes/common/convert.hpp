@@ -9,6 +9,7 @@
 
 #include "pom.h"
 #include "pom/memory/frame.hpp"
+#include "pom/memory/limits.hpp"
 #include "pom/memory/memory.hpp"
 #include "pom/memory/memory_update.hpp"
 #include "pom/memory/observation.hpp"
@@ -32,23 +33,24 @@ class Msg {
   T m_;
 };
 
-//! Upper bounds a message may claim before it is refused as hostile (a sequence length of
-//! 2^31 must not allocate gigabytes).
-constexpr std::uint32_t kMaxImageSide = 8192;
-constexpr std::uint32_t kMaxDetections = 4096;
+// A message is held to the bounds of pom/memory/limits.hpp (image size, detections per frame,
+// category bytes, pose) before anything it claims is allocated: a sequence length of 2^31 must
+// not allocate gigabytes.
 
 // Frame: rgb as "bgr8" and depth as "32FC1" when written; both encodings of the sensor_msgs
 // family are read ("rgb8"/"bgr8", "16UC1" with depth_scale, "32FC1").
 void to_msg(const FrameInput& f, pom_msgs_Frame& m);
 FrameInput from_msg(const pom_msgs_Frame& m);
 
-void to_msg(FrameId frame, StampNs stamp, const std::vector<Detection>& d, pom_msgs_Detections& m);
-//! Detections for an image of width x height (masks are expanded to full size). With width =
-//! height = 0 the image size is not known yet: masks stay box-sized until expand_masks().
+//! Detections of an image of size `image` (masks travel box-sized: the box clipped to the image).
+void to_msg(FrameId frame, StampNs stamp, const std::vector<Detection>& d, cv::Size image,
+            pom_msgs_Detections& m);
+//! Detections for an image of width x height; masks stay box-sized (Detection::mask). With
+//! width = height = 0 the image size is not known yet: check_mask_boxes() does the image check
+//! when it is.
 std::vector<Detection> from_msg(const dds_sequence_pom_msgs_Detection& m, int width, int height);
-//! Expands box-sized masks (from from_msg with an unknown size) to width x height; throws
-//! InputError when a mask box leaves the image.
-void expand_masks(std::vector<Detection>& d, int width, int height);
+//! Throws InputError when the box of a box-sized mask leaves the width x height image.
+void check_mask_boxes(const std::vector<Detection>& d, int width, int height);
 
 struct ObservationSet {
   FrameId frame_id = -1;

@@ -27,12 +27,14 @@ class Detector : public Node {
     const auto t0 = std::chrono::steady_clock::now();
     Msg<pom_msgs_Detections> d(&pom_msgs_Detections_desc);
     try {
-      const auto dets = from_msg(m.detections, int(m.intrinsics.width), int(m.intrinsics.height));
-      to_msg(m.frame_id, m.stamp_ns, dets, *d);
+      const int w = int(m.intrinsics.width), h = int(m.intrinsics.height);
+      check_image_size(w, h, "frame " + std::to_string(m.frame_id) + ": intrinsics");
+      const auto dets = from_msg(m.detections, w, h);
+      to_msg(m.frame_id, m.stamp_ns, dets, cv::Size(w, h), *d);
     } catch (const InputError& e) {
       ctx_.health().rejected(e.what());
       ctx_.log("frame " + std::to_string(m.frame_id) + " rejected: " + e.what());
-      to_msg(m.frame_id, m.stamp_ns, {}, *d);  // downstream still sees the frame
+      to_msg(m.frame_id, m.stamp_ns, {}, cv::Size(), *d);  // downstream still sees the frame
     }
     out_.write(*d);
     ctx_.health().processed(since_ms(t0));

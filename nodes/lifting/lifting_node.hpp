@@ -102,7 +102,7 @@ class Lifting : public Node {
     FrameInput f = std::move(*s.frame);
     f.detections = std::move(*s.detections);
     try {
-      expand_masks(f.detections, f.intrinsics.width, f.intrinsics.height);
+      check_mask_boxes(f.detections, f.intrinsics.width, f.intrinsics.height);
       FrameReport report;
       ObservationSet o;
       o.frame_id = f.frame_id;

@@ -16,6 +16,7 @@
 #include "node.hpp"
 #include "pom/io/dataset.hpp"
 #include "pom/memory/errors.hpp"
+#include "pom/memory/state_rules.hpp"
 #include "raw_dds.hpp"
 #include "recording.hpp"
 #include "topic_registry.hpp"
@@ -157,6 +158,9 @@ std::vector<NarrationLine> read_narrations(const std::string& path, std::size_t 
         if (!o.is_string()) throw InputError(where + "\"objects\" must be an array of strings");
         n.objects.push_back(o.get<std::string>());
       }
+      Narration named;  // its nouns, held to the bounds of every narration reader
+      named.objects = n.objects;
+      check_narration(named, where + "narration");
     }
     out.push_back(std::move(n));
   }

@@ -117,18 +117,11 @@ class VlmState : public Node {
     n.stamp = m.stamp_ns;
     n.text = str(m.text);
     n.verb = str(m.verb);
-    const std::string where = "narration of frame " + std::to_string(m.frame_id) + ": ";
-    if (m.objects._length > kMaxActionObjects) {
-      throw InputError(where + "objects has " + std::to_string(m.objects._length) + " nouns");
-    }
     for (std::uint32_t i = 0; i < m.objects._length; ++i) {
       n.objects.push_back(str(m.objects._buffer[i]));
     }
-    if (m.object_ids._length > kMaxActionObjects) {
-      throw InputError(where + "object_ids has " + std::to_string(m.object_ids._length) +
-                       " ids (at most " + std::to_string(kMaxActionObjects) + ")");
-    }
     n.object_ids.assign(m.object_ids._buffer, m.object_ids._buffer + m.object_ids._length);
+    check_narration(n, "narration of frame " + std::to_string(m.frame_id));
     return n;
   }
 

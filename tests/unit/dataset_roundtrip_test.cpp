@@ -39,7 +39,10 @@ TEST(DatasetRoundTrip, WrittenSceneReadsBackFrameForFrame) {
     for (std::size_t k = 0; k < a.detections.size(); ++k) {
       EXPECT_EQ(a.detections[k].category, b.detections[k].category);
       EXPECT_EQ(a.detections[k].box, b.detections[k].box);
-      EXPECT_EQ(cv::norm(a.detections[k].mask, b.detections[k].mask, cv::NORM_INF), 0.0);
+      // Read back box-sized (Detection::mask): the written mask's box.
+      const cv::Mat written = b.detections[k].mask(b.detections[k].box);
+      ASSERT_EQ(a.detections[k].mask.size(), written.size());
+      EXPECT_EQ(cv::norm(a.detections[k].mask, written, cv::NORM_INF), 0.0);
     }
   }
 }

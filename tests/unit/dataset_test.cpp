@@ -4,7 +4,9 @@
 #include "pom/io/dataset.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
+#include <zlib.h>
 
 #include <cmath>
 #include <filesystem>
@@ -13,6 +15,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "pom/memory/errors.hpp"
 #include "temp_dir.hpp"
@@ -143,11 +146,11 @@ TEST(DatasetPom, ReadsFramesPosesIntrinsicsAndDetections) {
   EXPECT_EQ(mug.category, "mug");
   EXPECT_DOUBLE_EQ(mug.score, 0.9);
   EXPECT_EQ(mug.box, cv::Rect(10, 5, 8, 4));
+  // Masks are kept box-sized (Detection::mask): pixel (0, 0) is the box's corner.
   ASSERT_EQ(mug.mask.type(), CV_8UC1);
-  ASSERT_EQ(mug.mask.size(), cv::Size(kW, kH));
+  ASSERT_EQ(mug.mask.size(), cv::Size(8, 4));
   EXPECT_EQ(cv::countNonZero(mug.mask), 32);
-  EXPECT_EQ(mug.mask.at<std::uint8_t>(6, 12), 255);
-  EXPECT_EQ(mug.mask.at<std::uint8_t>(0, 0), 0);
+  EXPECT_EQ(mug.mask.at<std::uint8_t>(6 - 5, 12 - 10), 255);
   const pom::Detection& cup = f.detections[1];
   EXPECT_EQ(cup.category, "cup");
   EXPECT_DOUBLE_EQ(cup.score, 1.0);  // default
@@ -194,14 +197,16 @@ TEST(DatasetPom, MalformedInputsNameTheFile) {
           "1305031229.728748 0 0 0 0 0 0 1\n");
     expect_input_error([&] { pom::Dataset::open(d.str()); }, {"poses.txt:2", "8 columns"});
   }
-  {
+  {  // A zero quaternion is a bad pose: its frame is refused, the others are read.
     TempDir d("seq");
     make_pom(d);
     write(d / "poses.txt",
           "1305031229.528748 0 0 0 0 0 0 1\n"
-          "1305031229.628748 0 0 0 0 0 0 0\n"  // zero quaternion
+          "1305031229.628748 0 0 0 0 0 0 0\n"
           "1305031229.728748 0 0 0 0 0 0 1\n");
-    expect_input_error([&] { pom::Dataset::open(d.str()); }, {"poses.txt:2", "quaternion"});
+    const pom::Dataset ds = pom::Dataset::open(d.str());
+    EXPECT_NO_THROW(ds.load(2));
+    expect_input_error([&] { ds.load(1); }, {"poses.txt:2", "quaternion", "norm 0"});
   }
   {
     TempDir d("seq");
@@ -507,6 +512,173 @@ TEST(DatasetKeyframes, MalformedInputsNameTheFile) {
 }
 
 // ---- the real folders ----------------------------------------------------------------------
+
+// ---- limits (pom/memory/limits.hpp): each refuses its frame, the others are read ----------
+
+namespace {
+
+//! A PNG of w x h 8-bit grey pixels, all zero: IHDR, then (with `pixels`) the deflated rows
+//! written as the PNG standard wants them, or nothing (a header with truncated data).
+void write_png(const std::string& path, std::uint32_t w, std::uint32_t h, bool pixels) {
+  std::string out("\x89PNG\r\n\x1a\n", 8);
+  auto be32 = [](std::uint32_t v) {
+    return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)};
+  };
+  auto chunk = [&](const char* type, const std::string& data) {
+    const std::string body = std::string(type, 4) + data;
+    out += be32(std::uint32_t(data.size())) + body +
+           be32(std::uint32_t(
+               crc32(0, reinterpret_cast<const Bytef*>(body.data()), uInt(body.size()))));
+  };
+  chunk("IHDR", be32(w) + be32(h) + std::string("\x08\x00\x00\x00\x00", 5));
+  if (pixels) {
+    z_stream z{};
+    ASSERT_EQ(deflateInit(&z, Z_BEST_COMPRESSION), Z_OK);
+    std::vector<Bytef> row(w + 1, 0), buf(1 << 16);  // filter byte 0, then the pixels
+    std::string idat;
+    for (std::uint32_t r = 0; r <= h; ++r) {
+      z.next_in = row.data();
+      z.avail_in = r < h ? uInt(row.size()) : 0;
+      do {
+        z.next_out = buf.data();
+        z.avail_out = uInt(buf.size());
+        deflate(&z, r < h ? Z_NO_FLUSH : Z_FINISH);
+        idat.append(reinterpret_cast<char*>(buf.data()), buf.size() - z.avail_out);
+      } while (z.avail_out == 0);
+    }
+    deflateEnd(&z);
+    chunk("IDAT", idat);
+    chunk("IEND", "");
+  }
+  std::ofstream(path, std::ios::binary) << out;
+}
+
+long max_rss_kb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;
+}
+
+}  // namespace
+
+TEST(DatasetLimits, PathsOutsideTheFolderRefuseTheirFrameNamingThePath) {
+  TempDir d("seq");
+  make_pom(d);
+  const std::string outside = d / "../outside.png";  // beside the dataset folder
+  ASSERT_TRUE(cv::imwrite(outside, cv::Mat::zeros(kH, kW, CV_8UC1)));
+  fs::create_symlink(outside, d / "masks/link.png");  // inside, but it leads out
+  write(d / "detections.jsonl",
+        "{\"frame\": 0, \"detections\": [{\"category\": \"mug\", \"box\": [1, 1, 5, 5], "
+        "\"mask\": \"../../etc/passwd\"}]}\n"
+        "{\"frame\": 1, \"detections\": [{\"category\": \"mug\", \"box\": [10, 5, 8, 4], "
+        "\"mask\": \"masks/000001_00.png\"}]}\n"
+        "{\"frame\": 2, \"detections\": [{\"category\": \"cup\", \"box\": [1, 1, 5, 5], "
+        "\"mask\": \"masks/link.png\"}]}\n");
+  const pom::Dataset ds = pom::Dataset::open(d.str());
+  ASSERT_EQ(ds.size(), 3u);
+  expect_input_error([&] { ds.load(0); },
+                     {"detections.jsonl:1", "detection 0: mask", "'../../etc/passwd' resolves to",
+                      "/etc/passwd'", "outside the dataset folder"});
+  EXPECT_EQ(ds.load(1).detections.size(), 1u);
+  expect_input_error([&] { ds.load(2); },
+                     {"detections.jsonl:3", "'masks/link.png'", "outside.png", "outside"});
+  // rgb.txt and depth.txt are held to the same rule.
+  write(d / "detections.jsonl", "");
+  write(d / "rgb.txt",
+        "1305031229.528748 rgb/0.png\n1305031229.628748 ../outside.png\n"
+        "1305031229.728748 rgb/../rgb/2.png\n");
+  const pom::Dataset ds2 = pom::Dataset::open(d.str());
+  expect_input_error([&] { ds2.load(1); }, {"rgb.txt:2", "'../outside.png'", "outside"});
+  EXPECT_NO_THROW(ds2.load(2));  // ".." that stays inside is fine
+}
+
+TEST(DatasetLimits, AnImageWhoseHeaderIsHugeIsRefusedBeforeItIsDecoded) {
+  TempDir d("seq");
+  make_pom(d);
+  // 16000 x 16000 grey zeros: a valid PNG of about 250 kB that decodes to 256 MB (768 MB as
+  // colour); and a header alone with its data cut off.
+  write_png(d / "rgb/1.png", 16000, 16000, true);
+  EXPECT_LT(fs::file_size(d / "rgb/1.png"), 1u << 20);
+  write_png(d / "masks/000001_00.png", 16000, 16000, false);
+  const pom::Dataset ds = pom::Dataset::open(d.str());
+  const long before = max_rss_kb();
+  expect_input_error([&] { ds.load(1); }, {"rgb/1.png", "16000x16000 (its header)", "64x48"});
+  write_rgb(d / "rgb/1.png", kW, kH, 11);
+  expect_input_error([&] { ds.load(1); }, {"000001_00.png", "mask is 16000x16000", "64x48"});
+  EXPECT_LT(max_rss_kb() - before, 64 * 1024) << "the images were decoded";
+  EXPECT_NO_THROW(ds.load(0));
+  EXPECT_NO_THROW(ds.load(2));
+}
+
+TEST(DatasetLimits, MoreDetectionsThanTheGraphTakesRefuseTheFrameAsTheGraphDoes) {
+  TempDir d("seq");
+  make_pom(d);
+  auto line = [](int frame, int n) {
+    std::string l = "{\"frame\": " + std::to_string(frame) + ", \"detections\": [";
+    for (int k = 0; k < n; ++k) {
+      l += std::string(k ? ", " : "") + "{\"category\": \"mug\", \"box\": [1, 1, 5, 5]}";
+    }
+    return l + "]}\n";
+  };
+  // 5,000 for frame 1 over two lines; exactly 4,096 for frame 2.
+  write(d / "detections.jsonl", line(1, 2500) + line(2, 4096) + line(1, 2500));
+  const pom::Dataset ds = pom::Dataset::open(d.str());
+  expect_input_error([&] { ds.load(1); }, {"detections.jsonl:1", "frame 1",
+                                           "5000 detections in one frame (at most 4096)"});
+  EXPECT_TRUE(ds.spec(1).detections.empty());  // not kept
+  EXPECT_EQ(ds.load(2).detections.size(), 4096u);
+  EXPECT_NO_THROW(ds.load(0));
+}
+
+TEST(DatasetLimits, ACategoryLongerThan128BytesRefusesTheFrame) {
+  TempDir d("seq");
+  make_pom(d);
+  const std::string huge(10 << 20, 'x'), longest(128, 'y');
+  write(d / "detections.jsonl", "{\"frame\": 0, \"detections\": [{\"category\": \"" + huge +
+                                    "\", \"box\": [1, 1, 5, 5]}]}\n"
+                                    "{\"frame\": 2, \"detections\": [{\"category\": \"" +
+                                    longest + "\", \"box\": [1, 1, 5, 5]}]}\n");
+  const pom::Dataset ds = pom::Dataset::open(d.str());
+  try {
+    ds.load(0);
+    ADD_FAILURE() << "a 10 MB category was accepted";
+  } catch (const pom::InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("detections.jsonl:1: detection 0: category 'xxxx"), std::string::npos);
+    EXPECT_NE(msg.find("has 10485760 bytes (at most 128)"), std::string::npos) << msg;
+    EXPECT_LT(msg.size(), 400u);  // the name is quoted by its start only
+  }
+  EXPECT_TRUE(ds.spec(0).detections.empty());
+  EXPECT_EQ(ds.load(2).detections.at(0).category, longest);
+}
+
+TEST(DatasetLimits, NonUnitQuaternionsAndFarTranslationsRefuseTheirFrame) {
+  {
+    TempDir d("seq");
+    make_pom(d);
+    write(d / "poses.txt",
+          "1305031229.528748 0 0 0 0 0 0.0005 1\n"  // |q| = 1.0000001: fine (normalised)
+          "1305031229.628748 0 0 0 0 0 0 1.002\n"   // |q| off by 2e-3
+          "1305031229.728748 1e300 0 0 0 0 0 1\n");
+    const pom::Dataset ds = pom::Dataset::open(d.str());
+    EXPECT_NO_THROW(ds.load(0));
+    expect_input_error([&] { ds.load(1); },
+                       {"poses.txt:2", "quaternion", "norm 1.002", "must be 1 within 0.001"});
+    expect_input_error([&] { ds.load(2); },
+                       {"poses.txt:3", "translation", "1e+300", "at most 10000 m"});
+  }
+  {  // tum: a frame interpolated from a bad gt sample is refused; frame 0 uses good samples.
+    TempDir d("tum_seq");
+    make_tum(d, true);
+    write(d / "groundtruth.txt",
+          "9.96 0 0 0 0 0 0 1\n10.04 0 0 0 0 0 0 1\n10.19 1 2 3 0 0 0 1\n10.31 4 2 3 0 0 0 3\n");
+    const pom::Dataset ds = pom::Dataset::open(d.str());
+    ASSERT_EQ(ds.size(), 3u);
+    EXPECT_NO_THROW(ds.load(0));
+    expect_input_error([&] { ds.load(1); }, {"groundtruth.txt:4", "norm 3"});
+    expect_input_error([&] { ds.load(2); }, {"groundtruth.txt:4", "norm 3"});
+  }
+}
 
 TEST(DatasetReal, CabinetKeyframes) {
   const std::string dir = std::string(POM_SHARED_DATA_DIR) + "/tum_fr3_cabinet_kf58_bbox";

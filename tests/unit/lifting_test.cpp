@@ -265,6 +265,38 @@ TEST(Lifting, MaskOfTheWrongSizeIsAnError) {
   }
 }
 
+TEST(Lifting, ABoxSizedMaskLiftsExactlyAsTheImageSizedOne) {
+  // The dataset reader and the IDL conversions keep masks box-sized (Detection::mask).
+  Scene s;
+  const cv::Mat boxed = s.mask(s.box).clone();
+  for (int stride : {1, 2}) {
+    LiftingConfig c;
+    c.pixel_stride = stride;
+    c.occlusion_margin = 0.02;  // the occlusion test reads the mask's neighbours
+    LiftScratch scratch;
+    const LiftResult a = lift_detection(s.r.depth, s.mask, s.box, s.K, s.pose, c, scratch);
+    const LiftResult b = lift_detection(s.r.depth, boxed, s.box, s.K, s.pose, c, scratch);
+    ASSERT_TRUE(a.ok()) << to_string(a.status);
+    EXPECT_EQ(b.status, a.status);
+    EXPECT_EQ(b.mask_pixels, a.mask_pixels);
+    EXPECT_EQ(b.valid_points, a.valid_points);
+    EXPECT_EQ(b.kept_points, a.kept_points);
+    EXPECT_EQ(b.unseen_faces, a.unseen_faces);
+    EXPECT_EQ(b.box.min, a.box.min);
+    EXPECT_EQ(b.box.max, a.box.max);
+  }
+  // A box-sized mask whose box leaves the image is refused.
+  LiftScratch scratch;
+  const cv::Rect out(s.r.depth.cols - 4, 0, 8, 8);
+  try {
+    lift_detection(s.r.depth, cv::Mat::ones(8, 8, CV_8UC1), out, s.K, s.pose, {}, scratch);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("leaves the 640x480 image"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Lifting, OutlierRemovalDropsStrayPoints) {
   Scene s;
   cv::Mat depth = s.r.depth.clone();

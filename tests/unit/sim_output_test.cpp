@@ -116,11 +116,11 @@ TEST(SimOutput, WrittenScenarioReadsBackThroughTheEngine) {
     EXPECT_LT((spec.pose.t - out.script.camera[i].pose.t).norm(), 1e-9);  // no noise
   }
   EXPECT_GT(detections, ds.size());
-  // A frame loads: depth in metres, masks of the image size.
+  // A frame loads: depth in metres, masks of their box's size (Detection::mask).
   const FrameInput f = ds.load(200);
   EXPECT_EQ(f.depth.cols, 80);
   ASSERT_FALSE(f.detections.empty());
-  EXPECT_EQ(f.detections[0].mask.size(), f.depth.size());
+  EXPECT_EQ(f.detections[0].mask.size(), f.detections[0].box.size());
   // detections.jsonl carries the GT id of each detection; narrations.jsonl one line per 2 s.
   std::ifstream dets(fs::path(dir) / "detections.jsonl");
   std::string line;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "pom/memory/errors.hpp"
+
 namespace pom {
 namespace {
 
@@ -33,6 +35,31 @@ TEST(StateRules, ParsesLavilaNarrations) {
   EXPECT_EQ(parse_narration("#C C closes the fridge.").verb, "close");
   EXPECT_EQ(parse_narration("#C C places the book on a shelf").objects,
             (std::vector<std::string>{"book", "shelf"}));
+}
+
+TEST(StateRules, NarrationsAreHeldToTheNounAndCountBounds) {
+  auto error = [](const Narration& n) {
+    try {
+      check_narration(n, "narrations.jsonl:3");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  Narration n = parse_narration("#C C picks the mug from the counter");
+  EXPECT_EQ(error(n), "");
+  n.objects.push_back(std::string(128, 'm'));
+  EXPECT_EQ(error(n), "");
+  n.objects.back() = std::string(10 << 20, 'm');  // a 10 MB noun
+  EXPECT_NE(error(n).find("narrations.jsonl:3: object noun 2: category 'mmmm"), std::string::npos);
+  EXPECT_NE(error(n).find("has 10485760 bytes (at most 128)"), std::string::npos);
+  n.objects.back() = "";
+  EXPECT_EQ(error(n), "narrations.jsonl:3: object noun 2: category is empty");
+  n.objects.assign(17, "mug");
+  EXPECT_EQ(error(n), "narrations.jsonl:3: 17 object nouns (at most 16)");
+  n.objects.clear();
+  n.object_ids.assign(17, 1);
+  EXPECT_EQ(error(n), "narrations.jsonl:3: 17 object ids (at most 16)");
 }
 
 TEST(StateRules, VerbsSetTheStateOfTheMostRecentlySeenObject) {

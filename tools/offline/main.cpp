@@ -126,6 +126,7 @@ int main(int argc, char** argv) {
           n.text = j.value("text", std::string());
           n.verb = j.value("verb", std::string());
           n.objects = j.value("objects", std::vector<std::string>{});
+          pom::check_narration(n, "narration");
           narrations.emplace(n.frame, n);
         } catch (const std::exception& e) {
           throw pom::InputError("narrations.jsonl:" + std::to_string(line_no) + ": " + e.what());

@@ -86,7 +86,7 @@ std::optional<std::vector<std::string>> parse_noun_reply(const std::string& repl
   for (const nlohmann::json& v : j) {
     if (!v.is_string()) return std::nullopt;
     const std::string noun = lower(trim(v.get<std::string>()));
-    if (noun.empty() || noun.size() > 64) return std::nullopt;
+    if (noun.empty() || noun.size() > kMaxCategoryBytes) return std::nullopt;
     out.push_back(noun);
   }
   return out;

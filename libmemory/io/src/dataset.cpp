@@ -16,7 +16,9 @@
 #include <set>
 #include <sstream>
 
+#include "pom/io/image_header.hpp"
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
 
 namespace pom {
 namespace {
@@ -123,41 +125,92 @@ StampNs parse_stamp(const std::string& file, int line, const std::string& s) {
   return StampNs(std::llround(v * 1e9));
 }
 
-Pose parse_pose(const std::string& file, const Row& r, std::size_t first) {
+//! "file:line: ", the start of a message about that line.
+std::string at_line(const std::string& file, int line) {
+  return file + ":" + std::to_string(line) + ": ";
+}
+
+struct PoseSample {
+  StampNs stamp = 0;
+  Pose pose;
+  int line = 0;
+  //! Why the pose is refused (a quaternion that is not unit, a translation past the bound);
+  //! the frames that use it are refused with this, the others are read. Empty: a good pose.
+  std::string error;
+};
+
+//! `tx ty tz qx qy qz qw` from column `first`: a malformed number is an error of the file, a
+//! pose out of limits.hpp's bounds one of the frames that use it.
+PoseSample parse_pose(const std::string& file, const Row& r, std::size_t first) {
   static const char* names[] = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
   double v[7];
   for (int k = 0; k < 7; ++k) v[k] = parse_double(file, r.line, r.cols[first + k], names[k]);
+  PoseSample s;
+  s.line = r.line;
   try {
-    return Pose::from_tum(v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
+    check_unit_quaternion(v[3], v[4], v[5], v[6]);
+    s.pose = Pose::from_tum(v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
   } catch (const InputError& e) {
-    fail(file, r.line, e.what());
+    s.error = at_line(file, r.line) + e.what();
   }
+  return s;
 }
 
-std::string resolve(const std::string& dir, const std::string& rel) {
+//! The dataset folder, as given (absolute, lexically normal: for file names and messages) and
+//! with its symbolic links resolved (for the containment test).
+struct Folder {
+  std::string dir;
+  fs::path real;
+};
+
+//! A file a dataset names, relative to the folder (or absolute).
+struct Named {
+  std::string path;   //!< absolute, lexically normal
+  std::string error;  //!< "": inside the folder; else why not (the frame is refused with it)
+};
+
+//! Where `rel` (named in `file` at `line`) leads. Every file a dataset names must resolve,
+//! symbolic links and ".." included, to a place inside the dataset folder: a list naming
+//! "../../etc/passwd" must not make us open it.
+Named resolve(const Folder& folder, const std::string& file, int line, const std::string& what,
+              const std::string& rel) {
   const fs::path p(rel);
-  return (p.is_absolute() ? p : fs::path(dir) / p).lexically_normal().string();
+  Named n{(p.is_absolute() ? p : fs::path(folder.dir) / p).lexically_normal().string(), ""};
+  std::error_code ec;
+  const fs::path real = fs::weakly_canonical(n.path, ec);
+  const bool inside =
+      std::mismatch(folder.real.begin(), folder.real.end(), real.begin(), real.end()).first ==
+      folder.real.end();
+  if (ec || !inside) {
+    n.error = at_line(file, line) + what + " '" + quote_start(rel, 200) + "' resolves to " +
+              (ec ? "nothing readable (" + ec.message() + ")" : "'" + real.string() + "'") +
+              ", outside the dataset folder " + folder.real.string();
+  }
+  return n;
 }
 
-std::string existing_image(const std::string& dir, const std::string& file, int line,
-                           const std::string& rel) {
-  const std::string p = resolve(dir, rel);
-  if (!fs::is_regular_file(p)) fail(file, line, "image '" + p + "' does not exist");
-  return p;
+//! An image a list names: outside the folder, the frame is refused; missing, the dataset.
+Named existing_image(const Folder& folder, const std::string& file, int line,
+                     const std::string& rel) {
+  Named n = resolve(folder, file, line, "image", rel);
+  if (n.error.empty() && !fs::is_regular_file(n.path)) {
+    fail(file, line, "image '" + n.path + "' does not exist");
+  }
+  return n;
 }
 
 struct Stamped {
   StampNs stamp = 0;
-  std::string path;
+  Named image;
   int line = 0;
 };
 
 //! `timestamp path` lines (rgb.txt, depth.txt), stamps strictly increasing.
-std::vector<Stamped> read_stamped_list(const std::string& dir, const std::string& file) {
+std::vector<Stamped> read_stamped_list(const Folder& folder, const std::string& file) {
   std::vector<Stamped> out;
   for (const Row& r : read_table(file)) {
     expect_cols(file, r, 2, "timestamp path");
-    Stamped s{parse_stamp(file, r.line, r.cols[0]), existing_image(dir, file, r.line, r.cols[1]),
+    Stamped s{parse_stamp(file, r.line, r.cols[0]), existing_image(folder, file, r.line, r.cols[1]),
               r.line};
     if (!out.empty() && s.stamp <= out.back().stamp) {
       fail(file, r.line, "timestamp " + r.cols[0] + " does not increase");
@@ -168,17 +221,12 @@ std::vector<Stamped> read_stamped_list(const std::string& dir, const std::string
   return out;
 }
 
-struct PoseSample {
-  StampNs stamp = 0;
-  Pose pose;
-  int line = 0;
-};
-
 std::vector<PoseSample> read_pose_list(const std::string& file) {
   std::vector<PoseSample> out;
   for (const Row& r : read_table(file)) {
     expect_cols(file, r, 8, "timestamp tx ty tz qx qy qz qw");
-    PoseSample s{parse_stamp(file, r.line, r.cols[0]), parse_pose(file, r, 1), r.line};
+    PoseSample s = parse_pose(file, r, 1);
+    s.stamp = parse_stamp(file, r.line, r.cols[0]);
     if (!out.empty() && s.stamp <= out.back().stamp) {
       fail(file, r.line, "timestamp " + r.cols[0] + " does not increase");
     }
@@ -222,9 +270,10 @@ Intrinsics read_intrinsics_yaml(const std::string& file, double* depth_scale, bo
   };
   auto whole = [&](const char* key) -> int {
     const double v = num(key);
-    if (v != std::floor(v) || v <= 0 || v > 16384) {
+    if (v != std::floor(v) || v <= 0 || v > kMaxImageSide) {
       fail(file, root[key].Mark().line + 1,
-           std::string("key '") + key + "' must be a positive integer");
+           std::string("key '") + key + "' must be an integer in [1, " +
+               std::to_string(kMaxImageSide) + "]");
     }
     return int(v);
   };
@@ -303,11 +352,21 @@ cv::Rect rounded_box(const std::string& file, int line, double x, double y, doub
   return box;
 }
 
-void read_detections_jsonl(const std::string& dir, const std::string& file, const Intrinsics& K,
+//! Refuses frame `f` with `why` (the first reason wins) and forgets its detections.
+void refuse(DatasetFrameSpec& f, const std::string& why) {
+  if (f.error.empty()) f.error = why;
+  std::vector<DetectionSpec>().swap(f.detections);
+}
+
+void read_detections_jsonl(const Folder& folder, const std::string& file, const Intrinsics& K,
                            std::vector<DatasetFrameSpec>& frames) {
   using nlohmann::json;
   std::ifstream in(file);
   if (!in) fail(file, 0, "cannot be opened");
+  // Detections per frame, counted over every line; a frame with more than the graph takes is
+  // refused as the graph refuses it, and its detections beyond the bound are never kept.
+  std::vector<std::size_t> count(frames.size(), 0);
+  std::vector<int> first_line(frames.size(), 0);
   std::string text;
   int n = 0;
   while (std::getline(in, text)) {
@@ -332,16 +391,18 @@ void read_detections_jsonl(const std::string& dir, const std::string& file, cons
     if (!j.contains("detections") || !j["detections"].is_array()) {
       fail(file, n, "'detections' is missing or not an array");
     }
+    DatasetFrameSpec& frame = frames[std::size_t(f)];
+    if (!first_line[std::size_t(f)]) first_line[std::size_t(f)] = n;
     int k = 0;
     for (const json& d : j["detections"]) {
-      const std::string where = "detection " + std::to_string(k++) + ": ";
+      const std::string at = "detection " + std::to_string(k++);
+      const std::string where = at + ": ";
       if (!d.is_object()) fail(file, n, where + "expected an object");
       DetectionSpec s;
       if (!d.contains("category") || !d["category"].is_string() ||
-          d["category"].get<std::string>().empty()) {
+          d["category"].get_ref<const std::string&>().empty()) {
         fail(file, n, where + "'category' is missing or not a non-empty string");
       }
-      s.category = d["category"].get<std::string>();
       if (d.contains("score")) {
         if (!d["score"].is_number() || !std::isfinite(d["score"].get<double>())) {
           fail(file, n, where + "'score' is not a finite number");
@@ -366,14 +427,44 @@ void read_detections_jsonl(const std::string& dir, const std::string& file, cons
         const std::string prefix = file + ":" + std::to_string(n) + ": ";
         fail(file, n, where + msg.substr(msg.rfind(prefix, 0) == 0 ? prefix.size() : 0));
       }
-      if (d.contains("mask") && !d["mask"].is_null()) {
-        if (!d["mask"].is_string()) fail(file, n, where + "'mask' is not a string");
-        s.mask_path = resolve(dir, d["mask"].get<std::string>());
-        if (!fs::is_regular_file(s.mask_path)) {
-          fail(file, n, where + "mask '" + s.mask_path + "' does not exist");
-        }
+      if (d.contains("mask") && !d["mask"].is_null() && !d["mask"].is_string()) {
+        fail(file, n, where + "'mask' is not a string");
       }
-      frames[std::size_t(f)].detections.push_back(std::move(s));
+      if (++count[std::size_t(f)] > kMaxDetectionsPerFrame || !frame.error.empty()) continue;
+      // What refuses the frame, not the dataset: a name past the bound, a mask outside.
+      const std::string& category = d["category"].get_ref<const std::string&>();
+      try {
+        check_category(category, at_line(file, n) + at);
+      } catch (const InputError& e) {
+        refuse(frame, e.what());
+        continue;
+      }
+      s.category = category;
+      if (d.contains("mask") && d["mask"].is_string()) {
+        const Named mask =
+            resolve(folder, file, n, at + ": mask", d["mask"].get_ref<const std::string&>());
+        if (!mask.error.empty()) {
+          refuse(frame, mask.error);
+          continue;
+        }
+        if (!fs::is_regular_file(mask.path)) {
+          fail(file, n, where + "mask '" + mask.path + "' does not exist");
+        }
+        s.mask_path = mask.path;
+        // A masked detection's box is clipped to the image, so that its mask (kept box-sized,
+        // Detection::mask) lies inside the image, as the node graph sends it.
+        s.box &= cv::Rect(0, 0, K.width, K.height);
+      }
+      frame.detections.push_back(std::move(s));
+    }
+  }
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    if (count[f] <= kMaxDetectionsPerFrame) continue;
+    try {
+      check_detection_count(count[f]);
+    } catch (const InputError& e) {
+      refuse(frames[f],
+             at_line(file, first_line[f]) + "frame " + std::to_string(f) + ": " + e.what());
     }
   }
 }
@@ -390,15 +481,52 @@ void check_size(const std::string& path, const cv::Mat& m, const Intrinsics& K, 
   }
 }
 
+//! The image at `path`, of the intrinsics' size: its header is read first (image_header.hpp),
+//! and a file whose header gives another size is refused before it is decoded.
+cv::Mat decode(const std::string& path, const Intrinsics& K, const char* what, int flags) {
+  const ImageHeader h = read_image_header(path);
+  if (h.width != K.width || h.height != K.height) {
+    fail(path, 0,
+         std::string(what) + " is " + std::to_string(h.width) + "x" + std::to_string(h.height) +
+             " (its header), the intrinsics say " + std::to_string(K.width) + "x" +
+             std::to_string(K.height));
+  }
+  cv::Mat m = cv::imread(path, flags);
+  if (m.empty()) fail(path, 0, "cannot be read as an image");
+  check_size(path, m, K, what);  // a JPEG's orientation tag may turn it
+  return m;
+}
+
 // ---- layouts -------------------------------------------------------------------------------
 
-void open_pom(const std::string& dir, const DatasetConfig& cfg, Intrinsics& K, double& scale,
+//! The first reason a frame made of these parts is refused, or "".
+std::string first_error(std::initializer_list<const std::string*> errors) {
+  for (const std::string* e : errors) {
+    if (!e->empty()) return *e;
+  }
+  return {};
+}
+
+DatasetFrameSpec frame_spec(FrameId id, StampNs stamp, const Stamped& rgb, const Named& depth,
+                            const PoseSample& pose) {
+  DatasetFrameSpec s;
+  s.frame_id = id;
+  s.stamp = stamp;
+  s.rgb_path = rgb.image.path;
+  s.depth_path = depth.path;
+  s.pose = pose.pose;
+  s.error = first_error({&rgb.image.error, &depth.error, &pose.error});
+  return s;
+}
+
+void open_pom(const Folder& folder, const DatasetConfig& cfg, Intrinsics& K, double& scale,
               std::vector<DatasetFrameSpec>& frames) {
+  const std::string& dir = folder.dir;
   K = read_intrinsics_yaml(dir + "/intrinsics.yaml", &scale, /*scale_required=*/true);
   const std::string rgb_file = dir + "/rgb.txt", depth_file = dir + "/depth.txt",
                     pose_file = dir + "/poses.txt";
-  const auto rgb = read_stamped_list(dir, rgb_file);
-  const auto depth = read_stamped_list(dir, depth_file);
+  const auto rgb = read_stamped_list(folder, rgb_file);
+  const auto depth = read_stamped_list(folder, depth_file);
   const auto poses = read_pose_list(pose_file);
   if (depth.size() != rgb.size()) {
     fail(depth_file, 0,
@@ -421,47 +549,47 @@ void open_pom(const std::string& dir, const DatasetConfig& cfg, Intrinsics& K, d
            "stamp differs from rgb.txt line " + std::to_string(rgb[i].line) + " (frame " +
                std::to_string(i) + ")");
     }
-    DatasetFrameSpec s;
-    s.frame_id = FrameId(i);
-    s.stamp = rgb[i].stamp;
-    s.rgb_path = rgb[i].path;
-    s.depth_path = depth[i].path;
-    s.pose = poses[i].pose;
-    frames.push_back(std::move(s));
+    frames.push_back(frame_spec(FrameId(i), rgb[i].stamp, rgb[i], depth[i].image, poses[i]));
   }
 }
 
-//! Pose at `t` from samples sorted by stamp, or nullopt when no sample is within max_dt.
-std::optional<Pose> interpolate_pose(const std::vector<PoseSample>& gt, StampNs t, StampNs max_dt) {
+//! Pose at `t` from samples sorted by stamp (with the error of a refused sample it is made
+//! from), or nullopt when no sample is within max_dt.
+std::optional<PoseSample> interpolate_pose(const std::vector<PoseSample>& gt, StampNs t,
+                                           StampNs max_dt) {
   const auto it = std::lower_bound(gt.begin(), gt.end(), t,
                                    [](const PoseSample& s, StampNs v) { return s.stamp < v; });
   if (it == gt.end()) {
     const PoseSample& a = gt.back();
     if (t - a.stamp > max_dt) return std::nullopt;
-    return a.pose;
+    return a;
   }
   if (it == gt.begin() || it->stamp == t) {
     if (it->stamp - t > max_dt) return std::nullopt;
-    return it->pose;
+    return *it;
   }
   const PoseSample& a = *(it - 1);
   const PoseSample& b = *it;
   if (std::min(t - a.stamp, b.stamp - t) > max_dt) return std::nullopt;
+  PoseSample p;
+  p.stamp = t;
+  p.error = first_error({&a.error, &b.error});
+  if (!p.error.empty()) return p;
   const double alpha = double(t - a.stamp) / double(b.stamp - a.stamp);
   const Eigen::Quaterniond qa(a.pose.R), qb(b.pose.R);
-  Pose p;
-  p.R = qa.slerp(alpha, qb).normalized().toRotationMatrix();  // Eigen takes the shorter arc
-  p.t = (1.0 - alpha) * a.pose.t + alpha * b.pose.t;
+  p.pose.R = qa.slerp(alpha, qb).normalized().toRotationMatrix();  // Eigen takes the shorter arc
+  p.pose.t = (1.0 - alpha) * a.pose.t + alpha * b.pose.t;
   return p;
 }
 
-void open_tum(const std::string& dir, const DatasetConfig& cfg, Intrinsics& K, double& scale,
+void open_tum(const Folder& folder, const DatasetConfig& cfg, Intrinsics& K, double& scale,
               std::vector<DatasetFrameSpec>& frames, std::size_t& skipped) {
+  const std::string& dir = folder.dir;
   scale = kTumDepthScale;
   const std::string yaml = dir + "/intrinsics.yaml";
   K = fs::exists(yaml) ? read_intrinsics_yaml(yaml, &scale, false) : tum_preset(dir);
-  const auto rgb = read_stamped_list(dir, dir + "/rgb.txt");
-  const auto depth = read_stamped_list(dir, dir + "/depth.txt");
+  const auto rgb = read_stamped_list(folder, dir + "/rgb.txt");
+  const auto depth = read_stamped_list(folder, dir + "/depth.txt");
   const auto gt = read_pose_list(dir + "/groundtruth.txt");
   for (const Stamped& r : rgb) {
     // Nearest depth entry (ties go to the earlier one).
@@ -482,18 +610,13 @@ void open_tum(const std::string& dir, const DatasetConfig& cfg, Intrinsics& K, d
       ++skipped;
       continue;
     }
-    DatasetFrameSpec s;
-    s.frame_id = FrameId(frames.size());
-    s.stamp = r.stamp;
-    s.rgb_path = r.path;
-    s.depth_path = best->path;
-    s.pose = *pose;
-    frames.push_back(std::move(s));
+    frames.push_back(frame_spec(FrameId(frames.size()), r.stamp, r, best->image, *pose));
   }
 }
 
-void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
+void open_keyframes(const Folder& folder, Intrinsics& K, double& scale,
                     std::vector<DatasetFrameSpec>& frames) {
+  const std::string& dir = folder.dir;
   scale = kTumDepthScale;
   const std::string yaml = dir + "/intrinsics.yaml";
   if (fs::exists(yaml)) {
@@ -515,7 +638,7 @@ void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
       const long long idx = parse_int(file, r.line, r.cols[0], "keyframe index");
       if (idx < 0 || idx > 9999) fail(file, r.line, "keyframe index out of range 0..9999");
       if (!seen.insert(idx).second) fail(file, r.line, "keyframe index repeated");
-      out.push_back({idx, Stamped{0, existing_image(dir, file, r.line, r.cols[1]), r.line}});
+      out.push_back({idx, Stamped{0, existing_image(folder, file, r.line, r.cols[1]), r.line}});
     }
     if (out.empty()) fail(file, 0, "has no entries");
     return out;
@@ -523,15 +646,15 @@ void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
   const std::string depth_file = dir + "/depth.txt", pose_file = dir + "/truth_cam_poses.txt";
   const auto rgb = read_index_list(dir + "/rgb.txt");
   const auto depth = read_index_list(depth_file);
-  std::map<long long, std::string> depth_by_index;
-  for (const auto& d : depth) depth_by_index[d.first] = d.second.path;
+  std::map<long long, Named> depth_by_index;
+  for (const auto& d : depth) depth_by_index[d.first] = d.second.image;
   // Line i (comments and blank lines aside) is keyframe i; stamps need not be checked for
   // order here, the index is the key.
   std::vector<PoseSample> poses;
   for (const Row& r : read_table(pose_file)) {
     expect_cols(pose_file, r, 8, "timestamp tx ty tz qx qy qz qw");
-    poses.push_back(
-        {parse_stamp(pose_file, r.line, r.cols[0]), parse_pose(pose_file, r, 1), r.line});
+    poses.push_back(parse_pose(pose_file, r, 1));
+    poses.back().stamp = parse_stamp(pose_file, r.line, r.cols[0]);
   }
   for (const auto& [idx, entry] : rgb) {
     const auto d = depth_by_index.find(idx);
@@ -543,12 +666,8 @@ void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
            "has " + std::to_string(poses.size()) + " poses, keyframe " + std::to_string(idx) +
                " needs line " + std::to_string(idx + 1));
     }
-    DatasetFrameSpec s;
-    s.frame_id = FrameId(frames.size());
-    s.stamp = poses[std::size_t(idx)].stamp;
-    s.rgb_path = entry.path;
-    s.depth_path = d->second;
-    s.pose = poses[std::size_t(idx)].pose;
+    const PoseSample& pose = poses[std::size_t(idx)];
+    DatasetFrameSpec s = frame_spec(FrameId(frames.size()), pose.stamp, entry, d->second, pose);
     char name[32];
     std::snprintf(name, sizeof name, "%04lld", idx);
     const std::string box_file =
@@ -565,6 +684,13 @@ void open_keyframes(const std::string& dir, Intrinsics& K, double& scale,
         det.box = rounded_box(box_file, r.line, v[0], v[1], v[2], v[3], K);
         s.detections.push_back(std::move(det));
       }
+      if (s.detections.size() > kMaxDetectionsPerFrame) {
+        try {
+          check_detection_count(s.detections.size());
+        } catch (const InputError& e) {
+          refuse(s, box_file + ": " + e.what());
+        }
+      }
     }
     frames.push_back(std::move(s));
   }
@@ -580,23 +706,26 @@ Dataset Dataset::open(const std::string& dir_in, const DatasetConfig& config) {
   ds.dir_ = fs::absolute(dir_in).lexically_normal().string();
   if (ds.dir_.size() > 1 && ds.dir_.back() == '/') ds.dir_.pop_back();
   const std::string& dir = ds.dir_;
+  std::error_code ec;
+  const Folder folder{dir, fs::canonical(dir, ec)};
+  if (ec) fail(dir, 0, "dataset folder cannot be resolved: " + ec.message());
   auto has = [&](const char* f) { return fs::exists(fs::path(dir) / f); };
   if (has("truth_cam_poses.txt") || has(kKeyframeBoxDir)) {
     ds.layout_ = "tum_keyframes_bbox";
-    open_keyframes(dir, ds.intrinsics_, ds.depth_scale_, ds.frames_);
+    open_keyframes(folder, ds.intrinsics_, ds.depth_scale_, ds.frames_);
   } else if (has("poses.txt") || (has("intrinsics.yaml") && !has("groundtruth.txt"))) {
     ds.layout_ = "pom";
-    open_pom(dir, config, ds.intrinsics_, ds.depth_scale_, ds.frames_);
+    open_pom(folder, config, ds.intrinsics_, ds.depth_scale_, ds.frames_);
   } else if (has("groundtruth.txt")) {
     ds.layout_ = "tum";
-    open_tum(dir, config, ds.intrinsics_, ds.depth_scale_, ds.frames_, ds.skipped_);
+    open_tum(folder, config, ds.intrinsics_, ds.depth_scale_, ds.frames_, ds.skipped_);
   } else {
     fail(dir, 0,
          "unknown dataset layout: expected poses.txt (pom), groundtruth.txt (tum) or "
          "truth_cam_poses.txt (tum_keyframes_bbox)");
   }
   if (ds.layout_ != "tum_keyframes_bbox" && has("detections.jsonl")) {
-    read_detections_jsonl(dir, dir + "/detections.jsonl", ds.intrinsics_, ds.frames_);
+    read_detections_jsonl(folder, dir + "/detections.jsonl", ds.intrinsics_, ds.frames_);
   }
   return ds;
 }
@@ -608,6 +737,7 @@ FrameInput Dataset::load(std::size_t i) const {
              " frames)");
   }
   const DatasetFrameSpec& s = frames_[i];
+  if (!s.error.empty()) throw InputError(s.error);
   const Intrinsics& K = intrinsics_;
   FrameInput f;
   f.frame_id = s.frame_id;
@@ -615,39 +745,33 @@ FrameInput Dataset::load(std::size_t i) const {
   f.intrinsics = K;
   f.pose = s.pose;
 
-  f.rgb = cv::imread(s.rgb_path, cv::IMREAD_COLOR);
-  if (f.rgb.empty()) fail(s.rgb_path, 0, "cannot be read as an image");
-  check_size(s.rgb_path, f.rgb, K, "rgb image");
-
-  const cv::Mat raw = cv::imread(s.depth_path, cv::IMREAD_ANYDEPTH);
-  if (raw.empty()) fail(s.depth_path, 0, "cannot be read as an image");
+  f.rgb = decode(s.rgb_path, K, "rgb image", cv::IMREAD_COLOR);
+  const cv::Mat raw = decode(s.depth_path, K, "depth image", cv::IMREAD_ANYDEPTH);
   if (raw.type() != CV_16UC1) {
     fail(s.depth_path, 0,
          "depth must be 16-bit single channel, got " + cv::typeToString(raw.type()));
   }
-  check_size(s.depth_path, raw, K, "depth image");
   f.depth = depth_to_metres(raw, depth_scale_);
 
+  // One mask decoded at a time; only its box is kept (Detection::mask).
   for (const DetectionSpec& d : s.detections) {
     Detection det;
     det.category = d.category;
     det.score = d.score;
     det.box = d.box;
     if (!d.mask_path.empty()) {
-      cv::Mat m = cv::imread(d.mask_path, cv::IMREAD_UNCHANGED);
-      if (m.empty()) fail(d.mask_path, 0, "cannot be read as an image");
-      check_size(d.mask_path, m, K, "mask");
+      const cv::Mat m = decode(d.mask_path, K, "mask", cv::IMREAD_UNCHANGED)(d.box);
+      cv::Mat any = m;
       if (m.channels() > 1) {
         // Any colour channel non-zero; an alpha channel (4th) is ignored, it is often 255
         // everywhere.
         std::vector<cv::Mat> ch;
         cv::split(m, ch);
         const std::size_t colours = std::min<std::size_t>(ch.size(), 3);
-        cv::Mat any = ch[0].clone();
+        any = ch[0];
         for (std::size_t c = 1; c < colours; ++c) cv::max(any, ch[c], any);
-        m = any;
       }
-      cv::compare(m, 0, det.mask, cv::CMP_GT);  // non-zero = object → 255, CV_8UC1
+      cv::compare(any, 0, det.mask, cv::CMP_GT);  // non-zero = object → 255, CV_8UC1
     }
     f.detections.push_back(std::move(det));
   }

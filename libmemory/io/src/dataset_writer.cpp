@@ -54,7 +54,9 @@ void DatasetWriter::write(const FrameInput& f, const std::vector<int>* instances
     const Detection& d = f.detections[i];
     char mask_name[64];  // "masks/" + a frame name (< 32) + "_" + index + ".png"
     std::snprintf(mask_name, sizeof mask_name, "masks/%s_%02zu.png", name, i);
-    if (!cv::imwrite((fs::path(dir_) / mask_name).string(), d.mask, png_params_)) {
+    const cv::Mat mask =
+        full_size_mask(d.mask, d.box, cv::Size(f.intrinsics.width, f.intrinsics.height));
+    if (!cv::imwrite((fs::path(dir_) / mask_name).string(), mask, png_params_)) {
       throw std::runtime_error("cannot write " + std::string(mask_name) + " in " + dir_);
     }
     dets_ << (i ? ", " : "") << "{\"category\": \"" << d.category << "\", \"score\": " << d.score

@@ -15,7 +15,8 @@ struct Intrinsics {
 
   //! The authors' convention: fx = fy = (W/2)/tan(hfov/2), cx = W/2, cy = H/2.
   static Intrinsics from_hfov(int width, int height, double hfov_rad);
-  //! Throws InputError naming the bad field (non-finite, non-positive focal length, size <= 0).
+  //! Throws InputError naming the bad field (non-finite, non-positive focal length, a size
+  //! outside limits.hpp's image bounds).
   void validate() const;
   bool operator==(const Intrinsics& o) const {
     return fx == o.fx && fy == o.fy && cx == o.cx && cy == o.cy && width == o.width &&
@@ -31,8 +32,8 @@ struct Pose {
   //! From TUM's `tx ty tz qx qy qz qw` (Hamilton, scalar last). The quaternion is normalised;
   //! a zero or non-finite quaternion throws InputError.
   static Pose from_tum(double tx, double ty, double tz, double qx, double qy, double qz, double qw);
-  //! Throws InputError if any value is not finite or R is not a rotation (|RᵀR − I| > 1e-3 or
-  //! det R < 0).
+  //! Throws InputError if any value is not finite, |t| > kMaxTranslationM (1e4 m) or R is not
+  //! a rotation (|RᵀR − I| > kMaxRotationError = 1e-3, or det R <= 0); limits.hpp.
   void validate() const;
 
   Eigen::Vector3d to_world(const Eigen::Vector3d& p_cam) const { return R * p_cam + t; }
@@ -41,6 +42,10 @@ struct Pose {
   }
   Eigen::Quaterniond quaternion() const { return Eigen::Quaterniond(R); }
 };
+
+//! Throws InputError unless |q| is 1 within kMaxRotationError (1e-3): a quaternion read from a
+//! file (TUM's `qx qy qz qw`) that is far from unit is a wrong column or garbage, not a pose.
+void check_unit_quaternion(double qx, double qy, double qz, double qw);
 
 struct PixelProjection {
   double u = 0;      //!< column

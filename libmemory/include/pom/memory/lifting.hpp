@@ -84,7 +84,8 @@ bool touches_border(const cv::Rect& box, int width, int height, double border_fr
 unsigned cut_sides(const cv::Rect& box, int width, int height, int margin);
 
 //! World points of the pixels of `box` (clipped to the image) where `mask` is non-zero (an empty
-//! mask means every pixel of the box) and depth is valid. `depth` is CV_32FC1 metres.
+//! mask means every pixel of the box) and depth is valid. `depth` is CV_32FC1 metres; `mask` is
+//! box- or image-sized (Detection::mask).
 void collect_world_points(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& box,
                           const Intrinsics& K, const Pose& pose, const LiftingConfig& config,
                           std::vector<Eigen::Vector3d>& out);
@@ -108,8 +109,8 @@ struct LiftScratch {
   std::vector<Eigen::Vector3d> cut;
 };
 
-//! Lifts one detection. `mask` is CV_8UC1 of the image size (or empty: the whole box). Throws
-//! InputError on a mask or depth of the wrong size/type.
+//! Lifts one detection. `mask` is CV_8UC1 of the box's or the image's size (Detection::mask;
+//! empty: the whole box). Throws InputError on a mask or depth of the wrong size/type.
 LiftResult lift_detection(const cv::Mat& depth, const cv::Mat& mask, const cv::Rect& box,
                           const Intrinsics& K, const Pose& pose, const LiftingConfig& config,
                           LiftScratch& scratch);

@@ -38,6 +38,12 @@ struct StateRule {
   ObjectState state;  //!< what it sets on the first object
 };
 
+//! Throws InputError "<where>: ..." when the narration names more than kMaxActionObjects nouns
+//! or object ids, or a noun that is empty or longer than kMaxCategoryBytes (limits.hpp): what
+//! every reader of narrations (the bus, narrations.jsonl) holds them to. The text is not
+//! bounded here: action_update cuts it to kMaxActionText.
+void check_narration(const Narration& n, const std::string& where);
+
 //! Parses verb and object nouns from "#C C picks the mug from the counter": the word after the
 //! actor tag is the verb (third person -s/-es removed), the nouns are the words after articles.
 Narration parse_narration(const std::string& text);

@@ -49,8 +49,9 @@ struct FrameView {
 
 //! The LLM request for the object nouns of a narration.
 llm::ChatRequest noun_request(const std::string& narration);
-//! The nouns of a reply that is exactly a JSON list of 1..max_nouns non-empty strings (one
-//! ```json fence around it is allowed), lower-cased; nullopt for anything else.
+//! The nouns of a reply that is exactly a JSON list of 1..max_nouns non-empty strings of at most
+//! kMaxCategoryBytes (one ```json fence around it is allowed), lower-cased; nullopt for anything
+//! else.
 std::optional<std::vector<std::string>> parse_noun_reply(const std::string& reply,
                                                          std::size_t max_nouns = 8);
 

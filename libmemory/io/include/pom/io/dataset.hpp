@@ -41,12 +41,28 @@
 // drop frames), not a timestamp. Several lines for one frame add up. score defaults to 1;
 // box corners are rounded to the nearest pixel (x1 = round(x), x2 = round(x + w)); mask is
 // optional, relative to the folder, a PNG of the image size whose non-zero pixels are the
-// object. Unknown JSON keys are ignored (room for ids, stamps, ...). Blank lines are skipped.
-// In intrinsics.yaml of "tum" and "tum_keyframes_bbox", depth_scale is optional (5000).
+// object (only the part inside the box is read). Unknown JSON keys are ignored (room for ids,
+// stamps, ...). Blank lines are skipped. In intrinsics.yaml of "tum" and "tum_keyframes_bbox",
+// depth_scale is optional (5000).
 //
 // All timestamps are decimal seconds parsed exactly into nanoseconds. Rgb, depth and gt stamps
 // must increase strictly within their file. Every malformed thing throws InputError whose
 // message starts with the file (and `:line` when there is one).
+//
+// Bounds (pom/memory/limits.hpp, the same as the node graph's) refuse one frame, not the
+// dataset: open() notes the reason in the frame's spec, load() throws it, and the other frames
+// are read as usual. A frame is refused when
+//  - a file it names (rgb, depth, a mask) resolves outside the dataset folder, symbolic links
+//    and ".." followed (`../../etc/passwd`); the message names the path as written and where
+//    it leads;
+//  - its pose has a quaternion whose norm is not 1 within 1e-3, or a translation farther than
+//    1e4 m from the origin (tum: a frame interpolated from such a sample);
+//  - it has more than 4096 detections (all lines of detections.jsonl for it together), or a
+//    category longer than 128 bytes.
+// Images are checked from their header (PNG or JPEG only; image_header.hpp) against the
+// intrinsics before they are decoded, so a small file that claims 16000x16000 pixels costs
+// nothing. Masks are decoded by load(), one at a time, and only their box is kept
+// (Detection::mask is box-sized; a masked detection's box is clipped to the image).
 
 #include <optional>
 #include <string>
@@ -69,6 +85,8 @@ struct DatasetFrameSpec {
   std::string rgb_path, depth_path;  //!< absolute
   Pose pose;
   std::vector<DetectionSpec> detections;
+  //! Why load() refuses this frame (file:line and the bound it passed); empty: it is read.
+  std::string error;
 };
 
 //! Association tolerances (see the layout notes above).
@@ -91,8 +109,8 @@ class Dataset {
   double depth_scale() const { return depth_scale_; }  //!< raw 16-bit value per metre
   std::size_t size() const { return frames_.size(); }
   const DatasetFrameSpec& spec(std::size_t i) const { return frames_.at(i); }
-  //! Loads images, converts depth to metres, reads masks. Throws InputError on an unreadable
-  //! or wrongly sized image.
+  //! Loads images, converts depth to metres, reads masks. Throws InputError on a refused frame
+  //! (spec(i).error) or an unreadable or wrongly sized image.
   FrameInput load(std::size_t i) const;
   //! rgb entries dropped by the tum association rules (0 for the other layouts).
   std::size_t skipped() const { return skipped_; }
