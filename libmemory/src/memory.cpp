@@ -105,15 +105,6 @@ Role owner_of(OpKind k) {
 
 namespace {
 
-// A category name as the store keeps it (it refuses to load others: docs/protocol.md).
-void check_category(const std::string& name, const std::string& what) {
-  if (name.empty()) throw InputError(what + " is empty");
-  if (name.size() > kMaxCategoryBytes) {
-    throw InputError(what + " has " + std::to_string(name.size()) + " bytes (at most " +
-                     std::to_string(kMaxCategoryBytes) + ")");
-  }
-}
-
 // Finite values, and the name of the model that made them (features of two models are never
 // compared, so one without a name cannot be stored).
 void check_feature(const Feature& f, const std::string& what) {
@@ -123,9 +114,14 @@ void check_feature(const Feature& f, const std::string& what) {
 
 void check_reid_fields(const ObjectEntry& e, const std::string& where) {
   if (!e.box.valid()) throw InputError(where + ": box is not finite or has min > max");
-  check_category(e.category, where + ": category");
+  // Category names as the store keeps them (it refuses to load others: docs/protocol.md).
+  check_category(e.category, where);
+  if (e.category_votes.size() > kMaxCategoryVotes) {
+    throw InputError(where + ": votes for " + std::to_string(e.category_votes.size()) +
+                     " categories (at most " + std::to_string(kMaxCategoryVotes) + ")");
+  }
   for (const auto& [name, votes] : e.category_votes) {
-    check_category(name, where + ": a category vote's name");
+    check_category(name, where + ": vote");
     if (votes < 1) {
       throw InputError(where + ": category '" + name + "' has " + std::to_string(votes) +
                        " votes (at least 1)");
