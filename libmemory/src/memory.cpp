@@ -156,6 +156,16 @@ bool Memory::was_applied(const std::string& update_id) const {
   return applied_.count(update_id) != 0;
 }
 
+void Memory::remember_rejection(const std::string& update_id, const std::string& reason) {
+  if (update_id.empty() || applied_.count(update_id)) return;
+  if (!rejected_.emplace(update_id, reason).second) return;
+  rejected_order_.push_back(update_id);
+  if (rejected_order_.size() > kMaxRememberedRejections) {
+    rejected_.erase(rejected_order_.front());
+    rejected_order_.pop_front();
+  }
+}
+
 namespace {
 
 // The working state of Memory::prepare while it walks a batch: the touched entries with their
@@ -481,6 +491,9 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     out.next_id = next_id_;
     return out;
   }
+  if (const auto r = rejected_.find(update.update_id); r != rejected_.end()) {
+    throw UpdateRejected("update '" + update.update_id + "' was refused before: " + r->second);
+  }
   Batch b(entries_,
           "update '" + update.update_id + "' (" + std::string(to_string(update.role)) + ")",
           next_id_);
@@ -491,7 +504,9 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
   collect_results(b, out);
   out.actions = std::move(b.actions);
   if (update.frame) out.frame = frame_record(b, *update.frame);
-  out.new_version = version_ + 1;
+  // Nothing to change: the batch only records its id (a resend is then a duplicate).
+  const bool record_only = update.ops.empty() && !update.frame;
+  out.new_version = record_only ? version_ : version_ + 1;
   out.next_id = b.next;
   const FrameId at_frame = out.frame ? std::max(out.frame->frame_id, clock_frame_) : clock_frame_;
   const StampNs at_stamp = out.frame ? std::max(out.frame->stamp, clock_stamp_) : clock_stamp_;
@@ -656,6 +671,8 @@ void Memory::load(MemorySnapshot s) {
   frame_ids_.clear();
   for (const FrameRecord& f : frames_) frame_ids_.insert(f.frame_id);
   applied_ = std::set<std::string>(s.applied_update_ids.begin(), s.applied_update_ids.end());
+  rejected_.clear();
+  rejected_order_.clear();
   version_ = s.version;
   next_id_ = std::max(next_id_, s.next_id);
 }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "pom/memory/errors.hpp"
 
 namespace pom {
@@ -53,6 +55,93 @@ TEST(Memory, DuplicateUpdateIdIsAppliedOnce) {
   m.apply(u);
   const auto again = m.apply(u);
   EXPECT_TRUE(again.duplicate);
+  EXPECT_EQ(m.size(), 1u);
+  EXPECT_EQ(m.version(), 1u);
+}
+
+TEST(Memory, AnUpdateWithNothingToChangeIsRecordedWithoutANewVersion) {
+  Memory m;
+  m.apply(
+      batch("reid/1/100", Role::kReid, {create(-1, entry("mug", 0)), create(-2, entry("cup", 1))}));
+  ASSERT_EQ(m.version(), 1u);
+  // Relations found nothing to change for frame 1: its id is recorded, the version stays.
+  const PreparedUpdate empty = m.prepare(batch("relations/1/100", Role::kRelations, {}));
+  EXPECT_FALSE(empty.duplicate);
+  EXPECT_EQ(empty.new_version, 1u);
+  EXPECT_EQ(m.commit(empty).version, 1u);
+  EXPECT_EQ(m.version(), 1u);
+  EXPECT_TRUE(m.was_applied("relations/1/100"));
+  // The same id computed again on another memory (a second lap of a recording) changes nothing.
+  MemoryOp rel;
+  rel.kind = OpKind::kSetRelations;
+  rel.object_id = 0;
+  rel.relations = {{Relation::kOn, 1}};
+  const auto again = m.apply(batch("relations/1/100", Role::kRelations, {rel}));
+  EXPECT_TRUE(again.duplicate);
+  EXPECT_TRUE(m.find(0)->related.empty());
+  EXPECT_EQ(m.version(), 1u);
+  // In the snapshot (what the store keeps), so a restarted owner answers it the same way.
+  const MemorySnapshot s = m.snapshot();
+  EXPECT_NE(std::find(s.applied_update_ids.begin(), s.applied_update_ids.end(), "relations/1/100"),
+            s.applied_update_ids.end());
+}
+
+TEST(Memory, AnUpdateRefusedOnceIsRefusedAgainWhateverItsOpsSay) {
+  Memory m;
+  m.apply(batch("reid/1/100", Role::kReid, {create(-1, entry("mug", 0))}));
+  MemoryOp state;
+  state.kind = OpKind::kSetState;
+  state.object_id = 7;  // no such object
+  state.state = ObjectState::kInHand;
+  const MemoryUpdate first = batch("state/3/300", Role::kState, {state});
+  std::string reason;
+  try {
+    m.prepare(first);
+  } catch (const UpdateRejected& e) {
+    reason = e.what();
+  }
+  ASSERT_NE(reason.find("no such object"), std::string::npos) << reason;
+  m.remember_rejection(first.update_id, reason);
+  // The same narration decided again on a later memory names an object that exists now: still
+  // refused, with the first reason, and nothing changes.
+  state.object_id = 0;
+  try {
+    m.apply(batch("state/3/300", Role::kState, {state}));
+    ADD_FAILURE() << "a refused id was applied";
+  } catch (const UpdateRejected& e) {
+    EXPECT_NE(std::string(e.what()).find("was refused before: " + reason), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(m.find(0)->state, ObjectState::kNormal);
+  EXPECT_EQ(m.version(), 1u);
+  // Another id is judged on its own.
+  m.apply(batch("state/4/400", Role::kState, {state}));
+  EXPECT_EQ(m.find(0)->state, ObjectState::kInHand);
+  // An applied id is never remembered as refused.
+  m.remember_rejection("state/4/400", "late");
+  EXPECT_TRUE(m.apply(batch("state/4/400", Role::kState, {state})).duplicate);
+}
+
+TEST(Memory, AResentFrameIsADuplicateAndAnotherFrameWithItsIdIsRefused) {
+  Memory m;
+  FrameRecord f;
+  f.frame_id = 5;
+  f.stamp = 500;
+  MemoryUpdate u =
+      batch(make_update_id(Role::kReid, 5, 500), Role::kReid, {create(-1, entry("mug", 0))});
+  u.frame = f;
+  m.apply(u);
+  // The same frame again (same id and stamp): its update id repeats, nothing is done again.
+  MemoryUpdate resend =
+      batch(make_update_id(Role::kReid, 5, 500), Role::kReid, {create(-1, entry("mug", 2))});
+  resend.frame = f;
+  EXPECT_TRUE(m.apply(resend).duplicate);
+  EXPECT_EQ(m.size(), 1u);
+  // Another frame that reuses id 5 (another stamp) is refused: frame 5 is already recorded.
+  MemoryUpdate other = resend;
+  other.update_id = make_update_id(Role::kReid, 5, 600);
+  other.frame->stamp = 600;
+  EXPECT_THROW(m.apply(other), UpdateRejected);
   EXPECT_EQ(m.size(), 1u);
   EXPECT_EQ(m.version(), 1u);
 }

@@ -5,6 +5,7 @@
 // never disagree.
 
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -85,9 +86,17 @@ class Memory {
 
   //! Validates `update` against the current memory and computes its result. Throws
   //! UpdateRejected (naming the op and the rule: unknown object, stale revision, role does not
-  //! own the op, placeholder reused, ...) or InputError (non-finite box or feature, unknown
-  //! feature model for a slot). Never changes the memory.
+  //! own the op, placeholder reused, an id refused before, ...) or InputError (non-finite box
+  //! or feature, unknown feature model for a slot). Never changes the memory. An update with
+  //! no ops and no frame (a writer found nothing to change) is prepared as a batch that only
+  //! records its id: committed, it keeps the memory version, and a resend is a duplicate.
   PreparedUpdate prepare(const MemoryUpdate& update) const;
+  //! Remembers that `update_id` was refused with `reason`: prepare() refuses the same id again
+  //! with that reason, whatever its ops now say (a resent or recomputed update of an input the
+  //! owner already answered changes nothing). Kept for the life of this Memory, the last
+  //! kMaxRememberedRejections ids; not persisted.
+  void remember_rejection(const std::string& update_id, const std::string& reason);
+  static constexpr std::size_t kMaxRememberedRejections = 100000;
   //! Applies a batch returned by prepare() on this memory, unchanged since. Does not throw.
   //! Earlier frame records follow merges (a merged id becomes its survivor) and removals, as
   //! the store's Objects_Frames rows do.
@@ -112,6 +121,8 @@ class Memory {
   std::vector<FrameRecord> frames_;
   std::set<FrameId> frame_ids_;
   std::set<std::string> applied_;
+  std::unordered_map<std::string, std::string> rejected_;  //!< update id -> reason
+  std::deque<std::string> rejected_order_;                 //!< oldest first
   //! other id -> objects whose related list names it (to drop references on removal)
   std::map<ObjectId, std::set<ObjectId>> referenced_by_;
   void set_entry(ObjectEntry e);

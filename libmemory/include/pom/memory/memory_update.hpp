@@ -131,6 +131,10 @@ struct MemoryUpdate {
   std::uint64_t base_version = 0;  //!< memory version the ops were computed against
   std::vector<MemoryOp> ops;
   std::optional<FrameRecord> frame;  //!< reid only
+  //! Not empty: the writer passes its frame on without an update, and says why (an upstream
+  //! stage rejected the frame). No ops, no frame; the owner answers it "skipped" without
+  //! applying or recording anything (docs/protocol.md, "Rejected frames").
+  std::string skip_reason;
 };
 
 //! The idempotency key of an update, stored by the store with every applied batch: a resent
