@@ -1,9 +1,11 @@
 #include "recording.hpp"
 
 #include <arpa/inet.h>
+#include <zlib.h>
 
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
@@ -40,6 +42,10 @@ struct EventDeleter {
 
 }  // namespace
 
+std::uint32_t sample_checksum(const std::uint8_t* bytes, std::size_t size) {
+  return std::uint32_t(crc32_z(crc32_z(0, Z_NULL, 0), bytes, size));
+}
+
 std::string sample_channel(const TopicInfo& t, bool dispose) {
   return std::string(t.name) + "|" + t.type_name() + (dispose ? "|dispose" : "");
 }
@@ -52,6 +58,7 @@ RecordingWriter::RecordingWriter(const std::string& path,
   if (!log_) throw RecordingError(path + ": cannot create (" + std::strerror(errno) + ")");
   header["format"] = kRecordingFormat;
   header["version"] = kRecordingVersion;
+  header["checksum"] = "crc32";
   header["created_ns"] = wall_ns();
   nlohmann::json list = nlohmann::json::array();
   for (const TopicInfo* t : topics) {
@@ -93,7 +100,12 @@ void RecordingWriter::write_raw(const std::string& channel, std::int64_t stamp_u
 
 void RecordingWriter::write(const TopicInfo& t, bool dispose, std::int64_t stamp_us,
                             const std::uint8_t* bytes, std::size_t size) {
-  write_raw(sample_channel(t, dispose), stamp_us, bytes, size);
+  // The sample, then its CRC-32 (big-endian).
+  std::vector<std::uint8_t> data(size + kChecksumBytes);
+  if (size) std::memcpy(data.data(), bytes, size);
+  const std::uint32_t crc = htonl(sample_checksum(bytes, size));
+  std::memcpy(data.data() + size, &crc, kChecksumBytes);
+  write_raw(sample_channel(t, dispose), stamp_us, data.data(), data.size());
   ++events_;
   ++counts_[t.name];
 }
@@ -165,9 +177,16 @@ void RecordingReader::open() {
     throw RecordingError(path_ + ": the header's format is not '" + kRecordingFormat + "'");
   }
   if (!header_["version"].is_number_integer() ||
-      header_["version"].get<int>() != kRecordingVersion) {
+      header_["version"].get<int>() < kRecordingOldestVersion ||
+      header_["version"].get<int>() > kRecordingVersion) {
     throw RecordingError(path_ + ": recording format version " + header_["version"].dump() +
-                         ", this build reads version " + std::to_string(kRecordingVersion));
+                         ", this build reads versions " + std::to_string(kRecordingOldestVersion) +
+                         " to " + std::to_string(kRecordingVersion));
+  }
+  version_ = header_["version"].get<int>();
+  if (version_ >= 2 && header_.value("checksum", std::string()) != "crc32") {
+    throw RecordingError(path_ + ": the header's checksum is " + header_.value("checksum", "?") +
+                         ", this build checks crc32");
   }
   // The types must be the ones this build was compiled with (same IDL), or the bytes would be
   // read as something else.
@@ -287,11 +306,31 @@ bool RecordingReader::next(RecordedEvent& out) {
                            ", this build's type is " + t->type_name());
     }
     out.event = eventnum;
+    out.offset = at;
     out.stamp_us = e->timestamp;
     out.topic = t;
     out.dispose = dispose;
     const auto* data = static_cast<const std::uint8_t*>(e->data);
-    out.bytes.assign(data, data + e->datalen);
+    std::size_t size = std::size_t(e->datalen);
+    out.damage.clear();
+    if (has_checksums()) {
+      if (size < kChecksumBytes) {
+        throw RecordingError(where + "corrupt (" + std::to_string(size) +
+                             " data bytes, fewer than the checksum)");
+      }
+      size -= kChecksumBytes;
+      std::uint32_t recorded;
+      std::memcpy(&recorded, data + size, kChecksumBytes);
+      recorded = ntohl(recorded);
+      const std::uint32_t actual = sample_checksum(data, size);
+      if (recorded != actual) {
+        char text[96];
+        std::snprintf(text, sizeof text, "checksum %08x recorded, the %zu bytes give %08x",
+                      recorded, size, actual);
+        out.damage = text;
+      }
+    }
+    out.bytes.assign(data, data + size);
     ++samples_;
     return true;
   }

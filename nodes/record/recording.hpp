@@ -1,21 +1,26 @@
 #pragma once
 // POM recordings: timestamped DDS samples in an LCM event log (overview: nodes/record/README.md).
 //
-// Format (version 1). A standard LCM event log (lcm_eventlog_*: big-endian event headers with
+// Format (version 2). A standard LCM event log (lcm_eventlog_*: big-endian event headers with
 // the 0xEDA1DA01 sync word, an event number counting from 0 and a timestamp in microseconds
 // since the Unix epoch), whose events are:
 //
 //  - event 0, channel "pom/recording": a JSON header, e.g.
-//      {"format": "pom.recording", "version": 1, "created_ns": 1718000000000000000,
-//       "source": "record" | "import", "dataset": "/path" (import only),
+//      {"format": "pom.recording", "version": 2, "checksum": "crc32",
+//       "created_ns": 1718000000000000000, "source": "record" | "import",
+//       "dataset": "/path" (import only),
 //       "topics": [{"topic": "pom/frame", "type": "pom_msgs::Frame", "qos": "stream"}, ...]}
 //  - one event per sample, channel "<topic>|<type>", e.g. "pom/frame|pom_msgs::Frame"; the data
 //    is the sample exactly as Cyclone serializes it: the 4-byte encapsulation header (CDR or
 //    XCDR2, little or big endian) followed by the CDR stream (what dds_takecdr gives and
-//    dds_writecdr takes). The timestamp is when the recorder took the sample (CLOCK_REALTIME;
-//    monotone in the file), or the frame's stamp for an imported dataset.
+//    dds_writecdr takes), then 4 bytes: the CRC-32 (zlib's, big-endian) of those sample bytes.
+//    The timestamp is when the recorder took the sample (CLOCK_REALTIME; monotone in the
+//    file), or the frame's stamp for an imported dataset.
 //  - a disposal of an instance of a keyed topic (pom/object), channel "<topic>|<type>|dispose":
-//    the data is the serialized key.
+//    the data is the serialized key, then its CRC-32.
+//
+// Version 1 is the same without the checksums (no "checksum" key, the data is the sample
+// alone): it is still read, and a reader says it cannot check it.
 //  - a last event, channel "pom/recording/end", written when the recorder closes the file:
 //      {"events": N, "counts": {"pom/frame": 74, ...}}
 //    N counts the sample events. A file without it was not closed (the recorder was killed, or
@@ -49,17 +54,28 @@ class RecordingError : public std::runtime_error {
 constexpr const char* kRecordingHeaderChannel = "pom/recording";
 constexpr const char* kRecordingEndChannel = "pom/recording/end";
 constexpr const char* kRecordingFormat = "pom.recording";
-constexpr int kRecordingVersion = 1;
+constexpr int kRecordingVersion = 2;        //!< what RecordingWriter writes
+constexpr int kRecordingOldestVersion = 1;  //!< the oldest RecordingReader reads (no checksums)
+constexpr std::size_t kChecksumBytes = 4;   //!< the CRC-32 after each sample (version 2)
+
+//! CRC-32 (zlib's) of `size` bytes.
+std::uint32_t sample_checksum(const std::uint8_t* bytes, std::size_t size);
 
 //! "<topic>|<type>" or "<topic>|<type>|dispose".
 std::string sample_channel(const TopicInfo& t, bool dispose);
 
 struct RecordedEvent {
   std::int64_t event = -1;    //!< LCM event number (0 is the header)
+  std::int64_t offset = 0;    //!< byte offset of the event in the file
   std::int64_t stamp_us = 0;  //!< microseconds since the epoch
   const TopicInfo* topic = nullptr;
   bool dispose = false;
-  std::vector<std::uint8_t> bytes;  //!< encapsulation header + CDR
+  std::vector<std::uint8_t> bytes;  //!< encapsulation header + CDR (without the checksum)
+  //! Empty when the bytes match their checksum (or the file has none, version 1); else what
+  //! is wrong ("checksum 1a2b3c4d recorded, the bytes give 5e6f7a8b"). Such a sample must not
+  //! be published.
+  std::string damage;
+  bool intact() const { return damage.empty(); }
 };
 
 class RecordingWriter {
@@ -107,8 +123,13 @@ class RecordingReader {
   //! The next sample event; false at the end (the end event, or the end of a file that was not
   //! closed). Throws RecordingError on a truncated or corrupt event, a gap in the event
   //! numbers (the LCM reader skipped garbage), or an unknown topic or a type that differs from
-  //! this build's.
+  //! this build's. A sample whose bytes do not match their checksum is returned with
+  //! `damage` set (the caller names it and refuses it; the events after it are still read).
   bool next(RecordedEvent& e);
+  //! The format version of the file (1 or 2).
+  int version() const { return version_; }
+  //! Samples carry checksums (version 2).
+  bool has_checksums() const { return version_ >= 2; }
   //! True once the end event was read (the recorder closed the file).
   bool closed_cleanly() const { return closed_; }
   //! The sample count the end event announced (-1 before it is read).
@@ -126,6 +147,7 @@ class RecordingReader {
   std::int64_t samples_ = 0;
   std::int64_t announced_ = -1;
   bool closed_ = false, ended_ = false;
+  int version_ = kRecordingVersion;
   nlohmann::json header_;
 };
 
