@@ -62,6 +62,12 @@ foreach(name sim_output_test sim_renderer_test sim_scenario_test)
   pom_add_test(${name} unit/${name}.cpp pom_simulator pom_evaluation)
 endforeach()
 pom_add_test(launch_file_test unit/launch_file_test.cpp pom_launch_file)
+# pom::node: claims of a domain and the DDS config choice (plain logic, no participant);
+# the recording format's checksums.
+foreach(name claim_test dds_config_test)
+  pom_add_test(${name} unit/${name}.cpp pom_node_common)
+endforeach()
+pom_add_test(recording_test unit/recording_test.cpp pom_recording)
 # pom::llm: the chat client against a local fake endpoint, the ReAct parsers and loop.
 pom_add_test(chat_client_test unit/chat_client_test.cpp pom_llm PkgConfig::HTTPLIB)
 pom_add_test(react_test unit/react_test.cpp pom_llm)
@@ -69,14 +75,16 @@ pom_add_test(react_test unit/react_test.cpp pom_llm)
 # Integration tests run the real executables.
 set(POM_EXECUTABLES pom_offline pom_demo_scene pom_eval pom_memory_owner pom_detector
     pom_lifting pom_reid pom_relations pom_replay alt_lifting pom_record pom_test_publisher
-    pom_launch pom_vlm_state pom_sim pom_tool_server pom_agent)
+    pom_launch pom_vlm_state pom_sim pom_tool_server pom_agent pom_monitor)
 foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              hostile_input_is_rejected_test imported_recording_replay_equals_offline_test
              narrated_actions_are_recorded_test node_options_are_checked_test
              launcher_restarts_killed_reid_test lossless_replay_equals_offline_test
              offline_cli_test owner_restart_loses_nothing_test
              recording_round_trip_is_byte_exact_test swap_lifting_node_test
-             tool_server_answers_over_http_and_dds_test)
+             tool_server_answers_over_http_and_dds_test second_owner_is_refused_test
+             rejected_frame_is_reported_not_resent_test replaying_again_changes_nothing_test
+             flipped_bytes_are_caught_test dds_config_flag_wins_test)
   pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})
@@ -87,6 +95,8 @@ pom_add_test(agent_cli_test integration/agent_cli_test.cpp pom_llm PkgConfig::HT
 add_dependencies(agent_cli_test pom_agent)
 
 target_link_libraries(tool_server_answers_over_http_and_dds_test PRIVATE PkgConfig::HTTPLIB)
+# It rewrites a recording in the test (a frame renumbered).
+target_link_libraries(rejected_frame_is_reported_not_resent_test PRIVATE pom_recording)
 target_link_libraries(launcher_restarts_killed_reid_test PRIVATE PkgConfig::HTTPLIB)
 # The tools on a simulated scenario (pom_sim + pom_offline, then the toolbox in process).
 pom_add_test(tools_answer_on_a_simulated_apartment_test

@@ -485,6 +485,7 @@ void to_msg(const MemoryUpdate& u, FrameId frame, StampNs stamp, pom_msgs_Memory
   }
   m.has_frame = u.frame.has_value();
   to_msg(u.frame ? *u.frame : FrameRecord{}, m.frame);
+  m.skip_reason = dup(u.skip_reason);
 }
 
 MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m) {
@@ -525,6 +526,10 @@ MemoryUpdate from_msg(const pom_msgs_MemoryUpdate& m) {
     u.ops.push_back(std::move(op));
   }
   if (m.has_frame) u.frame = from_msg(m.frame);
+  u.skip_reason = str(m.skip_reason);
+  if (!u.skip_reason.empty() && (!u.ops.empty() || u.frame)) {
+    throw InputError("update '" + u.update_id + "': a skip carries no ops and no frame");
+  }
   return u;
 }
 

@@ -125,20 +125,15 @@ class Reader {
   //! on_dispose(sample, info) (key fields only) for disposed instances. Returns the count.
   template <typename OnData, typename OnDispose>
   int take(OnData on_data, OnDispose on_dispose, int max = 64) const {
-    std::vector<void*> samples(static_cast<std::size_t>(max), nullptr);
-    std::vector<dds_sample_info_t> infos(static_cast<std::size_t>(max));
-    const dds_return_t n =
-        dds_take(e_.get(), samples.data(), infos.data(), std::size_t(max), std::uint32_t(max));
-    check(n, "take from " + topic_);
-    for (int i = 0; i < n; ++i) {
-      const T& s = *static_cast<const T*>(samples[std::size_t(i)]);
-      const dds_sample_info_t& info = infos[std::size_t(i)];
-      if (info.valid_data) on_data(s, info);
-      // A disposal can also arrive as the instance state of an unread data sample.
-      if (info.instance_state == DDS_IST_NOT_ALIVE_DISPOSED) on_dispose(s, info);
-    }
-    if (n > 0) dds_return_loan(e_.get(), samples.data(), n);
-    return n;
+    return take_states(on_data, on_dispose, DDS_IST_NOT_ALIVE_DISPOSED, max);
+  }
+  //! As take(), but on_gone(sample, info) (key fields only) is called for every instance that
+  //! is no longer alive: disposed, or left without writers (they were deleted, or their
+  //! process died and its lease expired).
+  template <typename OnData, typename OnGone>
+  int take_alive(OnData on_data, OnGone on_gone, int max = 64) const {
+    return take_states(on_data, on_gone, DDS_IST_NOT_ALIVE_DISPOSED | DDS_IST_NOT_ALIVE_NO_WRITERS,
+                       max);
   }
   template <typename OnData>
   int take(OnData on_data, int max = 64) const {
@@ -149,6 +144,24 @@ class Reader {
   const std::string& topic() const { return topic_; }
 
  private:
+  template <typename OnData, typename OnGone>
+  int take_states(OnData& on_data, OnGone& on_gone, std::uint32_t gone_states, int max) const {
+    std::vector<void*> samples(static_cast<std::size_t>(max), nullptr);
+    std::vector<dds_sample_info_t> infos(static_cast<std::size_t>(max));
+    const dds_return_t n =
+        dds_take(e_.get(), samples.data(), infos.data(), std::size_t(max), std::uint32_t(max));
+    check(n, "take from " + topic_);
+    for (int i = 0; i < n; ++i) {
+      const T& s = *static_cast<const T*>(samples[std::size_t(i)]);
+      const dds_sample_info_t& info = infos[std::size_t(i)];
+      if (info.valid_data) on_data(s, info);
+      // A disposal can also arrive as the instance state of an unread data sample.
+      if (std::uint32_t(info.instance_state) & gone_states) on_gone(s, info);
+    }
+    if (n > 0) dds_return_loan(e_.get(), samples.data(), n);
+    return n;
+  }
+
   Entity e_;
   std::string topic_;
 };

@@ -39,15 +39,40 @@ std::string NodeOptions::resolve(const std::string& path) const {
 void declare_common(options::OptionSet& set, NodeOptions& o) {
   set.config_file(o.config_path);
   set.add_cli_only("domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
-  set.add_cli_only("dds_config", o.dds_config, "Cyclone DDS XML (default: config/dds.xml)");
+  set.add_cli_only("dds_config", o.dds_config,
+                   "Cyclone DDS XML; wins over CYCLONEDDS_URI (default: CYCLONEDDS_URI if set, "
+                   "else config/dds.xml)");
   set.add_enum("mode", o.mode, {{"lossless", Mode::kLossless}, {"realtime", Mode::kRealtime}},
                "lossless: every frame in order; realtime: the newest frame, drops counted");
 }
 
+DdsConfigChoice choose_dds_config(const std::string& flag, const char* env,
+                                  const std::string& installed) {
+  const auto file_uri = [](const std::string& path) {
+    return "file://" + std::filesystem::absolute(path).string();
+  };
+  const bool has_env = env != nullptr && *env != '\0';
+  if (!flag.empty()) {
+    DdsConfigChoice c{file_uri(flag), ""};
+    if (has_env && c.uri != env) {
+      c.message = "warning: --dds-config " + flag + " overrides CYCLONEDDS_URI=" + env;
+    }
+    return c;
+  }
+  if (has_env) {
+    return {env, std::string("DDS config from the environment: CYCLONEDDS_URI=") + env +
+                     " (no --dds-config given)"};
+  }
+  return {file_uri(installed), ""};
+}
+
 void use_dds_config(const NodeOptions& o) {
-  if (std::getenv("CYCLONEDDS_URI")) return;
-  const std::string xml = o.dds_config.empty() ? options::config_path("dds.xml") : o.dds_config;
-  setenv("CYCLONEDDS_URI", ("file://" + std::filesystem::absolute(xml).string()).c_str(), 1);
+  const char* env = std::getenv("CYCLONEDDS_URI");
+  const std::string installed =
+      o.dds_config.empty() && !(env && *env) ? options::config_path("dds.xml") : std::string();
+  const DdsConfigChoice c = choose_dds_config(o.dds_config, env, installed);
+  if (!c.message.empty()) log(o.name, c.message);
+  setenv("CYCLONEDDS_URI", c.uri.c_str(), 1);
 }
 
 Health::Health(const Participant& p, const Topic& topic, std::string node)
@@ -80,6 +105,7 @@ void Health::tick() {
   h.processed = processed_;
   h.dropped = dropped_;
   h.rejected = rejected_;
+  h.skipped = skipped_;
   h.last_error = const_cast<char*>(last_error_.c_str());
   h.latency = {pct(0.5), pct(0.9), pct(0.99), l.empty() ? 0.0 : l.back(), std::uint32_t(l.size())};
   h.memory_version = version_;

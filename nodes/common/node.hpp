@@ -38,8 +38,19 @@ struct NodeOptions {
 
 //! Declares the common options on `set` (the node then adds its own).
 void declare_common(options::OptionSet& set, NodeOptions& o);
-//! Points CYCLONEDDS_URI at o.dds_config (default: the installed config/dds.xml) unless the
-//! environment already sets it.
+//! Which Cyclone configuration a process uses, and what to say about it: an explicit
+//! --dds-config wins over CYCLONEDDS_URI (with a warning naming both); without it the
+//! environment's CYCLONEDDS_URI is used (as Cyclone does), said once in the log; with neither,
+//! the installed config/dds.xml.
+struct DdsConfigChoice {
+  std::string uri;      //!< what CYCLONEDDS_URI is set to
+  std::string message;  //!< a log line ("" when the installed default is used)
+};
+//! `flag`: --dds-config ("" = not given); `env`: CYCLONEDDS_URI (null = unset); `installed`:
+//! the path of the installed config/dds.xml.
+DdsConfigChoice choose_dds_config(const std::string& flag, const char* env,
+                                  const std::string& installed);
+//! Sets CYCLONEDDS_URI for this process as choose_dds_config decides and logs its message.
 void use_dds_config(const NodeOptions& o);
 
 //! SIGINT / SIGTERM set the stop flag; request_stop() ends the loop as a signal would.
@@ -56,17 +67,20 @@ class Health {
   void processed(double latency_ms);
   void dropped(std::uint64_t n = 1) { dropped_ += n; }
   void rejected(const std::string& why);
+  //! A frame passed on without an update because an upstream stage refused it.
+  void skipped(std::uint64_t n = 1) { skipped_ += n; }
   void set_memory_version(std::uint64_t v) { version_ = v; }
   //! Publishes when a second has passed since the last heartbeat (call from the main loop).
   void tick();
   std::uint64_t processed_count() const { return processed_; }
   std::uint64_t rejected_count() const { return rejected_; }
   std::uint64_t dropped_count() const { return dropped_; }
+  std::uint64_t skipped_count() const { return skipped_; }
 
  private:
   std::string node_;
   Writer<pom_msgs_Health> writer_;
-  std::uint64_t processed_ = 0, dropped_ = 0, rejected_ = 0, version_ = 0;
+  std::uint64_t processed_ = 0, dropped_ = 0, rejected_ = 0, skipped_ = 0, version_ = 0;
   std::string last_error_;
   std::deque<double> latencies_;  //!< the last 1000
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();

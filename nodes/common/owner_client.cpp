@@ -16,18 +16,21 @@ const char* to_string(AckStatus s) {
       return "rejected";
     case AckStatus::kStoreFailed:
       return "store failed";
+    case AckStatus::kSkipped:
+      return "skipped";
   }
   return "?";
 }
 
 Ack from_msg(const pom_msgs_UpdateAck& m) {
   Ack a;
+  a.owner = m.owner;
   a.update_id = str(m.update_id);
   a.role = Role(m.role <= 2 ? m.role : 0);
   a.frame_id = m.frame_id;
   a.stamp = m.stamp_ns;
   // An unknown status (a newer owner) is treated as a rejection: never as applied.
-  a.status = m.status <= pom_msgs_ACK_STORE_FAILED ? AckStatus(m.status) : AckStatus::kRejected;
+  a.status = m.status <= pom_msgs_ACK_SKIPPED ? AckStatus(m.status) : AckStatus::kRejected;
   a.reason = str(m.reason);
   a.version = m.memory_version;
   a.changed.assign(m.changed._buffer, m.changed._buffer + m.changed._length);
@@ -35,15 +38,35 @@ Ack from_msg(const pom_msgs_UpdateAck& m) {
   return a;
 }
 
+OwnerAcks::OwnerAcks(Reader<pom_msgs_UpdateAck> reader, ClaimWatcher& owners)
+    : reader_(std::move(reader)), owners_(owners) {}
+
+void OwnerAcks::take(const std::function<void(const Ack&)>& on_ack) {
+  const auto now = std::chrono::steady_clock::now();
+  owners_.poll();
+  held_.release(owners_.roster(), now, on_ack);
+  reader_.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
+    held_.offer(owners_.roster(), m.owner, from_msg(m), now, on_ack);
+  });
+}
+
 OwnerClient::OwnerClient(NodeContext& ctx, std::chrono::milliseconds resend_after)
     : ctx_(ctx),
       resend_after_(resend_after),
       writer_(ctx.writer<pom_msgs_MemoryUpdate>(topics::kMemoryUpdate)),
-      acks_(ctx.reader<pom_msgs_UpdateAck>(topics::kUpdateAck)) {}
+      acks_(ctx.reader<pom_msgs_UpdateAck>(topics::kUpdateAck), ctx.owners()) {}
 
 void OwnerClient::send(MemoryUpdate u, FrameId frame, StampNs stamp) {
   queue_.push_back({std::move(u), frame, stamp});
   if (queue_.size() == 1) write_head();
+}
+
+void OwnerClient::skip(Role role, FrameId frame, StampNs stamp, const std::string& why) {
+  MemoryUpdate u;
+  u.update_id = make_update_id(role, frame, stamp);
+  u.role = role;
+  u.skip_reason = why.empty() ? "skipped" : why;
+  send(std::move(u), frame, stamp);
 }
 
 void OwnerClient::write_head() {
@@ -55,8 +78,7 @@ void OwnerClient::write_head() {
 }
 
 void OwnerClient::poll(const std::function<void(const Ack&)>& observer) {
-  acks_.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
-    Ack a = from_msg(m);
+  acks_.take([&](const Ack& a) {
     if (!queue_.empty() && a.update_id == queue_.front().update.update_id) {
       if (a.status == AckStatus::kStoreFailed) {
         ctx_.health().rejected(a.reason);

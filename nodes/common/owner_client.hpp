@@ -3,7 +3,8 @@
 // at a time in the order given; each waits for its ack; an update without an ack after
 // `resend_after` is written again (the owner may have restarted; update ids make a resend
 // harmless), and so is one the owner could not store (ACK_STORE_FAILED). A writer that reads
-// its own writes waits for settled(view) before it computes the next update.
+// its own writes waits for settled(view) before it computes the next update. Acks are taken
+// only from the owner the node follows (claim.hpp): OwnerAcks.
 
 #include <chrono>
 #include <deque>
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "claim_topic.hpp"
 #include "dds.hpp"
 #include "pom.h"
 #include "pom/memory/memory_update.hpp"
@@ -22,10 +24,11 @@ class NodeContext;
 class MemoryView;
 
 //! What the owner did with an update (the IDL's AckStatus).
-enum class AckStatus : std::uint8_t { kApplied, kDuplicate, kRejected, kStoreFailed };
+enum class AckStatus : std::uint8_t { kApplied, kDuplicate, kRejected, kStoreFailed, kSkipped };
 const char* to_string(AckStatus s);
 
 struct Ack {
+  std::uint64_t owner = 0;  //!< the token of the owner that answered
   std::string update_id;
   Role role = Role::kReid;
   FrameId frame_id = -1;
@@ -36,8 +39,26 @@ struct Ack {
   std::vector<ObjectId> changed, removed;
   //! Applied now or before.
   bool applied() const { return status == AckStatus::kApplied || status == AckStatus::kDuplicate; }
+  //! Nothing was applied for its frame and nothing will be: refused, or passed on by a writer
+  //! because an upstream stage refused the frame.
+  bool rejected() const { return status == AckStatus::kRejected || status == AckStatus::kSkipped; }
 };
 Ack from_msg(const pom_msgs_UpdateAck& m);
+
+//! pom/update_ack as the owner the node follows publishes it: acks of another owner are held
+//! until the roster of pom/owner places it, or dropped (claim.hpp).
+class OwnerAcks {
+ public:
+  OwnerAcks(Reader<pom_msgs_UpdateAck> reader, ClaimWatcher& owners);
+  //! Calls on_ack for every ack of the followed owner, in arrival order.
+  void take(const std::function<void(const Ack&)>& on_ack);
+  dds_entity_t reader() const { return reader_.get(); }
+
+ private:
+  Reader<pom_msgs_UpdateAck> reader_;
+  ClaimWatcher& owners_;
+  HeldSamples<Ack> held_;
+};
 
 class OwnerClient {
  public:
@@ -46,6 +67,10 @@ class OwnerClient {
 
   //! Queues `u` (for frame `frame` with stamp `stamp`); written now when nothing is in flight.
   void send(MemoryUpdate u, FrameId frame, StampNs stamp);
+  //! Queues a skip for frame `frame`: no update, and why (an upstream stage rejected the
+  //! frame); the owner acks it ACK_SKIPPED, so that whoever waits for this writer's ack of the
+  //! frame moves on. Its id is make_update_id(role, frame, stamp).
+  void skip(Role role, FrameId frame, StampNs stamp, const std::string& why);
   //! Takes the acks that arrived. The ack of the update in flight completes it (a rejection is
   //! counted in Health and logged; a store failure keeps it in flight, to be resent) and the
   //! next queued update is written. Every ack, ours or not, is passed to `observer` if given.
@@ -70,7 +95,7 @@ class OwnerClient {
   NodeContext& ctx_;
   std::chrono::milliseconds resend_after_;
   Writer<pom_msgs_MemoryUpdate> writer_;
-  Reader<pom_msgs_UpdateAck> acks_;
+  OwnerAcks acks_;
   std::deque<Pending> queue_;  //!< front: in flight
   std::chrono::steady_clock::time_point sent_at_;
   std::optional<Ack> last_ack_;

@@ -9,28 +9,54 @@ UpdaterConfig engine_config(const NodeOptions& node, const std::string& engine) 
   return load_updater_config(node.resolve(engine));
 }
 
-MemoryView::MemoryView(NodeContext& ctx)
-    : reader_(ctx.reader<pom_msgs_ObjectEntry>(topics::kObject)) {}
+OwnerObjects::OwnerObjects(NodeContext& ctx)
+    : reader_(ctx.reader<pom_msgs_ObjectEntry>(topics::kObject)), owners_(ctx.owners()) {}
 
-int MemoryView::poll() {
+int OwnerObjects::take(const std::function<void(const ObjectEntry&, std::uint64_t)>& on_entry,
+                       const std::function<void(ObjectId, std::uint64_t)>& on_removal) {
   int n = 0;
+  const auto deliver = [&](const Sample& s) {
+    if (s.removal) {
+      on_removal(s.entry.id, s.version);
+    } else {
+      on_entry(s.entry, s.version);
+    }
+    ++n;
+  };
+  const auto now = std::chrono::steady_clock::now();
+  owners_.poll();
+  held_.release(owners_.roster(), now, deliver);
   int got;
   do {
     got = reader_.take(
         [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
-          memory_.replicate(from_msg(m), m.memory_version);
-          seen_at_[m.id] = m.memory_version;
-          removed_at_.erase(m.id);
+          held_.offer(owners_.roster(), m.owner, Sample{false, from_msg(m), m.memory_version}, now,
+                      deliver);
         },
         [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
-          memory_.replicate_removal(m.id, m.memory_version);
-          seen_at_.erase(m.id);
-          removed_at_[m.id] = m.memory_version;
+          Sample s{true, ObjectEntry{}, m.memory_version};
+          s.entry.id = m.id;
+          held_.offer(owners_.roster(), m.owner, std::move(s), now, deliver);
         },
         256);
-    n += got;
   } while (got > 0);
   return n;
+}
+
+MemoryView::MemoryView(NodeContext& ctx) : objects_(ctx) {}
+
+int MemoryView::poll() {
+  return objects_.take(
+      [&](const ObjectEntry& e, std::uint64_t version) {
+        memory_.replicate(e, version);
+        seen_at_[e.id] = version;
+        removed_at_.erase(e.id);
+      },
+      [&](ObjectId id, std::uint64_t version) {
+        memory_.replicate_removal(id, version);
+        seen_at_.erase(id);
+        removed_at_[id] = version;
+      });
 }
 
 bool MemoryView::caught_up(std::uint64_t v, const std::vector<ObjectId>& changed,

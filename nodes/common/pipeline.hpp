@@ -1,7 +1,9 @@
 #pragma once
 // Pieces the pipeline nodes share: the engine config named by a node's YAML and a replicated
-// view of the memory fed by pom/object (reid and relations read their own writes through it).
+// view of the memory fed by pom/object from the owner the node follows (reid and relations
+// read their own writes through it).
 
+#include <functional>
 #include <map>
 #include <optional>
 #include <set>
@@ -20,6 +22,30 @@ namespace pom::node {
 //! built-in defaults).
 UpdaterConfig engine_config(const NodeOptions& node, const std::string& engine);
 
+//! pom/object as the owner the node follows publishes it: samples of another owner are held
+//! until the roster of pom/owner places it, or dropped (claim.hpp).
+class OwnerObjects {
+ public:
+  //! Reads pom/object through `ctx` (its data wakes the node's loop).
+  explicit OwnerObjects(NodeContext& ctx);
+  //! Calls on_entry(entry, version) for every entry and on_removal(id, version) for every
+  //! disposal of the followed owner, in arrival order, until nothing is pending. Returns how
+  //! many were passed on.
+  int take(const std::function<void(const ObjectEntry&, std::uint64_t)>& on_entry,
+           const std::function<void(ObjectId, std::uint64_t)>& on_removal);
+  dds_entity_t reader() const { return reader_.get(); }
+
+ private:
+  struct Sample {
+    bool removal = false;
+    ObjectEntry entry;  //!< the id only, for a removal
+    std::uint64_t version = 0;
+  };
+  Reader<pom_msgs_ObjectEntry> reader_;
+  ClaimWatcher& owners_;
+  HeldSamples<Sample> held_;
+};
+
 //! A node's view of the owner's memory.
 class MemoryView {
  public:
@@ -32,10 +58,10 @@ class MemoryView {
   //! `removed` is gone.
   bool caught_up(std::uint64_t v, const std::vector<ObjectId>& changed,
                  const std::vector<ObjectId>& removed) const;
-  dds_entity_t reader() const { return reader_.get(); }
+  dds_entity_t reader() const { return objects_.reader(); }
 
  private:
-  Reader<pom_msgs_ObjectEntry> reader_;
+  OwnerObjects objects_;
   Memory memory_;
   std::map<ObjectId, std::uint64_t> seen_at_;
   //! Objects the view saw disposed (ids are never reused): an id changed at version v and

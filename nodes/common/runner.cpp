@@ -19,6 +19,14 @@ const Topic& NodeContext::topic(const char* name) {
   return *it->second;
 }
 
+ClaimWatcher& NodeContext::owners() {
+  if (!owners_) {
+    owners_ = std::make_unique<ClaimWatcher>(participant_, topics::kOwner);
+    waitset_.attach(owners_->reader());
+  }
+  return *owners_;
+}
+
 namespace detail {
 
 void spin(NodeContext& ctx, Node& node) {
@@ -32,6 +40,11 @@ void spin(NodeContext& ctx, Node& node) {
 int fatal(const std::string& name, const std::exception& e) {
   log(name, std::string("fatal: ") + e.what());
   return 1;
+}
+
+int refused(const std::string& name, const ClaimRefused& e) {
+  log(name, std::string("refused: ") + e.what());
+  return kExitRefused;
 }
 
 }  // namespace detail

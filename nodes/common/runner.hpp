@@ -15,13 +15,15 @@
 // health heartbeat and the waitset (NodeContext), builds the node and loops: wait for data on
 // any reader made through the context (or the node's period), publish health once a second,
 // spin_once(). An exception out of the constructor or spin_once() ends the node with exit 1
-// after logging it ("fatal: ...").
+// after logging it ("fatal: ..."), or with exit 5 when another process holds the claim the node
+// needs ("refused: ...", claim.hpp: a second memory owner on the domain).
 
 #include <chrono>
 #include <map>
 #include <memory>
 #include <string>
 
+#include "claim_topic.hpp"
 #include "dds.hpp"
 #include "node.hpp"
 #include "pom/options/option_set.hpp"
@@ -59,6 +61,9 @@ class NodeContext {
   Writer<T> writer(const char* name) {
     return Writer<T>(participant_, typed_topic<T>(name));
   }
+  //! The claims on pom/owner, made on first use (their data wakes the loop): the owner that
+  //! this node's readers of pom/object and pom/update_ack follow (claim.hpp).
+  ClaimWatcher& owners();
 
  private:
   template <typename T>
@@ -76,6 +81,7 @@ class NodeContext {
   std::map<std::string, std::unique_ptr<Topic>> topics_;
   Health health_;
   WaitSet waitset_;
+  std::unique_ptr<ClaimWatcher> owners_;
 };
 
 //! The base of every node.
@@ -94,6 +100,9 @@ namespace detail {
 //! The loop: until a stop is requested, wait, tick the health, spin the node.
 void spin(NodeContext& ctx, Node& node);
 int fatal(const std::string& name, const std::exception& e);
+//! Another process holds the claim this node needs (claim.hpp): logged, exit code 5.
+int refused(const std::string& name, const ClaimRefused& e);
+constexpr int kExitRefused = 5;
 }  // namespace detail
 
 //! Runs node class N as a process (see the header comment). Returns the exit code.
@@ -113,6 +122,8 @@ int run_node(int argc, char** argv, const std::string& name, const std::string& 
     N node(ctx, own);
     detail::spin(ctx, node);
     node.on_stop();
+  } catch (const ClaimRefused& e) {
+    return detail::refused(name, e);
   } catch (const std::exception& e) {
     return detail::fatal(name, e);
   }

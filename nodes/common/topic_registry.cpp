@@ -25,6 +25,7 @@ POM_MESSAGE(pom_msgs_FrameRecord)
 POM_MESSAGE(pom_msgs_Health)
 POM_MESSAGE(pom_msgs_ToolRequest)
 POM_MESSAGE(pom_msgs_ToolReply)
+POM_MESSAGE(pom_msgs_Claim)
 #undef POM_MESSAGE
 
 std::string TopicInfo::type_hash() const {
@@ -64,6 +65,10 @@ const std::vector<TopicInfo>& topic_registry() {
        "tool_server", false},
       {topics::kToolReply, &pom_msgs_ToolReply_desc, QosProfile::kEvents, "tool_server",
        "agents, clients", false},
+      {topics::kOwner, &pom_msgs_Claim_desc, QosProfile::kState, "memory_owner",
+       "every reader of pom/object or pom/update_ack, memory owners, monitors", true},
+      {topics::kSource, &pom_msgs_Claim_desc, QosProfile::kState, "replay", "replays, monitors",
+       true},
   };
   return table;
 }

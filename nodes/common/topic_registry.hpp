@@ -25,6 +25,8 @@ constexpr const char* kFrameRecord = "pom/frame_record";
 constexpr const char* kToolRequest = "pom/tool_request";
 constexpr const char* kToolReply = "pom/tool_reply";
 constexpr const char* kHealth = "pom/health";
+constexpr const char* kOwner = "pom/owner";
+constexpr const char* kSource = "pom/source";
 }  // namespace topics
 
 //! The idlc descriptor of message type T (specialised for every message of idl/pom.idl).

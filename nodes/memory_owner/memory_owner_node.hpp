@@ -3,7 +3,13 @@
 // in one total order, all or nothing, in one SQLite transaction each; publishes the changed
 // entries on the keyed transient-local pom/object topic (dispose on removal), the frame
 // records, and an UpdateAck for every update. On start it reloads the database and republishes.
+// It is the only owner of its domain: it claims pom/owner first and refuses to start (exit 5,
+// naming the other) when another owner holds the domain (claim.hpp); its samples carry its
+// claim's token, and readers take only those of the owner they follow.
 
+#include <filesystem>
+
+#include "claim_topic.hpp"
 #include "convert.hpp"
 #include "pom/memory/errors.hpp"
 #include "pom/memory/memory.hpp"
@@ -15,10 +21,14 @@ namespace pom::node {
 class MemoryOwner : public Node {
  public:
   struct Options {
-    std::string db;  //!< the SQLite file of the memory
+    std::string db;       //!< the SQLite file of the memory
+    int claim_ms = 1000;  //!< listen this long on pom/owner for another owner before serving
   };
   static void declare(options::OptionSet& set, Options& o) {
     set.add("db", o.db, "SQLite file of the memory (created when missing)");
+    set.add("claim_ms", o.claim_ms,
+            "listen this long (ms) on pom/owner for another owner of the domain before serving")
+        ->check(CLI::Range(0, 60000));
     set.check([&o] {
       if (o.db.empty()) throw options::OptionError("--db is required");
     });
@@ -26,12 +36,14 @@ class MemoryOwner : public Node {
 
   MemoryOwner(NodeContext& ctx, const Options& o)
       : ctx_(ctx),
+        claim_(claim_domain(ctx, o)),
         store_(o.db),
         updates_(ctx.reader<pom_msgs_MemoryUpdate>(topics::kMemoryUpdate)),
         acks_(ctx.writer<pom_msgs_UpdateAck>(topics::kUpdateAck)),
         objects_(ctx.writer<pom_msgs_ObjectEntry>(topics::kObject)),
         records_(ctx.writer<pom_msgs_FrameRecord>(topics::kFrameRecord)) {
     memory_.load(store_.load());
+    claim_->serve();
     for (const auto& [id, e] : memory_.entries()) publish_entry(e, memory_.version());
     ctx.health().set_memory_version(memory_.version());
     ctx.log("serving " + std::to_string(memory_.size()) + " objects at version " +
@@ -40,15 +52,26 @@ class MemoryOwner : public Node {
   }
 
   void spin_once() override {
+    claim_->check();  // another owner that precedes this one: give way (exit 5)
     updates_.take([&](const pom_msgs_MemoryUpdate& m, const dds_sample_info_t&) { apply(m); });
   }
 
   void on_stop() override { ctx_.log("stopping at version " + std::to_string(memory_.version())); }
 
  private:
+  //! Claims pom/owner: announces this owner, listens for claim_ms, and throws ClaimRefused
+  //! naming another owner that holds the domain (before the database is even opened).
+  static std::unique_ptr<Claimant> claim_domain(NodeContext& ctx, const Options& o) {
+    auto claim = std::make_unique<Claimant>(ctx.participant(), topics::kOwner, "memory owner",
+                                            std::filesystem::absolute(o.db).string());
+    claim->settle(std::chrono::milliseconds(o.claim_ms));
+    return claim;
+  }
+
   void apply(const pom_msgs_MemoryUpdate& m) {
     const auto t0 = std::chrono::steady_clock::now();
     Msg<pom_msgs_UpdateAck> ack(&pom_msgs_UpdateAck_desc);
+    ack->owner = claim_->token();
     ack->update_id = dup(str(m.update_id));
     ack->role = m.role;
     ack->frame_id = m.frame_id;
@@ -60,6 +83,8 @@ class MemoryOwner : public Node {
       refuse(*ack, pom_msgs_ACK_STORE_FAILED, e.what());
     } catch (const std::exception& e) {  // InputError, UpdateRejected
       refuse(*ack, pom_msgs_ACK_REJECTED, e.what());
+      // The same id again (a resend, a second lap of a recording) is refused the same way.
+      memory_.remember_rejection(str(m.update_id), e.what());
     }
     ack->memory_version = memory_.version();
     acks_.write(*ack);
@@ -70,7 +95,13 @@ class MemoryOwner : public Node {
   //! Applies `u` (store first: it throws before the memory changes) and publishes what
   //! changed; fills the ack's assigned, changed and removed ids.
   pom_msgs_AckStatus commit(const MemoryUpdate& u, pom_msgs_UpdateAck& ack) {
-    if (u.ops.empty() && !u.frame) return pom_msgs_ACK_APPLIED;  // e.g. no relation changed
+    if (!u.skip_reason.empty()) {  // a writer passes a refused frame on: nothing to apply
+      dds_free(ack.reason);
+      ack.reason = dup(u.skip_reason);
+      return pom_msgs_ACK_SKIPPED;
+    }
+    // An update with nothing to change (no relation changed, no action decided) is recorded
+    // without a new version, so that the same id again is a duplicate (Memory::prepare).
     const PreparedUpdate prepared = memory_.prepare(u);
     if (prepared.duplicate) return pom_msgs_ACK_DUPLICATE;
     store_.commit(prepared);
@@ -79,6 +110,7 @@ class MemoryOwner : public Node {
     for (ObjectId id : r.removed) {
       Msg<pom_msgs_ObjectEntry> key(&pom_msgs_ObjectEntry_desc);
       to_msg(ObjectEntry{}, r.version, *key);
+      key->owner = claim_->token();
       key->id = id;
       objects_.dispose(*key);
     }
@@ -103,10 +135,12 @@ class MemoryOwner : public Node {
   void publish_entry(const ObjectEntry& e, std::uint64_t version) {
     Msg<pom_msgs_ObjectEntry> m(&pom_msgs_ObjectEntry_desc);
     to_msg(e, version, *m);
+    m->owner = claim_->token();
     objects_.write(*m);
   }
 
   NodeContext& ctx_;
+  std::unique_ptr<Claimant> claim_;  //!< first: nothing is opened before the claim holds
   ObjectStore store_;
   Memory memory_;
   Reader<pom_msgs_MemoryUpdate> updates_;

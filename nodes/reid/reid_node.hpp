@@ -67,6 +67,7 @@ class Reid : public Node {
     std::optional<FrameInput> frame;
     std::optional<ObservationSet> obs;
     bool bad = false;
+    std::string why;  //!< when bad: the first reason
     StampNs stamp = 0;
   };
   //! The frame whose update was sent last, until it is complete.
@@ -81,10 +82,15 @@ class Reid : public Node {
     try {
       s.frame = from_msg(m);
     } catch (const InputError& e) {
-      s.bad = true;
+      mark_bad(s, e.what());
       ctx_.health().rejected(e.what());
       ctx_.log(e.what());
     }
+  }
+
+  static void mark_bad(Pending& s, const std::string& why) {
+    if (!s.bad) s.why = why;
+    s.bad = true;
   }
 
   void take_observations(const pom_msgs_Observations& m) {
@@ -93,18 +99,19 @@ class Reid : public Node {
     try {
       s.obs = from_msg(m);
       for (const std::string& r : s.obs->rejected) {
-        if (r.rfind("frame rejected", 0) == 0) s.bad = true;
+        if (r.rfind("frame rejected", 0) == 0) mark_bad(s, "lifting: " + r);
       }
     } catch (const InputError& e) {
-      s.bad = true;
+      mark_bad(s, e.what());
       ctx_.health().rejected(e.what());
     }
   }
 
   //! A (re)started reid must not compute an update on a view that does not hold the owner's
   //! memory yet (it would create every object again): before the first frame it waits until
-  //! pom/object is matched and the transient-local history has stopped arriving (kSettle
-  //! without a sample), at most kSyncLimit (no owner at all: start anyway).
+  //! it follows a serving owner (pom/owner) and the transient-local history of pom/object has
+  //! stopped arriving (kSettle without a sample), at most kSyncLimit (no owner at all: start
+  //! anyway).
   bool view_synced(int objects_taken) {
     if (synced_) return true;
     constexpr auto kSettle = std::chrono::milliseconds(200);
@@ -113,7 +120,9 @@ class Reid : public Node {
     if (objects_taken > 0) last_object_at_ = now;
     dds_subscription_matched_status_t st{};
     dds_get_subscription_matched_status(view_.reader(), &st);
-    if (st.current_count > 0 && !matched_at_) matched_at_ = now;
+    if (st.current_count > 0 && ctx_.owners().roster().followed() && !matched_at_) {
+      matched_at_ = now;
+    }
     synced_ = (matched_at_ && now - *matched_at_ >= kSettle && now - last_object_at_ >= kSettle) ||
               now - started_ >= kSyncLimit;
     if (synced_) {
@@ -125,13 +134,13 @@ class Reid : public Node {
   }
 
   //! Our last update is acked and in the view, and so is the relations update of its frame
-  //! (when waiting for it; not after a rejection, which relations never answers).
+  //! (when waiting for it; not after a rejection or a skip, which relations only passes on).
   bool previous_frame_done() {
     if (!awaiting_) return true;
     if (!owner_.settled(view_)) return false;
     const Ack& own = *owner_.last_ack();
     const std::optional<Ack>& rel = awaiting_->relations_ack;
-    const bool relations_done = !wait_for_relations_ || own.status == AckStatus::kRejected ||
+    const bool relations_done = !wait_for_relations_ || own.rejected() ||
                                 (rel && view_.caught_up(rel->version, rel->changed, rel->removed));
     if (!relations_done) return false;
     awaiting_.reset();
@@ -159,30 +168,23 @@ class Reid : public Node {
       it = pending_.erase(it);
     }
     const auto t0 = std::chrono::steady_clock::now();
-    MemoryUpdate u;
-    if (s.bad) {
-      // Nothing to apply, but the owner's ack lets the chain (relations, replay) move on.
-      u = empty_update(id, s.stamp);
-    } else {
+    awaiting_ = Awaiting{id, std::nullopt};
+    if (!s.bad) {
       try {
         FrameReport report;
-        u = engine_.compute_reid_update(*s.frame, std::move(s.obs->items), view_.memory(), &report);
+        owner_.send(
+            engine_.compute_reid_update(*s.frame, std::move(s.obs->items), view_.memory(), &report),
+            id, s.stamp);
+        ctx_.health().processed(since_ms(t0));
+        return;
       } catch (const InputError& e) {
         ctx_.health().rejected(e.what());
-        u = empty_update(id, s.stamp);
+        s.why = e.what();
       }
     }
-    owner_.send(std::move(u), id, s.stamp);
-    awaiting_ = Awaiting{id, std::nullopt};
+    // Nothing to apply: a skip, acked "skipped", lets the chain (relations, replay) move on.
+    owner_.skip(Role::kReid, id, s.stamp, s.why);
     ctx_.health().processed(since_ms(t0));
-  }
-
-  MemoryUpdate empty_update(FrameId id, StampNs stamp) const {
-    MemoryUpdate u;
-    u.update_id = make_update_id(Role::kReid, id, stamp, "rejected");
-    u.role = Role::kReid;
-    u.base_version = view_.memory().version();
-    return u;
   }
 
   NodeContext& ctx_;

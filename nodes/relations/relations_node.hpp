@@ -2,8 +2,10 @@
 // pom_relations: Related_Object_Update as a node. After every applied reid update it recomputes
 // on / uphold / in / contain for the objects whose boxes changed and their old and new partners,
 // and sends the relations batch (empty when nothing changed, so that a lossless pipeline can
-// wait for it). It reads its own writes too: the next batch is computed on a view holding the
-// last one.
+// wait for it). A reid update the owner refused (or a frame reid skipped) is passed on as a
+// skip of that frame, acked "skipped", so that the chain never waits for a frame that will not
+// come (docs/protocol.md, "Rejected frames"). It reads its own writes too: the next batch is
+// computed on a view holding the last one.
 
 #include <deque>
 
@@ -37,13 +39,21 @@ class Relations : public Node {
   void spin_once() override {
     view_.poll();
     owner_.poll([&](const Ack& a) {
-      if (a.role == Role::kReid && a.applied()) todo_.push_back(a);
+      // A refused reid update of no frame (frame id -1) is nobody's frame: nothing to pass on.
+      const bool passed_on = a.rejected() && a.frame_id >= 0;
+      if (a.role == Role::kReid && (a.applied() || passed_on)) todo_.push_back(a);
     });
     view_.poll();
     owner_.resend_if_due();
-    while (!todo_.empty() && owner_.settled(view_) &&
-           view_.caught_up(todo_.front().version, todo_.front().changed, todo_.front().removed)) {
-      update(todo_.front());
+    while (!todo_.empty() && owner_.settled(view_)) {
+      const Ack& reid = todo_.front();
+      if (reid.rejected()) {
+        skip(reid);
+      } else if (view_.caught_up(reid.version, reid.changed, reid.removed)) {
+        update(reid);
+      } else {
+        break;
+      }
       todo_.pop_front();
     }
     ctx_.health().set_memory_version(view_.memory().version());
@@ -62,6 +72,13 @@ class Relations : public Node {
         view_.memory(), reid.changed, make_update_id(Role::kRelations, reid.frame_id, reid.stamp));
     owner_.send(std::move(u), reid.frame_id, reid.stamp);
     ctx_.health().processed(since_ms(t0));
+  }
+
+  //! Nothing to compute for a frame whose reid update was refused or skipped: pass it on.
+  void skip(const Ack& reid) {
+    ctx_.health().skipped();
+    owner_.skip(Role::kRelations, reid.frame_id, reid.stamp,
+                std::string("reid ") + to_string(reid.status) + ": " + reid.reason);
   }
 
   NodeContext& ctx_;

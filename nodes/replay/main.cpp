@@ -13,6 +13,7 @@
 
 #include "convert.hpp"
 #include "node.hpp"
+#include "pacing.hpp"
 #include "pipeline.hpp"
 #include "pom/io/dataset.hpp"
 #include "pom/memory/errors.hpp"
@@ -30,14 +31,12 @@ constexpr const char* kUsage =
     "  Publishes the frames of a dataset folder on pom/frame. --lossless waits for each frame's\n"
     "  ack (default), --rate publishes at HZ and never waits. --restamp stamps frames with the\n"
     "  wall clock at publication (for latency figures). --readers: readers of pom/frame to wait\n"
-    "  for before the first frame (default 3: detector, lifting, reid).\n"
+    "  for before the first frame (default 3: detector, lifting, reid). --loop starts over at\n"
+    "  the end with new frame ids (frame id + lap x frames): each lap is new input, unlike the\n"
+    "  --loop of a recording. Frames the pipeline refused are counted and reported. One replay\n"
+    "  per domain: a replay that finds another one (pom/source, within --claim-ms) refuses to\n"
+    "  start and names it (exit 5).\n"
     "\n";
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p * double(v.size())))];
-}
 
 }  // namespace
 
@@ -53,7 +52,7 @@ int main(int argc, char** argv) {
   double rate = 0, timeout_s = 30;
   long window = 1, max_frames = -1;
   bool loop = false, restamp = false;
-  int readers_arg = 3;
+  int readers_arg = 3, claim_ms = 1000;
   options::OptionSet set("pom_replay", kUsage);
   declare_common(set, args);
   set.add_cli_only("dataset", dataset, "the dataset folder")->required();
@@ -73,6 +72,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   set.add("readers", readers_arg, "readers of pom/frame to wait for before the first frame")
       ->check(CLI::NonNegativeNumber);
+  set.add_cli_only("claim_ms", claim_ms,
+                   "listen this long (ms) on pom/source for another replay of the domain")
+      ->check(CLI::Range(0, 60000));
   if (const auto code = set.parse(argc, argv)) return *code;
   use_dds_config(args);
   install_stop_handlers();
@@ -83,12 +85,12 @@ int main(int argc, char** argv) {
     Participant p(args.domain);
     const bool lossless = rate == 0;
     Topic t_frame = make_topic(p, topics::kFrame, !lossless);
-    Topic t_ack = make_topic(p, topics::kUpdateAck);
     Writer<pom_msgs_Frame> frames(p, t_frame);
-    Reader<pom_msgs_UpdateAck> acks(p, t_ack);
+    // One replay per domain: announce this one now, listen while the readers match.
+    const std::unique_ptr<Claimant> source = claim_source(p, dataset);
+    PaceAcks acks(p, pace == "reid" ? Role::kReid : Role::kRelations);
     WaitSet ws(p);
-    ws.attach(acks.get());
-    const Role pace_role = pace == "reid" ? Role::kReid : Role::kRelations;
+    ws.attach(acks.reader());
     // Wait for the pipeline's readers of pom/frame (detector or lifting, and reid).
     const int readers = readers_arg;
     if (!frames.wait_for_readers(readers, std::chrono::seconds(int(timeout_s)))) {
@@ -96,23 +98,23 @@ int main(int argc, char** argv) {
                         " readers of pom/frame after " + std::to_string(timeout_s) +
                         " s; going on");
     }
+    source->settle(std::chrono::milliseconds(claim_ms));
+    source->serve();
     std::map<FrameId, std::int64_t> sent_at;  // frame -> publication time (ns)
     std::vector<double> latency_ms;
-    std::size_t acked = 0, rejected = 0, published = 0;
+    std::size_t acked = 0, published = 0;
     FrameId next = 0;
     std::uint64_t final_version = 0;
     const auto start = std::chrono::steady_clock::now();
     auto last_progress = std::chrono::steady_clock::now();
     auto drain = [&]() {
-      acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
-        if (m.role != std::uint8_t(pace_role)) return;
-        const auto it = sent_at.find(m.frame_id);
+      acks.take([&](const Ack& a) {
+        const auto it = sent_at.find(a.frame_id);
         if (it == sent_at.end()) return;
-        latency_ms.push_back(double(now_ns() - (restamp ? m.stamp_ns : it->second)) / 1e6);
+        latency_ms.push_back(double(now_ns() - (restamp ? a.stamp : it->second)) / 1e6);
         sent_at.erase(it);
         ++acked;
-        if (m.status == pom_msgs_ACK_REJECTED) ++rejected;
-        final_version = std::max(final_version, m.memory_version);
+        final_version = std::max(final_version, a.version);
         last_progress = std::chrono::steady_clock::now();
       });
     };
@@ -173,20 +175,23 @@ int main(int argc, char** argv) {
         line, sizeof line,
         "replay: %zu frames published, %zu acked (%zu rejected) in %.2f s: %.1f acked frames/s; "
         "latency to %s ack p50 %.1f ms, p99 %.1f ms; memory version %llu",
-        published, acked, rejected, secs, double(acked) / secs, pace.c_str(),
+        published, acked, acks.rejected(), secs, double(acked) / secs, pace.c_str(),
         percentile(latency_ms, 0.5), percentile(latency_ms, 0.99),
         static_cast<unsigned long long>(final_version));
     std::cout << line << std::endl;
     if (!report_path.empty()) {
       std::ofstream r(report_path);
       r << "{\"published\": " << published << ", \"acked\": " << acked
-        << ", \"rejected\": " << rejected << ", \"seconds\": " << secs
+        << ", \"rejected\": " << acks.rejected() << ", \"seconds\": " << secs
         << ", \"fps\": " << double(acked) / secs
         << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
         << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
         << ", \"memory_version\": " << final_version << "}\n";
     }
     return (lossless && acked < published) ? 3 : 0;
+  } catch (const ClaimRefused& e) {
+    log("replay", std::string("refused: ") + e.what());
+    return kReplayRefused;
   } catch (const std::exception& e) {
     log("replay", std::string("fatal: ") + e.what());
     return 1;

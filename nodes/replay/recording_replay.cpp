@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "convert.hpp"
+#include "pacing.hpp"
 #include "pom/memory/errors.hpp"
 #include "raw_dds.hpp"
 #include "recording.hpp"
@@ -25,8 +26,10 @@ struct Options {
   double rate = 0;  //!< 0: lossless
   double timeout_s = 30, resend_after_s = 2;
   long window = 1;
-  int readers = -1;  //!< -1: 3 on pom/frame, 0 elsewhere
-  bool loop = false, check_only = false;
+  int readers = -1;     //!< -1: 3 on pom/frame, 0 elsewhere
+  long laps = 1;        //!< times through the file; 0 (--loop): until stopped
+  int claim_ms = 1000;  //!< listen this long on pom/source for another replay
+  bool check_only = false;
 };
 
 //! Declares the recording replay's options on `set` (kRecordingReplayUsage explains them).
@@ -36,7 +39,13 @@ void declare(options::OptionSet& set, Options& o) {
       ->check(CLI::NonNegativeNumber);
   set.app().add_flag_callback(
       "--lossless", [&o] { o.rate = 0; }, "as fast as acked (default)");
-  set.add_flag("loop", o.loop, "start over at the end");
+  set.app().add_flag_callback(
+      "--loop", [&o] { o.laps = 0; }, "start over at the end, until stopped");
+  set.add_cli_only("laps", o.laps, "times through the file (0: until stopped, as --loop)")
+      ->check(CLI::NonNegativeNumber);
+  set.add_cli_only("claim_ms", o.claim_ms,
+                   "listen this long (ms) on pom/source for another replay of the domain")
+      ->check(CLI::Range(0, 60000));
   set.add_cli_only("topics", o.topic_filter, "publish only these topics of the file");
   set.add_cli_only("pace_on", o.pace, "the role whose acks pace a lossless replay")
       ->check(CLI::IsMember({"reid", "relations"}));
@@ -61,22 +70,39 @@ void declare(options::OptionSet& set, Options& o) {
   });
 }
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p * double(v.size())))];
-}
-
 std::string where(const RecordingReader& rec, const RecordedEvent& e) {
-  return rec.path() + ": event " + std::to_string(e.event) + " (" + e.topic->name + ")";
+  return rec.path() + ": event " + std::to_string(e.event) + " at byte " +
+         std::to_string(e.offset) + " (" + e.topic->name + ")";
 }
 
-//! --check: every event read and its bytes deserialized; nothing is published.
+//! What a version 1 file cannot tell.
+void warn_unchecked(const RecordingReader& rec) {
+  if (rec.has_checksums()) return;
+  log("replay", rec.path() + ": recording format version " + std::to_string(rec.version()) +
+                    " has no per-sample checksums: a flipped byte that keeps the CDR valid goes "
+                    "unnoticed (record or import it again for version " +
+                    std::to_string(kRecordingVersion) + ")");
+}
+
+//! Claims are never replayed: a recorded pom/owner or pom/source announcement would speak for
+//! a process that is not there.
+bool is_claim(const TopicInfo& t) {
+  return std::string(t.name) == topics::kOwner || std::string(t.name) == topics::kSource;
+}
+
+//! --check: every event read, its checksum checked and its bytes deserialized; nothing is
+//! published. Every sample that fails its checksum is named; exit 4 when any does.
 int check(RecordingReader& rec, const std::function<RawWriter&(const TopicInfo&)>& codec) {
   std::map<std::string, std::int64_t> counts;
-  std::int64_t first = -1, last = -1, n = 0, bytes = 0;
+  std::int64_t first = -1, last = -1, n = 0, bytes = 0, damaged = 0;
+  warn_unchecked(rec);
   RecordedEvent e;
   while (rec.next(e)) {
+    if (!e.intact()) {
+      ++damaged;
+      std::cout << "  " << where(rec, e) << ": " << e.damage << "\n";
+      continue;
+    }
     if (!codec(*e.topic).valid(e.bytes.data(), e.bytes.size(), e.dispose)) {
       throw RecordingError(where(rec, e) + ": the " + std::to_string(e.bytes.size()) +
                            " bytes are not a valid " + (e.dispose ? "key of " : "") +
@@ -88,10 +114,17 @@ int check(RecordingReader& rec, const std::function<RawWriter&(const TopicInfo&)
     if (first < 0) first = e.stamp_us;
     last = e.stamp_us;
   }
-  std::cout << rec.path() << ": POM recording v" << rec.header().value("version", 0) << " ("
+  std::cout << rec.path() << ": POM recording v" << rec.version() << " ("
             << rec.header().value("source", std::string("?")) << "), " << n << " samples, " << bytes
-            << " bytes, " << (n ? double(last - first) / 1e6 : 0.0) << " s\n";
+            << " bytes, " << (n ? double(last - first) / 1e6 : 0.0) << " s"
+            << (rec.has_checksums() ? "" : ", no checksums (version 1)") << "\n";
   for (const auto& [t, k] : counts) std::cout << "  " << t << ": " << k << "\n";
+  if (damaged > 0) {
+    std::cout << "  " << damaged
+              << (damaged == 1 ? " sample fails its checksum" : " samples fail their checksum")
+              << " (named above): corrupt\n";
+    return 4;
+  }
   if (!rec.closed_cleanly()) {
     std::cout << "  not closed: no end event (truncated, or the recorder was killed)\n";
     return 4;
@@ -119,6 +152,7 @@ int replay_recording(int argc, char** argv) {
     if (!o.topic_filter.empty()) wanted = parse_topic_list(o.topic_filter);
     std::map<const TopicInfo*, std::unique_ptr<RawWriter>> writers;
     auto selected = [&](const TopicInfo& t) {
+      if (is_claim(t)) return false;
       return wanted.empty() || std::find(wanted.begin(), wanted.end(), &t) != wanted.end();
     };
     auto writer = [&](const TopicInfo& t) -> RawWriter& {
@@ -140,14 +174,15 @@ int replay_recording(int argc, char** argv) {
       }
     }
     if (o.check_only) return check(rec, writer);
+    warn_unchecked(rec);
 
+    // One replay per domain: announce this one now, listen while the readers match.
+    const std::unique_ptr<Claimant> source = claim_source(p, o.file);
     const bool lossless = o.rate == 0;
     const TopicInfo& frame_topic = find_topic(topics::kFrame);
-    Topic t_ack = make_topic(p, topics::kUpdateAck);
-    Reader<pom_msgs_UpdateAck> acks(p, t_ack);
+    PaceAcks acks(p, o.pace == "reid" ? Role::kReid : Role::kRelations);
     WaitSet ws(p);
-    ws.attach(acks.get());
-    const Role pace_role = o.pace == "reid" ? Role::kReid : Role::kRelations;
+    ws.attach(acks.reader());
     const auto timeout = std::chrono::duration<double>(o.timeout_s);
 
     for (auto& [t, w] : writers) {
@@ -158,42 +193,41 @@ int replay_recording(int argc, char** argv) {
                           std::to_string(o.timeout_s) + " s; going on");
       }
     }
+    source->settle(std::chrono::milliseconds(o.claim_ms));
+    source->serve();
 
-    // Lossless pacing needs the owner's acks: wait for the memory owner's pom/update_ack writer
-    // too (an update sent before the owner is there is lost, and the pipeline would stall).
+    // Lossless pacing needs the owner's acks: wait for a memory owner to serve the domain
+    // (an update sent before the owner is there is lost, and the pipeline would stall).
     if (lossless && writers.count(&frame_topic)) {
       const auto end = Clock::now() + timeout;
-      dds_subscription_matched_status_t st{};
-      while (!stop_requested() && dds_get_subscription_matched_status(acks.get(), &st) == 0 &&
-             st.current_count == 0 && Clock::now() < end) {
+      while (!stop_requested() && !acks.owner_serving() && Clock::now() < end) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
-      if (st.current_count == 0)
-        log("replay", "no writer of pom/update_ack (memory owner) yet; going on");
+      if (!acks.owner_serving()) log("replay", "no memory owner serves the domain yet; going on");
     }
 
+    // A frame in flight, by (frame id, stamp): a recording may reuse a frame id.
+    using FrameKey = std::pair<FrameId, StampNs>;
     struct Outstanding {
       std::vector<std::uint8_t> bytes;  //!< kept for a resend
       Clock::time_point first_sent, last_sent;
     };
-    std::map<FrameId, Outstanding> outstanding;
+    std::map<FrameKey, Outstanding> outstanding;
     std::vector<double> latency_ms;
-    std::size_t published = 0, frames = 0, acked = 0, rejected = 0, resent = 0;
+    std::size_t published = 0, frames = 0, acked = 0, resent = 0, refused = 0;
     std::uint64_t final_version = 0;
     const auto start = Clock::now();
     auto last_progress = Clock::now();
     auto drain = [&]() {
-      acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
-        if (m.role != std::uint8_t(pace_role)) return;
-        const auto it = outstanding.find(m.frame_id);
+      acks.take([&](const Ack& a) {
+        const auto it = outstanding.find({a.frame_id, a.stamp});
         if (it == outstanding.end()) return;
         latency_ms.push_back(
             std::chrono::duration<double, std::milli>(Clock::now() - it->second.first_sent)
                 .count());
         outstanding.erase(it);
         ++acked;
-        if (m.status == pom_msgs_ACK_REJECTED) ++rejected;
-        final_version = std::max(final_version, m.memory_version);
+        final_version = std::max(final_version, a.version);
         last_progress = Clock::now();
       });
     };
@@ -205,9 +239,9 @@ int replay_recording(int argc, char** argv) {
         drain();
         const auto now = Clock::now();
         if (o.resend_after_s > 0 && !outstanding.empty()) {
-          auto& [id, f] = *outstanding.begin();
+          auto& [key, f] = *outstanding.begin();
           if (now - f.last_sent > std::chrono::duration<double>(o.resend_after_s)) {
-            log("replay", "frame " + std::to_string(id) + " not acknowledged after " +
+            log("replay", "frame " + std::to_string(key.first) + " not acknowledged after " +
                               std::to_string(o.resend_after_s) + " s: publishing it again");
             writer(frame_topic).write(f.bytes.data(), f.bytes.size(), false);
             f.last_sent = now;
@@ -216,7 +250,7 @@ int replay_recording(int argc, char** argv) {
         }
         if (now - last_progress > timeout) {
           throw std::runtime_error("no ack for " + std::to_string(o.timeout_s) + " s (frame " +
-                                   std::to_string(outstanding.begin()->first) + ")");
+                                   std::to_string(outstanding.begin()->first.first) + ")");
         }
       }
     };
@@ -224,6 +258,7 @@ int replay_recording(int argc, char** argv) {
     // Recorded pace: event i goes out at round_start + (stamp_i - first stamp of the round) / R.
     Clock::time_point round_start = Clock::now();
     std::int64_t round_first = -1, round_last = -1, round_count = 0;
+    long lap = 1;
     bool warned_unclosed = false;
     RecordedEvent e;
     while (!stop_requested()) {
@@ -234,7 +269,8 @@ int replay_recording(int argc, char** argv) {
                             "its complete events were replayed");
           warned_unclosed = true;
         }
-        if (!o.loop || round_count == 0) break;
+        if ((o.laps != 0 && lap >= o.laps) || round_count == 0) break;
+        ++lap;
         const double span = double(round_last - round_first) / o.rate / 1e6;
         const double gap = round_count > 1 ? span / double(round_count - 1) : 0.0;
         if (!lossless) {
@@ -247,15 +283,20 @@ int replay_recording(int argc, char** argv) {
         continue;
       }
       if (!selected(*e.topic)) continue;
+      if (!e.intact()) {  // never published: the bytes are not what was recorded
+        ++refused;
+        log("replay", where(rec, e) + ": " + e.damage + ": not published");
+        continue;
+      }
       RawWriter& w = writer(*e.topic);
       const bool is_frame = e.topic == &frame_topic && !e.dispose;
-      FrameId frame_id = -1;
+      FrameKey key{-1, 0};
       if (is_frame) {
         Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
         if (!w.deserialize(e.bytes.data(), e.bytes.size(), &*m)) {
           throw RecordingError(where(rec, e) + ": the bytes are not a valid pom_msgs::Frame");
         }
-        frame_id = m->frame_id;
+        key = {m->frame_id, m->stamp_ns};
       }
       if (round_first < 0) {
         round_first = e.stamp_us;
@@ -285,7 +326,7 @@ int replay_recording(int argc, char** argv) {
       last_progress = Clock::now();
       if (is_frame) {
         ++frames;
-        Outstanding& out = outstanding[frame_id];
+        Outstanding& out = outstanding[key];
         out.first_sent = out.last_sent = Clock::now();
         if (lossless) out.bytes = std::move(e.bytes);
       }
@@ -302,25 +343,32 @@ int replay_recording(int argc, char** argv) {
       }
     }
     const double secs = std::chrono::duration<double>(Clock::now() - start).count();
-    char line[640];
+    char line[768];
     std::snprintf(line, sizeof line,
-                  "replay: %s: %zu samples published (%zu frames, %zu resent), %zu frames acked "
-                  "(%zu rejected) in %.2f s: %.1f acked frames/s; latency to %s ack p50 %.1f ms, "
-                  "p99 %.1f ms; memory version %llu",
-                  o.file.c_str(), published, frames, resent, acked, rejected, secs,
-                  double(acked) / secs, o.pace.c_str(), percentile(latency_ms, 0.5),
-                  percentile(latency_ms, 0.99), static_cast<unsigned long long>(final_version));
-    std::cout << line << std::endl;
+                  "replay: %s: %zu samples published (%zu frames, %zu resent, %ld lap%s), %zu "
+                  "frames acked (%zu rejected) in %.2f s: %.1f acked frames/s; latency to %s ack "
+                  "p50 %.1f ms, p99 %.1f ms; memory version %llu%s",
+                  o.file.c_str(), published, frames, resent, lap, lap == 1 ? "" : "s", acked,
+                  acks.rejected(), secs, double(acked) / secs, o.pace.c_str(),
+                  percentile(latency_ms, 0.5), percentile(latency_ms, 0.99),
+                  static_cast<unsigned long long>(final_version),
+                  refused ? "; samples refused for a bad checksum: " : "");
+    std::cout << line << (refused ? std::to_string(refused) : "") << std::endl;
     if (!o.report_path.empty()) {
       std::ofstream r(o.report_path);
       r << "{\"published\": " << published << ", \"frames\": " << frames
-        << ", \"resent\": " << resent << ", \"acked\": " << acked << ", \"rejected\": " << rejected
+        << ", \"resent\": " << resent << ", \"laps\": " << lap << ", \"acked\": " << acked
+        << ", \"rejected\": " << acks.rejected() << ", \"refused\": " << refused
         << ", \"seconds\": " << secs << ", \"fps\": " << double(acked) / secs
         << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
         << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
         << ", \"memory_version\": " << final_version << "}\n";
     }
+    if (refused > 0) return 4;
     return (lossless && acked < frames) ? 3 : 0;
+  } catch (const ClaimRefused& e) {
+    log("replay", std::string("refused: ") + e.what());
+    return kReplayRefused;
   } catch (const RecordingError& e) {
     log("replay", std::string("bad recording: ") + e.what());
     return 4;

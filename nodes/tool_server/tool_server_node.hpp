@@ -1,6 +1,7 @@
 #pragma once
 // pom_tool_server: the perception tools of Appendix F as a node (docs/tools.md). It reads the
-// memory from the bus (pom/object, pom/frame_record) and the owner's store read-only, never
+// memory from the bus (pom/object of the owner it follows, pom/frame_record) and the owner's
+// store read-only, never
 // writes either, and answers over HTTP/JSON (http_front.hpp) and over DDS
 // (pom/tool_request -> pom/tool_reply).
 
@@ -9,6 +10,7 @@
 
 #include "convert.hpp"
 #include "http_front.hpp"
+#include "pipeline.hpp"
 #include "pom/llm/openai_chat_client.hpp"
 #include "pom/memory/config.hpp"
 #include "pom/memory/errors.hpp"
@@ -57,7 +59,7 @@ class ToolServer : public Node {
       : ctx_(ctx),
         options_(o),
         service_(make_toolbox(ctx, o), ctx.options().resolve(o.store)),
-        objects_(ctx.reader<pom_msgs_ObjectEntry>(topics::kObject)),
+        objects_(ctx),
         records_(ctx.reader<pom_msgs_FrameRecord>(topics::kFrameRecord)),
         requests_(ctx.reader<pom_msgs_ToolRequest>(topics::kToolRequest)),
         replies_(ctx.writer<pom_msgs_ToolReply>(topics::kToolReply)) {
@@ -89,17 +91,9 @@ class ToolServer : public Node {
     });
     std::uint64_t version = 0;
     service_.update([&](Memory& memory, std::vector<FrameRecord>& frames) {
-      int got;
-      do {
-        got = objects_.take(
-            [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
-              memory.replicate(from_msg(m), m.memory_version);
-            },
-            [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
-              memory.replicate_removal(m.id, m.memory_version);
-            },
-            256);
-      } while (got > 0);
+      objects_.take(
+          [&](const ObjectEntry& e, std::uint64_t version) { memory.replicate(e, version); },
+          [&](ObjectId id, std::uint64_t version) { memory.replicate_removal(id, version); });
       ToolService::add_frames(frames, std::move(fresh));
       version = memory.version();
     });
@@ -195,7 +189,7 @@ class ToolServer : public Node {
   NodeContext& ctx_;
   Options options_;
   ToolService service_;
-  Reader<pom_msgs_ObjectEntry> objects_;
+  OwnerObjects objects_;  //!< pom/object of the owner this server follows (claim.hpp)
   Reader<pom_msgs_FrameRecord> records_;
   Reader<pom_msgs_ToolRequest> requests_;
   Writer<pom_msgs_ToolReply> replies_;

@@ -184,6 +184,14 @@ class VlmState : public Node {
     for (const std::string& note : d.notes) ctx_.log("\"" + n.text + "\": " + note);
     if (!d.action) {
       ctx_.log("no action decided for \"" + n.text + "\"");
+      // Sent anyway, without ops: the owner records its id, so that the same narration again
+      // (a second lap of a recording, a second replay) is a duplicate, not decided anew on a
+      // later memory.
+      MemoryUpdate u;
+      u.update_id = make_update_id(Role::kState, n.frame, n.stamp);
+      u.role = Role::kState;
+      u.base_version = view_.memory().version();
+      owner_.send(std::move(u), n.frame, n.stamp);
     } else {
       Narration with_nouns = n;
       with_nouns.objects = d.objects;

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "memory_compare.hpp"
 #include "pom/memory/object_store.hpp"
@@ -39,14 +40,15 @@ inline const Reference& reference() {
   return r;
 }
 
-//! The five nodes of the pipeline on `domain`, the owner writing `db`.
+//! The five nodes of the pipeline on `domain`, the owner writing `db` (with `with_owner`; else
+//! the test starts its own).
 struct Graph {
   int domain;
   std::string db, logdir;
   Process owner, detector, lifting, reid, relations;
-  Graph(int d, const std::string& db_path, const std::string& logs)
+  Graph(int d, const std::string& db_path, const std::string& logs, bool with_owner = true)
       : domain(d), db(db_path), logdir(logs) {
-    start_owner();
+    if (with_owner) start_owner();
     detector.start(bin("pom_detector"), {"--domain", std::to_string(d)}, logdir + "/detector.log");
     lifting.start(bin("pom_lifting"), {"--domain", std::to_string(d)}, logdir + "/lifting.log");
     start_reid();
@@ -76,6 +78,17 @@ struct Graph {
 inline std::string read_file(const std::string& path) {
   std::ifstream in(path);
   return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+//! Waits until the file at `path` contains `text` (a node's log line); false after `timeout`.
+inline bool wait_for_text(const std::string& path, const std::string& text,
+                          std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (read_file(path).find(text) == std::string::npos) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return true;
 }
 
 }  // namespace pom::test
