@@ -1,6 +1,7 @@
 // A rogue publisher on the bus: a NaN pose, an image of the wrong size, a mask out of bounds, a
 // huge sequence, an operation from a role that does not own the field, an update of an object
 // that does not exist. Each is rejected with a reason, counted in Health, and changes nothing.
+#include <algorithm>
 #include <thread>
 
 #include "convert.hpp"
@@ -92,19 +93,30 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   nan_box.entry.box.max.x() = std::nan("");
   send_update("rogue/nan", Role::kReid, nan_box);
 
+  // Every counted node reports its count in its Health heartbeat (once a second, best effort):
+  // wait until each of them has reported at least what it must have counted, and the owner has
+  // answered the three updates, with one deadline for all.
+  const std::map<std::string, std::uint64_t> expected = {
+      {"lifting", 4}, {"reid", 4}, {"memory_owner", 3}};
   std::map<std::string, std::string> reasons;
   std::map<std::string, std::uint64_t> rejected;
-  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
-  while (std::chrono::steady_clock::now() < end &&
-         (reasons.size() < 3 || rejected["lifting"] < 4 || rejected["reid"] < 4 ||
-          rejected["memory_owner"] < 3)) {
+  const auto all_reported = [&] {
+    if (reasons.size() < 3) return false;
+    for (const auto& [node, n] : expected) {
+      const auto it = rejected.find(node);
+      if (it == rejected.end() || it->second < n) return false;
+    }
+    return true;
+  };
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!all_reported() && std::chrono::steady_clock::now() < end) {
     acks.take([&](const pom_msgs_UpdateAck& m, const dds_sample_info_t&) {
       const std::string id = str(m.update_id);
       if (id.rfind("rogue/", 0) == 0 && m.status == pom_msgs_ACK_REJECTED)
         reasons[id] = str(m.reason);
     });
     health.take([&](const pom_msgs_Health& m, const dds_sample_info_t&) {
-      rejected[str(m.node)] = m.rejected;
+      rejected[str(m.node)] = std::max(rejected[str(m.node)], m.rejected);
     });
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
@@ -113,9 +125,11 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   EXPECT_NE(reasons["rogue/ghost"].find("no such object"), std::string::npos)
       << reasons["rogue/ghost"];
   EXPECT_NE(reasons["rogue/nan"].find("box"), std::string::npos) << reasons["rogue/nan"];
-  EXPECT_GE(rejected["lifting"], 4u) << read_file(dir / "lifting.log");
-  EXPECT_GE(rejected["reid"], 4u) << read_file(dir / "reid.log");
-  EXPECT_GE(rejected["memory_owner"], 3u);
+  for (const auto& [node, n] : expected) {
+    EXPECT_GE(rejected[node], n) << node << " reported " << rejected[node] << "\n"
+                                 << read_file(dir / (node == "memory_owner" ? "owner.log"
+                                                                            : node + ".log"));
+  }
   const std::string lifting_log = read_file(dir / "lifting.log");
   EXPECT_NE(lifting_log.find("translation is not finite"), std::string::npos) << lifting_log;
   EXPECT_NE(lifting_log.find("depth encoding"), std::string::npos) << lifting_log;
