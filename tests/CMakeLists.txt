@@ -95,8 +95,9 @@ pom_add_test(agent_cli_test integration/agent_cli_test.cpp pom_llm PkgConfig::HT
 add_dependencies(agent_cli_test pom_agent)
 
 target_link_libraries(tool_server_answers_over_http_and_dds_test PRIVATE PkgConfig::HTTPLIB)
-# It rewrites a recording in the test (a frame renumbered).
+# They rewrite recordings in the test (a frame renumbered, a checksum made to match).
 target_link_libraries(rejected_frame_is_reported_not_resent_test PRIVATE pom_recording)
+target_link_libraries(corrupt_recording_is_refused_test PRIVATE pom_recording)
 target_link_libraries(launcher_restarts_killed_reid_test PRIVATE PkgConfig::HTTPLIB)
 # The tools on a simulated scenario (pom_sim + pom_offline, then the toolbox in process).
 pom_add_test(tools_answer_on_a_simulated_apartment_test

@@ -27,7 +27,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: pom_replay --dataset DIR [--lossless | --rate HZ] [--pace-on reid|relations]\n"
     "                  [--window N] [--max-frames N] [--loop] [--restamp] [--report FILE]\n"
-    "                  [--domain N] [--timeout S] [--readers N]\n"
+    "                  [--domain N] [--timeout S] [--readers N] [--claim-ms MS]\n"
     "  Publishes the frames of a dataset folder on pom/frame. --lossless waits for each frame's\n"
     "  ack (default), --rate publishes at HZ and never waits. --restamp stamps frames with the\n"
     "  wall clock at publication (for latency figures). --readers: readers of pom/frame to wait\n"

@@ -1,9 +1,12 @@
 // A corrupt or truncated recording gives a clear error (exit 4, a message naming the file, the
-// event and the byte offset), never a crash; a recording that merely lacks its end event (the
-// recorder was killed) replays its complete events with a warning. Also: the importer turns a
-// small POM dataset folder with narrations.jsonl into pom/frame and pom/narration samples.
+// event and the byte offset), never a crash (a damaged sample is caught by its checksum, and a
+// damaged one whose checksum was made to match by the CDR check); a recording that merely lacks its
+// end event (the recorder was killed) replays its complete events with a warning. Also: the
+// importer turns a small POM dataset folder with narrations.jsonl into pom/frame and pom/narration
+// samples.
 #include <opencv2/imgcodecs.hpp>
 
+#include "recording.hpp"
 #include "recording_test_util.hpp"
 
 namespace pom::rectest {
@@ -104,6 +107,14 @@ TEST(CorruptRecording, IsRefusedWithAClearErrorAndNeverCrashes) {
   const std::size_t enc = events[1].data.find(std::string("\x05\0\0\0bgr8", 8));
   ASSERT_NE(enc, std::string::npos);
   for (int i = 0; i < 4; ++i) bad_cdr[cdr + enc + std::size_t(i)] = char(i == 3 ? 0x7f : 0xff);
+  // The sample's CRC-32 (its last 4 bytes, big-endian) catches that first; with a CRC made
+  // for the damaged bytes, the CDR check must catch it.
+  std::string bad_cdr_resummed = bad_cdr;
+  const std::size_t sample = events[1].data.size() - 4;
+  const std::uint32_t crc =
+      node::sample_checksum(reinterpret_cast<const std::uint8_t*>(bad_cdr.data() + cdr), sample);
+  for (int i = 0; i < 4; ++i)
+    bad_cdr_resummed[cdr + sample + std::size_t(i)] = char(crc >> (24 - 8 * i));
   std::string garbage = good;
   for (std::size_t i = frame2_at; i < frame2_at + 12; ++i) garbage[i] = 'x';
   std::string renamed = good;
@@ -117,7 +128,10 @@ TEST(CorruptRecording, IsRefusedWithAClearErrorAndNeverCrashes) {
       {"truncated mid-event", good.substr(0, good.size() / 2), {"truncated", "bad.lcm", "event 2"}},
       {"truncated in a header", good.substr(0, frame2_at + 10), {"truncated", "event 2"}},
       {"garbage over an event header", garbage, {"corrupt", "event 2"}},
-      {"invalid CDR", bad_cdr, {"not a valid", "pom_msgs::Frame", "event 1"}},
+      {"invalid CDR", bad_cdr, {"checksum", "event 1 at byte", "(pom/frame)"}},
+      {"invalid CDR with a matching checksum",
+       bad_cdr_resummed,
+       {"not a valid", "pom_msgs::Frame", "event 1"}},
       {"not a POM recording", renamed, {"not a POM recording"}},
       {"not an LCM log", "hello, this is not a recording\n", {"not an LCM event log"}},
       {"empty file", "", {"not an LCM event log"}},
