@@ -42,14 +42,15 @@ inline const Reference& reference() {
   return r;
 }
 
-//! The five nodes of the pipeline on `domain`, the owner writing `db`.
+//! The five nodes of the pipeline on `domain`, the owner writing `db` (with `with_owner`; else
+//! the test starts its own).
 struct Graph {
   int domain;
   std::string db, logdir;
   Process owner, detector, lifting, reid, relations;
-  Graph(int d, const std::string& db_path, const std::string& logs)
+  Graph(int d, const std::string& db_path, const std::string& logs, bool with_owner = true)
       : domain(d), db(db_path), logdir(logs) {
-    start_owner();
+    if (with_owner) start_owner();
     detector.start(bin("pom_detector"), {"--domain", std::to_string(d)}, logdir + "/detector.log");
     lifting.start(bin("pom_lifting"), {"--domain", std::to_string(d)}, logdir + "/lifting.log");
     start_reid();
@@ -91,7 +92,7 @@ inline int simulate(const std::string& scenario, const std::string& out, int wid
              log, std::chrono::seconds(300));
 }
 
-//! Waits up to `timeout` until the file at `path` contains `text`; false if it never did.
+//! Waits until the file at `path` contains `text` (a node's log line); false after `timeout`.
 inline bool wait_for_text(const std::string& path, const std::string& text,
                           std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;
