@@ -72,8 +72,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     convert<pom_msgs_Frame>(d.get(), desc, [](const auto& m) { (void)from_msg(m); });
   } else if (name == topics::kDetections) {
     convert<pom_msgs_Detections>(d.get(), desc, [](const auto& m) {
-      std::vector<pom::Detection> dets = from_msg(m.items, 0, 0);
-      expand_masks(dets, 64, 48);
+      const std::vector<pom::Detection> dets = from_msg(m.items, 0, 0);
+      check_mask_boxes(dets, 64, 48);
     });
   } else if (name == topics::kObservations) {
     convert<pom_msgs_Observations>(d.get(), desc, [](const auto& m) { (void)from_msg(m); });

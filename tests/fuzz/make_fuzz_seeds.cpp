@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
   {
     pom_msgs_Detections m{};
     const FrameInput& f = seq.frames.front();
-    to_msg(f.frame_id, f.stamp, f.detections, m);
+    to_msg(f.frame_id, f.stamp, f.detections, f.rgb.size(), m);
     seeds.push_back(serialize(p, topics::kDetections, m));
   }
   for (const auto& [id, e] : memory.entries()) {
@@ -119,8 +119,8 @@ int main(int argc, char** argv) {
   }
   // The dataset target's files, in its selector order.
   const char* files[] = {
-      "{\"frame\": 0, \"detections\": [{\"category\": \"mug\", \"score\": 0.9, \"box\": [1, 1, "
-      "3, 2], \"mask\": \"masks/m.png\"}]}\n",
+      ("{\"frame\": 0, \"detections\": [{\"category\": \"mug\", \"score\": 0.9, \"box\": [1, 1, "
+       "3, 2], \"mask\": \"masks/m.png\"}]}\n"),
       "0.0 0 0 1 0 0 0 1\n0.1 0.1 0 1 0 0 0 1\n", "0.0 rgb/0.png\n0.1 rgb/1.png\n",
       "0.0 depth/0.png\n0.1 depth/1.png\n",
       "width: 8\nheight: 6\ndepth_scale: 1000\nhfov_deg: 60\n"};
