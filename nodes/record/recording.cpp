@@ -192,8 +192,9 @@ void RecordingReader::open() {
         header_["version"].get<int>() < kRecordingOldestVersion ||
         header_["version"].get<int>() > kRecordingVersion) {
       throw RecordingError(path_ + ": recording format version " + header_["version"].dump() +
-                           ", this build reads versions " + std::to_string(kRecordingOldestVersion) +
-                           " to " + std::to_string(kRecordingVersion));
+                           ", this build reads versions " +
+                           std::to_string(kRecordingOldestVersion) + " to " +
+                           std::to_string(kRecordingVersion));
     }
     version_ = header_["version"].get<int>();
     if (version_ >= 2 && header_.value("checksum", std::string()) != "crc32") {
