@@ -237,11 +237,11 @@ class Loader {
     each(kActionSelectSql, "actions", [&](Row& r) { out_.actions.push_back(read_action_row(r)); });
   }
 
-  // Every applied update took one memory version (duplicates are not recorded): none is above
-  // meta.memory_version, and there are not more of them than versions. Two writers on one file
-  // break this: each counts its own versions while both record their updates.
+  // No applied update is recorded above meta.memory_version. (Their number says nothing: an
+  // update with nothing to change is recorded at the current version without a new one, so two
+  // writers on one file cannot be told from the rows; the writer's lock, StoreLock, prevents
+  // them.)
   void read_applied_updates() {
-    std::uint64_t rows = 0;
     each("SELECT update_id, version, rowid FROM applied_updates ORDER BY version, rowid",
          "applied_updates", [&](Row& r) {
            r.name("rowid " + r.id_text(2));
@@ -253,14 +253,7 @@ class Loader {
                            std::to_string(out_.version));
            }
            out_.applied_update_ids.push_back(id);
-           ++rows;
          });
-    if (rows > out_.version) {
-      throw StoreCorrupt(where_ + ": table applied_updates: " + std::to_string(rows) +
-                         " applied updates but meta.memory_version is " +
-                         std::to_string(out_.version) +
-                         ": each applied update is one memory version (two writers on one file?)");
-    }
   }
 
   sqlite3* db_;

@@ -200,17 +200,6 @@ TEST(StoreValidation, InconsistentVersionsAreRefused) {
   expect_refused(broken(d, "UPDATE applied_updates SET version = " + std::to_string(version + 1) +
                                " WHERE rowid = 3"),
                  {"table applied_updates", "rowid 3", "column version", "is above"});
-  // Two writers on one file: more applied updates than versions (the tester's finding:
-  // memory_version 117 with 334 applied updates).
-  const std::string msg = expect_refused(
-      broken(d,
-             "INSERT INTO applied_updates(update_id, version) SELECT update_id || '-other', "
-             "version FROM applied_updates"),
-      {"table applied_updates", "two writers"});
-  EXPECT_NE(msg.find(std::to_string(2 * written().snapshot.applied_update_ids.size()) +
-                     " applied updates but meta.memory_version is " + std::to_string(version)),
-            std::string::npos)
-      << msg;
 }
 
 TEST(StoreValidation, ReferencesToMissingRowsAreRefused) {
