@@ -22,7 +22,8 @@ TEST(OneOwnerPerDatabase, SecondWriterRefusesNamingTheHoldersPid) {
   const std::string holder =
       "is held by pid " + std::to_string(owner.pid()) + " (pom_memory_owner)";
 
-  Process second(bin("pom_memory_owner"), {"--db", db, "--domain", "75"}, dir / "second.log");
+  // On another domain: on the same one the domain's claim refuses it first (exit 5).
+  Process second(bin("pom_memory_owner"), {"--db", db, "--domain", "71"}, dir / "second.log");
   EXPECT_EQ(second.wait(30s), 1) << read_file(dir / "second.log");
   EXPECT_NE(read_file(dir / "second.log").find(db + " " + holder), std::string::npos)
       << read_file(dir / "second.log");

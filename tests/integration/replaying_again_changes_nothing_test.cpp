@@ -17,12 +17,12 @@ constexpr int kDomainConcurrent = 85;
 //! Waits until the memory version in `db` has not moved for `quiet` (the last STATE updates
 //! follow the replay's end); returns the snapshot.
 MemorySnapshot settled(const std::string& db, std::chrono::milliseconds quiet) {
-  MemorySnapshot s = ObjectStore(db).load();
+  MemorySnapshot s = StoreReader(db).load();
   auto still_since = std::chrono::steady_clock::now();
   const auto end = still_since + std::chrono::seconds(60);
   while (std::chrono::steady_clock::now() < end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    MemorySnapshot now = ObjectStore(db).load();
+    MemorySnapshot now = StoreReader(db).load();
     if (now.version != s.version || now.actions.size() != s.actions.size()) {
       s = std::move(now);
       still_since = std::chrono::steady_clock::now();
@@ -101,7 +101,7 @@ TEST(ReplayAgain, TwoConcurrentReplaysOneRefusedTheMemoryOfOne) {
       << refused;
   EXPECT_NE(refused.find(recording), std::string::npos) << refused;
   g.stop();
-  expect_same_memory(ObjectStore(g.db).load(), ObjectStore(ref.offline_db).load());
+  expect_same_memory(StoreReader(g.db).load(), StoreReader(ref.offline_db).load());
 }
 
 }  // namespace

@@ -312,12 +312,12 @@ TEST(Memory, WhatTheStoreWouldNotLoadIsRefusedAtPrepare) {
       EXPECT_NE(std::string(err.what()).find(why), std::string::npos) << err.what();
     }
   };
-  refused(entry(std::string(kMaxCategoryBytes + 1, 'x'), 0), "category has 129 bytes");
+  refused(entry(std::string(kMaxCategoryBytes + 1, 'x'), 0), "has 129 bytes (at most 128)");
   ObjectEntry votes = entry("mug", 0);
   votes.category_votes["cup"] = 0;
   refused(votes, "category 'cup' has 0 votes");
   votes.category_votes = {{"mug", 1}, {"", 2}};
-  refused(votes, "a category vote's name is empty");
+  refused(votes, "vote: category is empty");
   ObjectEntry unnamed = entry("mug", 0);
   unnamed.dino_feat.values = {0.5f, 0.5f};
   refused(unnamed, "dino_feat names no model");
