@@ -241,8 +241,9 @@ void check_mask_boxes(const std::vector<Detection>& dets, int width, int height)
   for (std::size_t i = 0; i < dets.size(); ++i) {
     const Detection& d = dets[i];
     if (d.mask.empty() || (d.mask.cols == width && d.mask.rows == height)) continue;
-    if (d.box.x < 0 || d.box.y < 0 || d.box.x + d.box.width > width ||
-        d.box.y + d.box.height > height) {
+    // In 64 bits: a box from the bus may sit at INT_MAX.
+    if (d.box.x < 0 || d.box.y < 0 || std::int64_t(d.box.x) + d.box.width > width ||
+        std::int64_t(d.box.y) + d.box.height > height) {
       throw InputError("detection " + std::to_string(i) + " ('" + d.category + "'): mask box (" +
                        std::to_string(d.box.x) + ", " + std::to_string(d.box.y) + ", " +
                        std::to_string(d.box.width) + "x" + std::to_string(d.box.height) +

@@ -65,6 +65,20 @@ TEST(Convert, MasksTravelAndStayBoxSized) {
             std::string(b.data._buffer, b.data._buffer + b.data._length));
 }
 
+// A box at the edge of int from the bus is out of the image, not an overflow (found by
+// fuzz_idl: x + width wrapped).
+TEST(Convert, AMaskBoxAtTheEndOfIntIsOutOfTheImage) {
+  Detection d;
+  d.category = "mug";
+  d.box = cv::Rect(2147483647, 0, 9, 2);
+  d.mask = cv::Mat(2, 9, CV_8UC1, cv::Scalar(255));
+  EXPECT_THROW(check_mask_boxes({d}, 64, 48), InputError);
+  d.box = cv::Rect(0, 2147483646, 9, 2);
+  EXPECT_THROW(check_mask_boxes({d}, 64, 48), InputError);
+  d.box = cv::Rect(1, 1, 9, 2);
+  EXPECT_NO_THROW(check_mask_boxes({d}, 64, 48));
+}
+
 TEST(Convert, MoreDetectionsThanTheBoundRefuseTheFrameAsTheDatasetReaderDoes) {
   FrameInput f = small_frame();
   f.detections.assign(5000, Detection{"mug", 1.0, cv::Rect(1, 1, 4, 4), cv::Mat()});
