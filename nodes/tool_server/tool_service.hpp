@@ -47,11 +47,11 @@ class ToolService {
     std::unique_lock<std::shared_mutex> lock(mu_);
     if constexpr (std::is_same_v<std::invoke_result_t<F, Memory&, std::vector<FrameRecord>&>,
                                  bool>) {
-      bool changed = true;  // a throwing f may have changed part of the memory
+      bool changed;
       try {
         changed = f(memory_, frames_);
       } catch (...) {
-        ++generation_;
+        ++generation_;  // a throwing f may have changed part of the memory
         throw;
       }
       if (changed) ++generation_;

@@ -29,13 +29,8 @@ struct Seed {
   std::vector<std::uint8_t> bytes;
 };
 
-std::size_t index_of(const TopicInfo& t) {
-  const auto& r = topic_registry();
-  for (std::size_t i = 0; i < r.size(); ++i) {
-    if (r[i].name == t.name) return i;
-  }
-  return 0;
-}
+// The registry index of `t` (an entry of topic_registry()).
+std::size_t index_of(const TopicInfo& t) { return std::size_t(&t - topic_registry().data()); }
 
 template <typename Msg>
 Seed serialize(const Participant& p, const char* topic, Msg& m) {
