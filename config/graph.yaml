@@ -1,14 +1,20 @@
 # The lossless node graph (docs/architecture.md, The node graph): memory owner, oracle detector,
 # lifting, reid and relations as separate processes on one DDS domain. Start it with
 #   launch_scripts/launch.sh config/graph.yaml [--domain N] [--run-dir DIR]
-# then feed it: pom_replay --dataset DIR --lossless, or pom_replay RECORDING.lcm --lossless.
+# then feed it: pom_replay --dataset DIR --lossless, or pom_replay RECORDING.lcm --lossless
+# (pom_replay authenticates as "replay"; with --set security=off give it --security off too).
 # Stop with Ctrl-C or launch_scripts/stop.sh [DIR]. Keys: tools/launch/launch_file.hpp.
 run_dir: /tmp/pom-run            # launch.pid, pids/, logs/<node>.log, status, memory.db
 domain: 0
 vars:
   db: ${run_dir}/memory.db       # --set db=/path/memory.db to keep another one
   tool_port: "8765"              # --set tool_port=0: any free port (see ${run_dir}/tool_server.port)
-common_args: [--domain, "${domain}"]
+  # DDS Security (docs/security.md): each node authenticates with its own certificate (its name,
+  # from $POM_SECURITY_DIR or ~/.config/pom/security, made by launch_scripts/make_certs.sh) and
+  # publishes only the topics its permissions grant. --set security=off: plain DDS, where any
+  # process on the domain can write the memory.
+  security: "on"
+common_args: [--domain, "${domain}", --security, "${security}"]
 restart_delay_s: 0.2             # a crashed node is back after this (plus its start-up)
 max_restarts: 5                  # within restart_window_s; then the node is given up
 restart_window_s: 30

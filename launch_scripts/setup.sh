@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Installs every Debian package POM needs. Idempotent: when everything is present it
-# prints nothing and returns in well under a second. `setup.sh --fuzz` adds clang and its
-# libFuzzer runtime (tests/fuzz/run_fuzzers.sh, CI).
+# Installs every Debian package POM needs and makes the DDS Security certificates of the node
+# graph when they are missing (launch_scripts/make_certs.sh --if-missing). Idempotent: when
+# everything is present it prints nothing and returns in well under a second.
+# `setup.sh --fuzz` adds clang and its libFuzzer runtime (tests/fuzz/run_fuzzers.sh, CI).
 set -euo pipefail
 
 PACKAGES=(
@@ -10,7 +11,7 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libpcl-dev liblcm-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
-  zlib1g-dev python3 python3-numpy python3-onnx
+  zlib1g-dev python3 python3-numpy python3-onnx openssl
 )
 if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=(clang libclang-rt-dev); fi
 
@@ -21,7 +22,9 @@ for p in "${PACKAGES[@]}"; do
     missing+=("$p")
   fi
 done
-[ ${#missing[@]} -eq 0 ] && exit 0
+# The node graph's DDS Security certificates (docs/security.md), made once per user.
+make_certs() { "$(dirname "${BASH_SOURCE[0]}")/make_certs.sh" --if-missing >/dev/null; }
+if [ ${#missing[@]} -eq 0 ]; then make_certs; exit 0; fi
 
 echo "setup: installing ${#missing[@]} package(s): ${missing[*]}"
 SUDO=""
@@ -37,4 +40,5 @@ if ! $SUDO apt-get install "${apt_opts[@]}" "${missing[@]}" >/tmp/pom-setup.log 
     exit 1
   fi
 fi
+make_certs
 echo "setup: done"

@@ -11,6 +11,8 @@ install(TARGETS pom_memory_owner pom_detector pom_lifting pom_reid pom_relations
                 pom_monitor pom_record pom_replay pom_offline pom_eval pom_sim_eval pom_sim pom_sim_bench
                 pom_appearance_eval pom_launch
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS ${CMAKE_SOURCE_DIR}/launch_scripts/make_certs.sh DESTINATION ${CMAKE_INSTALL_BINDIR}
+        RENAME pom_make_certs)
 
 foreach(dir libmemory/include libmemory/io/include libmemory/eval/include
             libmemory/options/include sim/include)

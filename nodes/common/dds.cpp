@@ -1,5 +1,7 @@
 #include "dds.hpp"
 
+#include "security.hpp"
+
 namespace pom::node {
 
 dds_return_t check(dds_return_t rc, const std::string& what) {
@@ -49,10 +51,23 @@ QosPtr make_qos(QosProfile p) {
   return q;
 }
 
-Participant::Participant(dds_domainid_t domain)
-    : e_(check(dds_create_participant(domain, nullptr, nullptr),
-               "create participant on domain " + std::to_string(domain))),
-      domain_(domain) {}
+namespace {
+dds_entity_t create_participant(dds_domainid_t domain) {
+  const auto& security = process_security();
+  if (!security) {
+    return check(dds_create_participant(domain, nullptr, nullptr),
+                 "create participant on domain " + std::to_string(domain));
+  }
+  QosPtr q(dds_create_qos(), dds_delete_qos);
+  add_security_properties(q.get(), *security);
+  return check(dds_create_participant(domain, q.get(), nullptr),
+               "create participant on domain " + std::to_string(domain) +
+                   " with DDS Security identity '" + security->identity + "' of " + security->dir +
+                   " (an expired, foreign or unsigned certificate or document?)");
+}
+}  // namespace
+
+Participant::Participant(dds_domainid_t domain) : e_(create_participant(domain)), domain_(domain) {}
 
 Topic::Topic(const Participant& p, const dds_topic_descriptor_t* desc, const std::string& name,
              QosProfile qos)

@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "pom/options/install_paths.hpp"
+#include "security.hpp"
 
 namespace pom::node {
 
@@ -42,6 +43,19 @@ void declare_common(options::OptionSet& set, NodeOptions& o) {
   set.add_cli_only("dds_config", o.dds_config,
                    "Cyclone DDS XML; wins over CYCLONEDDS_URI (default: CYCLONEDDS_URI if set, "
                    "else config/dds.xml)");
+  const char* env = std::getenv("POM_SECURITY");
+  o.security = env && *env ? env : "on";
+  o.security_dir = default_security_dir();
+  o.identity = o.name;
+  set.add_cli_only("security", o.security,
+                   "DDS Security: on (authenticated, authorised writers; docs/security.md) or off "
+                   "(plain DDS); default $POM_SECURITY, else on");
+  set.add_cli_only("security_dir", o.security_dir,
+                   "folder of the graph's certificates (pom_make_certs); default "
+                   "$POM_SECURITY_DIR, else ~/.config/pom/security");
+  set.add_cli_only("identity", o.identity,
+                   "the certificate this process authenticates with (a subfolder of "
+                   "--security-dir); default the node's name");
   set.add_enum("mode", o.mode, {{"lossless", Mode::kLossless}, {"realtime", Mode::kRealtime}},
                "lossless: every frame in order; realtime: the newest frame, drops counted");
 }
@@ -73,6 +87,19 @@ void use_dds_config(const NodeOptions& o) {
   const DdsConfigChoice c = choose_dds_config(o.dds_config, env, installed);
   if (!c.message.empty()) log(o.name, c.message);
   setenv("CYCLONEDDS_URI", c.uri.c_str(), 1);
+}
+
+void use_security(const NodeOptions& o) {
+  if (o.security == "off") {
+    set_process_security(std::nullopt);
+    log(o.name, "DDS Security is off: any process on domain " + std::to_string(o.domain) +
+                    " can read and write every topic");
+    return;
+  }
+  if (o.security != "on") {
+    throw InputError("--security (or $POM_SECURITY) is '" + o.security + "': on or off");
+  }
+  set_process_security(security_files(o.security_dir, o.identity));
 }
 
 Health::Health(const Participant& p, const Topic& topic, std::string node)

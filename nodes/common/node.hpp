@@ -22,14 +22,18 @@ namespace pom::node {
 
 enum class Mode { kLossless, kRealtime };
 
-//! The options every node takes: --config FILE (its YAML), --domain N, --dds-config FILE and
-//! --mode lossless|realtime (also the YAML key `mode`; the flag wins).
+//! The options every node takes: --config FILE (its YAML), --domain N, --dds-config FILE,
+//! --mode lossless|realtime (also the YAML key `mode`; the flag wins) and DDS Security's
+//! --security on|off, --security-dir DIR and --identity NAME (security.hpp).
 struct NodeOptions {
   std::string name;         //!< e.g. "reid"
   std::string config_path;  //!< YAML of this node ("" = defaults)
   int domain = 0;           //!< DDS domain id, 0..232
   std::string dds_config;   //!< Cyclone XML; "" = the installed config/dds.xml
   Mode mode = Mode::kLossless;
+  std::string security;      //!< "on" | "off"; default $POM_SECURITY, else "on"
+  std::string security_dir;  //!< default default_security_dir()
+  std::string identity;      //!< default the node's name
 
   bool realtime() const { return mode == Mode::kRealtime; }
   //! A path named in the node's YAML: relative paths are taken from the YAML's folder.
@@ -52,6 +56,9 @@ DdsConfigChoice choose_dds_config(const std::string& flag, const char* env,
                                   const std::string& installed);
 //! Sets CYCLONEDDS_URI for this process as choose_dds_config decides and logs its message.
 void use_dds_config(const NodeOptions& o);
+//! Makes every participant of this process use `o`'s security identity (or plain DDS with
+//! --security off, said in the log). Throws InputError naming a missing certificate file.
+void use_security(const NodeOptions& o);
 
 //! SIGINT / SIGTERM set the stop flag; request_stop() ends the loop as a signal would.
 using options::install_stop_handlers;

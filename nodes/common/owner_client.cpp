@@ -1,5 +1,7 @@
 #include "owner_client.hpp"
 
+#include <stdexcept>
+
 #include "convert.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
@@ -50,21 +52,26 @@ void OwnerAcks::take(const std::function<void(const Ack&)>& on_ack) {
   });
 }
 
-OwnerClient::OwnerClient(NodeContext& ctx, std::chrono::milliseconds resend_after)
+OwnerClient::OwnerClient(NodeContext& ctx, Role role, std::chrono::milliseconds resend_after)
     : ctx_(ctx),
+      role_(role),
       resend_after_(resend_after),
-      writer_(ctx.writer<pom_msgs_MemoryUpdate>(topics::kMemoryUpdate)),
+      writer_(ctx.writer<pom_msgs_MemoryUpdate>(update_topic(role))),
       acks_(ctx.reader<pom_msgs_UpdateAck>(topics::kUpdateAck), ctx.owners()) {}
 
 void OwnerClient::send(MemoryUpdate u, FrameId frame, StampNs stamp) {
+  if (u.role != role_) {
+    throw std::logic_error("an update of role " + std::string(to_string(u.role)) +
+                           " given to the owner client of role " + std::string(to_string(role_)));
+  }
   queue_.push_back({std::move(u), frame, stamp});
   if (queue_.size() == 1) write_head();
 }
 
-void OwnerClient::skip(Role role, FrameId frame, StampNs stamp, const std::string& why) {
+void OwnerClient::skip(FrameId frame, StampNs stamp, const std::string& why) {
   MemoryUpdate u;
-  u.update_id = make_update_id(role, frame, stamp);
-  u.role = role;
+  u.update_id = make_update_id(role_, frame, stamp);
+  u.role = role_;
   u.skip_reason = why.empty() ? "skipped" : why;
   send(std::move(u), frame, stamp);
 }

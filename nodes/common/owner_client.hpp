@@ -62,15 +62,17 @@ class OwnerAcks {
 
 class OwnerClient {
  public:
-  //! Makes the writer of pom/memory_update and the reader of pom/update_ack on `ctx`.
-  OwnerClient(NodeContext& ctx, std::chrono::milliseconds resend_after);
+  //! Makes the writer of role `role`'s update topic (update_topic: pom/memory_update/<role>)
+  //! and the reader of pom/update_ack on `ctx`.
+  OwnerClient(NodeContext& ctx, Role role, std::chrono::milliseconds resend_after);
 
   //! Queues `u` (for frame `frame` with stamp `stamp`); written now when nothing is in flight.
+  //! Throws std::logic_error when `u` is not of this client's role.
   void send(MemoryUpdate u, FrameId frame, StampNs stamp);
   //! Queues a skip for frame `frame`: no update, and why (an upstream stage rejected the
   //! frame); the owner acks it ACK_SKIPPED, so that whoever waits for this writer's ack of the
   //! frame moves on. Its id is make_update_id(role, frame, stamp).
-  void skip(Role role, FrameId frame, StampNs stamp, const std::string& why);
+  void skip(FrameId frame, StampNs stamp, const std::string& why);
   //! Takes the acks that arrived. The ack of the update in flight completes it (a rejection is
   //! counted in Health and logged; a store failure keeps it in flight, to be resent) and the
   //! next queued update is written. Every ack, ours or not, is passed to `observer` if given.
@@ -93,6 +95,7 @@ class OwnerClient {
   void write_head();
 
   NodeContext& ctx_;
+  Role role_;
   std::chrono::milliseconds resend_after_;
   Writer<pom_msgs_MemoryUpdate> writer_;
   OwnerAcks acks_;

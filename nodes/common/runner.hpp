@@ -118,6 +118,7 @@ int run_node(int argc, char** argv, const std::string& name, const std::string& 
   use_dds_config(common);
   install_stop_handlers();
   try {
+    use_security(common);
     NodeContext ctx(common);
     N node(ctx, own);
     detail::spin(ctx, node);

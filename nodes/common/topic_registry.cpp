@@ -40,6 +40,18 @@ std::string TopicInfo::type_hash() const {
   return buf;
 }
 
+const char* update_topic(Role r) {
+  switch (r) {
+    case Role::kReid:
+      return topics::kMemoryUpdateReid;
+    case Role::kRelations:
+      return topics::kMemoryUpdateRelations;
+    case Role::kState:
+      return topics::kMemoryUpdateState;
+  }
+  return topics::kMemoryUpdateReid;  // unreachable: every role is listed
+}
+
 const std::vector<TopicInfo>& topic_registry() {
   // docs/topics.md explains each row.
   static const std::vector<TopicInfo> table = {
@@ -51,8 +63,12 @@ const std::vector<TopicInfo>& topic_registry() {
        false},
       {topics::kNarration, &pom_msgs_Narration_desc, QosProfile::kEvents, "sensor source, narrator",
        "vlm_state", false},
-      {topics::kMemoryUpdate, &pom_msgs_MemoryUpdate_desc, QosProfile::kEvents,
-       "reid, relations, vlm_state", "memory_owner", false},
+      {topics::kMemoryUpdateReid, &pom_msgs_MemoryUpdate_desc, QosProfile::kEvents, "reid",
+       "memory_owner", false},
+      {topics::kMemoryUpdateRelations, &pom_msgs_MemoryUpdate_desc, QosProfile::kEvents,
+       "relations", "memory_owner", false},
+      {topics::kMemoryUpdateState, &pom_msgs_MemoryUpdate_desc, QosProfile::kEvents, "vlm_state",
+       "memory_owner", false},
       {topics::kUpdateAck, &pom_msgs_UpdateAck_desc, QosProfile::kEvents, "memory_owner",
        "reid, relations, replay", false},
       {topics::kObject, &pom_msgs_ObjectEntry_desc, QosProfile::kState, "memory_owner",

@@ -9,6 +9,7 @@
 
 #include "dds.hpp"
 #include "pom.h"
+#include "pom/memory/memory_update.hpp"
 
 namespace pom::node {
 
@@ -18,7 +19,11 @@ constexpr const char* kFrame = "pom/frame";
 constexpr const char* kDetections = "pom/detections";
 constexpr const char* kObservations = "pom/observations";
 constexpr const char* kNarration = "pom/narration";
-constexpr const char* kMemoryUpdate = "pom/memory_update";
+//! One update topic per writer role, so that DDS Security's permissions grant each role its own
+//! topic (docs/security.md); the owner also checks that an update's role is its topic's.
+constexpr const char* kMemoryUpdateReid = "pom/memory_update/reid";
+constexpr const char* kMemoryUpdateRelations = "pom/memory_update/relations";
+constexpr const char* kMemoryUpdateState = "pom/memory_update/state";
 constexpr const char* kUpdateAck = "pom/update_ack";
 constexpr const char* kObject = "pom/object";
 constexpr const char* kFrameRecord = "pom/frame_record";
@@ -28,6 +33,9 @@ constexpr const char* kHealth = "pom/health";
 constexpr const char* kOwner = "pom/owner";
 constexpr const char* kSource = "pom/source";
 }  // namespace topics
+
+//! The update topic of writer role `r` (topics::kMemoryUpdate*).
+const char* update_topic(Role r);
 
 //! The idlc descriptor of message type T (specialised for every message of idl/pom.idl).
 template <typename T>

@@ -7,6 +7,7 @@
 // naming the other) when another owner holds the domain (claim.hpp); its samples carry its
 // claim's token, and readers take only those of the owner they follow.
 
+#include <array>
 #include <filesystem>
 
 #include "claim_topic.hpp"
@@ -38,7 +39,9 @@ class MemoryOwner : public Node {
       : ctx_(ctx),
         claim_(claim_domain(ctx, o)),
         store_(o.db),
-        updates_(ctx.reader<pom_msgs_MemoryUpdate>(topics::kMemoryUpdate)),
+        updates_{ctx.reader<pom_msgs_MemoryUpdate>(update_topic(Role::kReid)),
+                 ctx.reader<pom_msgs_MemoryUpdate>(update_topic(Role::kRelations)),
+                 ctx.reader<pom_msgs_MemoryUpdate>(update_topic(Role::kState))},
         acks_(ctx.writer<pom_msgs_UpdateAck>(topics::kUpdateAck)),
         objects_(ctx.writer<pom_msgs_ObjectEntry>(topics::kObject)),
         records_(ctx.writer<pom_msgs_FrameRecord>(topics::kFrameRecord)) {
@@ -53,7 +56,10 @@ class MemoryOwner : public Node {
 
   void spin_once() override {
     claim_->check();  // another owner that precedes this one: give way (exit 5)
-    updates_.take([&](const pom_msgs_MemoryUpdate& m, const dds_sample_info_t&) { apply(m); });
+    for (std::size_t r = 0; r < updates_.size(); ++r) {
+      updates_[r].take(
+          [&](const pom_msgs_MemoryUpdate& m, const dds_sample_info_t&) { apply(m, Role(r)); });
+    }
   }
 
   void on_stop() override { ctx_.log("stopping at version " + std::to_string(memory_.version())); }
@@ -68,7 +74,8 @@ class MemoryOwner : public Node {
     return claim;
   }
 
-  void apply(const pom_msgs_MemoryUpdate& m) {
+  //! Applies update `m` read on the update topic of role `topic`.
+  void apply(const pom_msgs_MemoryUpdate& m, Role topic) {
     const auto t0 = std::chrono::steady_clock::now();
     Msg<pom_msgs_UpdateAck> ack(&pom_msgs_UpdateAck_desc);
     ack->owner = claim_->token();
@@ -78,6 +85,14 @@ class MemoryOwner : public Node {
     ack->stamp_ns = m.stamp_ns;
     ack->reason = dup("");
     try {
+      // The topic is what DDS Security grants a writer (docs/security.md); the role field is
+      // data anyone on that topic could set.
+      if (m.role != std::uint8_t(topic)) {
+        const std::string role =
+            m.role <= 2 ? std::string(to_string(Role(m.role))) : "#" + std::to_string(m.role);
+        throw InputError("an update of role " + role + " on " + update_topic(topic) +
+                         ": each role writes only its own topic");
+      }
       ack->status = commit(from_msg(m), *ack);
     } catch (const StoreError& e) {  // valid, not persisted: the writer resends
       refuse(*ack, pom_msgs_ACK_STORE_FAILED, e.what());
@@ -143,7 +158,7 @@ class MemoryOwner : public Node {
   std::unique_ptr<Claimant> claim_;  //!< first: nothing is opened before the claim holds
   ObjectStore store_;
   Memory memory_;
-  Reader<pom_msgs_MemoryUpdate> updates_;
+  std::array<Reader<pom_msgs_MemoryUpdate>, 3> updates_;  //!< indexed by Role
   Writer<pom_msgs_UpdateAck> acks_;
   Writer<pom_msgs_ObjectEntry> objects_;
   Writer<pom_msgs_FrameRecord> records_;

@@ -30,7 +30,8 @@ constexpr const char* kUsage =
     "usage: pom_record --topics T1,T2,...|all --out FILE [--duration S] [--domain N]\n"
     "       pom_record --import DIR --out FILE [--narrations FILE] [--max-frames N]\n"
     "  Records every sample of the named topics (pom/frame, pom/detections, pom/observations,\n"
-    "  pom/narration, pom/memory_update, pom/update_ack, pom/object, pom/frame_record,\n"
+    "  pom/narration, pom/memory_update/{reid,relations,state}, pom/update_ack, pom/object,\n"
+    "  pom/frame_record,\n"
     "  pom/health) as serialized CDR into FILE, an LCM event log, until SIGINT/SIGTERM or S\n"
     "  seconds. --import turns a dataset folder (POM layout of pom_demo_scene / the simulator,\n"
     "  TUM RGB-D, TUM keyframes) into a recording of pom/frame samples with the folder's oracle\n"
@@ -272,6 +273,7 @@ int main(int argc, char** argv) {
   install_stop_handlers();
   try {
     if (!import_dir.empty()) return import(args, import_dir, out_path, narrations, max_frames);
+    use_security(args);
     return record(args, topic_list, out_path, duration_s);
   } catch (const std::exception& e) {
     std::cerr << "pom_record: " << e.what() << std::endl;

@@ -39,7 +39,7 @@ class Reid : public Node {
         engine_(engine_config(ctx.options(), o.engine)),
         frames_(ctx.reader<pom_msgs_Frame>(topics::kFrame)),
         observations_(ctx.reader<pom_msgs_Observations>(topics::kObservations)),
-        owner_(ctx, std::chrono::milliseconds(o.resend_ms)),
+        owner_(ctx, Role::kReid, std::chrono::milliseconds(o.resend_ms)),
         view_(ctx) {}
 
   std::chrono::milliseconds period() const override { return std::chrono::milliseconds(100); }
@@ -183,7 +183,7 @@ class Reid : public Node {
       }
     }
     // Nothing to apply: a skip, acked "skipped", lets the chain (relations, replay) move on.
-    owner_.skip(Role::kReid, id, s.stamp, s.why);
+    owner_.skip(id, s.stamp, s.why);
     ctx_.health().processed(since_ms(t0));
   }
 

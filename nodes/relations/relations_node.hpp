@@ -31,7 +31,7 @@ class Relations : public Node {
   Relations(NodeContext& ctx, const Options& o)
       : ctx_(ctx),
         engine_(relation_config(ctx, o)),
-        owner_(ctx, std::chrono::milliseconds(o.resend_ms)),
+        owner_(ctx, Role::kRelations, std::chrono::milliseconds(o.resend_ms)),
         view_(ctx) {}
 
   std::chrono::milliseconds period() const override { return std::chrono::milliseconds(100); }
@@ -77,7 +77,7 @@ class Relations : public Node {
   //! Nothing to compute for a frame whose reid update was refused or skipped: pass it on.
   void skip(const Ack& reid) {
     ctx_.health().skipped();
-    owner_.skip(Role::kRelations, reid.frame_id, reid.stamp,
+    owner_.skip(reid.frame_id, reid.stamp,
                 std::string("reid ") + to_string(reid.status) + ": " + reid.reason);
   }
 

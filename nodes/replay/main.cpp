@@ -28,6 +28,7 @@ constexpr const char* kUsage =
     "usage: pom_replay --dataset DIR [--lossless | --rate HZ] [--pace-on reid|relations]\n"
     "                  [--window N] [--max-frames N] [--loop] [--restamp] [--report FILE]\n"
     "                  [--domain N] [--timeout S] [--readers N] [--claim-ms MS]\n"
+    "                  [--resend-after S]\n"
     "  Publishes the frames of a dataset folder on pom/frame. --lossless waits for each frame's\n"
     "  ack (default), --rate publishes at HZ and never waits. --restamp stamps frames with the\n"
     "  wall clock at publication (for latency figures). --readers: readers of pom/frame to wait\n"
@@ -35,7 +36,8 @@ constexpr const char* kUsage =
     "  the end with new frame ids (frame id + lap x frames): each lap is new input, unlike the\n"
     "  --loop of a recording. Frames the pipeline refused are counted and reported. One replay\n"
     "  per domain: a replay that finds another one (pom/source, within --claim-ms) refuses to\n"
-    "  start and names it (exit 5).\n"
+    "  start and names it (exit 5). A lossless replay waits for the memory owner first, and\n"
+    "  publishes a frame again (same id and stamp) when its ack is --resend-after S late.\n"
     "\n";
 
 }  // namespace
@@ -49,7 +51,7 @@ int main(int argc, char** argv) {
   NodeOptions args;
   args.name = "replay";
   std::string dataset, report_path, pace = "relations";
-  double rate = 0, timeout_s = 30;
+  double rate = 0, timeout_s = 30, resend_after_s = 2;
   long window = 1, max_frames = -1;
   bool loop = false, restamp = false;
   int readers_arg = 3, claim_ms = 1000;
@@ -72,6 +74,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   set.add("readers", readers_arg, "readers of pom/frame to wait for before the first frame")
       ->check(CLI::NonNegativeNumber);
+  set.add_cli_only("resend_after", resend_after_s,
+                   "lossless: publish a frame again when its ack is S late (0: never)")
+      ->check(CLI::NonNegativeNumber);
   set.add_cli_only("claim_ms", claim_ms,
                    "listen this long (ms) on pom/source for another replay of the domain")
       ->check(CLI::Range(0, 60000));
@@ -79,6 +84,7 @@ int main(int argc, char** argv) {
   use_dds_config(args);
   install_stop_handlers();
   try {
+    use_security(args);
     const Dataset ds = Dataset::open(dataset);
     const std::size_t n =
         max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
@@ -100,7 +106,40 @@ int main(int argc, char** argv) {
     }
     source->settle(std::chrono::milliseconds(claim_ms));
     source->serve();
+    // Lossless: the owner's acks must reach this replay before the first frame (an ack written
+    // before its writer matched this reader is lost; with DDS Security matching takes longer).
+    if (lossless) {
+      const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+      while (!stop_requested() && !acks.owner_serving() && std::chrono::steady_clock::now() < end)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (!acks.owner_serving()) log("replay", "no memory owner serves the domain yet; going on");
+    }
     std::map<FrameId, std::int64_t> sent_at;  // frame -> publication time (ns)
+    struct InFlight {
+      std::size_t index;  //!< in the dataset
+      StampNs stamp;      //!< as published (a resend keeps it: same update ids downstream)
+      std::chrono::steady_clock::time_point last_sent;
+    };
+    std::map<FrameId, InFlight> in_flight;  // lossless: what a resend needs
+    std::size_t resent = 0;
+    const auto resend_overdue = [&]() {
+      if (resend_after_s <= 0) return;
+      const auto now = std::chrono::steady_clock::now();
+      for (auto& [id, f] : in_flight) {
+        if (!sent_at.count(id) || now - f.last_sent < std::chrono::duration<double>(resend_after_s))
+          continue;
+        FrameInput again = ds.load(f.index);
+        again.frame_id = id;
+        again.stamp = f.stamp;
+        Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
+        to_msg(again, *m);
+        frames.write(*m);
+        f.last_sent = now;
+        ++resent;
+        log("replay", "frame " + std::to_string(id) + " not acked after " +
+                          std::to_string(resend_after_s) + " s: publishing it again");
+      }
+    };
     std::vector<double> latency_ms;
     std::size_t acked = 0, published = 0;
     FrameId next = 0;
@@ -113,6 +152,7 @@ int main(int argc, char** argv) {
         if (it == sent_at.end()) return;
         latency_ms.push_back(double(now_ns() - (restamp ? a.stamp : it->second)) / 1e6);
         sent_at.erase(it);
+        in_flight.erase(a.frame_id);
         ++acked;
         final_version = std::max(final_version, a.version);
         last_progress = std::chrono::steady_clock::now();
@@ -131,6 +171,7 @@ int main(int argc, char** argv) {
         while (!stop_requested() && long(sent_at.size()) >= window) {
           ws.wait(std::chrono::milliseconds(100));
           drain();
+          resend_overdue();
           if (std::chrono::steady_clock::now() - last_progress >
               std::chrono::duration<double>(timeout_s)) {
             throw std::runtime_error("no ack for " + std::to_string(timeout_s) + " s (frame " +
@@ -156,6 +197,8 @@ int main(int argc, char** argv) {
       Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
       to_msg(f, *m);
       sent_at[f.frame_id] = t;
+      if (lossless)
+        in_flight[f.frame_id] = {std::size_t(next), f.stamp, std::chrono::steady_clock::now()};
       frames.write(*m);
       ++published;
       last_progress = std::chrono::steady_clock::now();
@@ -167,6 +210,7 @@ int main(int argc, char** argv) {
                std::chrono::duration<double>(lossless ? timeout_s : 2.0)) {
       ws.wait(std::chrono::milliseconds(100));
       drain();
+      if (lossless) resend_overdue();
     }
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -183,7 +227,7 @@ int main(int argc, char** argv) {
       std::ofstream r(report_path);
       r << "{\"published\": " << published << ", \"acked\": " << acked
         << ", \"rejected\": " << acks.rejected() << ", \"seconds\": " << secs
-        << ", \"fps\": " << double(acked) / secs
+        << ", \"resent\": " << resent << ", \"fps\": " << double(acked) / secs
         << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
         << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
         << ", \"memory_version\": " << final_version << "}\n";

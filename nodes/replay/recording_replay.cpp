@@ -146,6 +146,7 @@ int replay_recording(int argc, char** argv) {
   use_dds_config(args);
   install_stop_handlers();
   try {
+    use_security(args);
     RecordingReader rec(o.file);
     Participant p(args.domain);
     std::vector<const TopicInfo*> wanted;

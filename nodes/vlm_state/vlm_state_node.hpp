@@ -71,7 +71,7 @@ class VlmState : public Node {
         options_(o),
         decider_(o.decider, backend(o.llm), backend(o.vlm)),
         narrations_(ctx.reader<pom_msgs_Narration>(topics::kNarration)),
-        owner_(ctx, std::chrono::milliseconds(o.resend_ms)),
+        owner_(ctx, Role::kState, std::chrono::milliseconds(o.resend_ms)),
         view_(ctx) {
     // Frames are large: read only when a VLM will look at them.
     if (decider_.wants_frames()) {

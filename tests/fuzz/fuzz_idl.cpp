@@ -77,7 +77,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     });
   } else if (name == topics::kObservations) {
     convert<pom_msgs_Observations>(d.get(), desc, [](const auto& m) { (void)from_msg(m); });
-  } else if (name == topics::kMemoryUpdate) {
+  } else if (info.descriptor == &pom_msgs_MemoryUpdate_desc) {
     convert<pom_msgs_MemoryUpdate>(d.get(), desc, [](const auto& m) { (void)from_msg(m); });
   } else if (name == topics::kObject) {
     convert<pom_msgs_ObjectEntry>(d.get(), desc, [](const auto& m) { (void)from_msg(m); });

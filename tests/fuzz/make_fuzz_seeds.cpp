@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
     u.frame = memory.frames().back();
     pom_msgs_MemoryUpdate mu{};
     to_msg(u, 1, 1, mu);
-    seeds.push_back(serialize(p, topics::kMemoryUpdate, mu));
+    seeds.push_back(serialize(p, topics::kMemoryUpdateReid, mu));
   }
 
   std::vector<const TopicInfo*> recorded;

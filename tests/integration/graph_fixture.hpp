@@ -43,33 +43,38 @@ inline const Reference& reference() {
 }
 
 //! The five nodes of the pipeline on `domain`, the owner writing `db` (with `with_owner`; else
-//! the test starts its own).
+//! the test starts its own). `env` is added to every node's environment (and the replay's):
+//! e.g. POM_SECURITY=on with a POM_SECURITY_DIR (plain DDS otherwise, process.hpp).
 struct Graph {
   int domain;
   std::string db, logdir;
+  Process::Env env;
   Process owner, detector, lifting, reid, relations;
-  Graph(int d, const std::string& db_path, const std::string& logs, bool with_owner = true)
-      : domain(d), db(db_path), logdir(logs) {
+  Graph(int d, const std::string& db_path, const std::string& logs, bool with_owner = true,
+        Process::Env node_env = {})
+      : domain(d), db(db_path), logdir(logs), env(std::move(node_env)) {
     if (with_owner) start_owner();
-    detector.start(bin("pom_detector"), {"--domain", std::to_string(d)}, logdir + "/detector.log");
-    lifting.start(bin("pom_lifting"), {"--domain", std::to_string(d)}, logdir + "/lifting.log");
+    detector.start(bin("pom_detector"), {"--domain", std::to_string(d)}, logdir + "/detector.log",
+                   env);
+    lifting.start(bin("pom_lifting"), {"--domain", std::to_string(d)}, logdir + "/lifting.log",
+                  env);
     start_reid();
     relations.start(bin("pom_relations"), {"--domain", std::to_string(d)},
-                    logdir + "/relations.log");
+                    logdir + "/relations.log", env);
   }
   void start_owner() {
     owner.start(bin("pom_memory_owner"), {"--db", db, "--domain", std::to_string(domain)},
-                logdir + "/owner.log");
+                logdir + "/owner.log", env);
   }
   void start_reid() {
-    reid.start(bin("pom_reid"), {"--domain", std::to_string(domain)}, logdir + "/reid.log");
+    reid.start(bin("pom_reid"), {"--domain", std::to_string(domain)}, logdir + "/reid.log", env);
   }
   //! Starts pom_replay of the reference dataset (lossless); returns the process.
   Process replay(const std::vector<std::string>& extra = {}) {
     std::vector<std::string> args = {
         "--dataset", reference().dataset, "--domain", std::to_string(domain), "--timeout", "20"};
     args.insert(args.end(), extra.begin(), extra.end());
-    return Process(bin("pom_replay"), args, logdir + "/replay.log");
+    return Process(bin("pom_replay"), args, logdir + "/replay.log", env);
   }
   void stop() {
     for (Process* p : {&relations, &reid, &lifting, &detector, &owner}) p->stop();

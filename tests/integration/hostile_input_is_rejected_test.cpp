@@ -1,6 +1,7 @@
 // A rogue publisher on the bus: a NaN pose, an image of the wrong size, a mask out of bounds, a
-// huge sequence, an operation from a role that does not own the field, an update of an object
-// that does not exist. Each is rejected with a reason, counted in Health, and changes nothing.
+// huge sequence, an operation from a role that does not own the field, an update on another
+// role's topic, an update of an object that does not exist. Each is rejected with a reason, counted
+// in Health, and changes nothing.
 #include <algorithm>
 #include <thread>
 
@@ -27,15 +28,18 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   setenv("CYCLONEDDS_URI", "file://" POM_SOURCE_DIR "/config/dds.xml", 1);
   Participant p(kDomain);
   Topic t_frame = make_topic(p, topics::kFrame);
-  Topic t_update = make_topic(p, topics::kMemoryUpdate);
+  Topic t_update = make_topic(p, topics::kMemoryUpdateReid);
+  Topic t_relations = make_topic(p, topics::kMemoryUpdateRelations);
   Topic t_ack = make_topic(p, topics::kUpdateAck);
   Topic t_health = make_topic(p, topics::kHealth);
   Writer<pom_msgs_Frame> frames(p, t_frame);
   Writer<pom_msgs_MemoryUpdate> updates(p, t_update);
+  Writer<pom_msgs_MemoryUpdate> relation_updates(p, t_relations);
   Reader<pom_msgs_UpdateAck> acks(p, t_ack);
   Reader<pom_msgs_Health> health(p, t_health);
   ASSERT_TRUE(frames.wait_for_readers(3, std::chrono::seconds(10)));
   ASSERT_TRUE(updates.wait_for_readers(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(relation_updates.wait_for_readers(1, std::chrono::seconds(10)));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const MemorySnapshot before = StoreReader(g.db).load();
 
@@ -67,41 +71,44 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   });
 
   // Memory updates the owner must refuse.
-  auto send_update = [&](const std::string& id, Role role, MemoryOp op) {
+  auto send_update = [&](const std::string& id, Role role, MemoryOp op, Role topic) {
     MemoryUpdate u;
     u.update_id = id;
     u.role = role;
     u.ops = {op};
     Msg<pom_msgs_MemoryUpdate> m(&pom_msgs_MemoryUpdate_desc);
     to_msg(u, -1, 0, *m);
-    updates.write(*m);
+    (topic == Role::kReid ? updates : relation_updates).write(*m);
   };
   MemoryOp state;
   state.kind = OpKind::kSetState;
   state.object_id = before.entries.front().id;
   state.state = ObjectState::kInHand;
   state.entry.category = "x";
-  send_update("rogue/role", Role::kRelations, state);  // relations does not own STATE
+  // relations does not own STATE
+  send_update("rogue/role", Role::kRelations, state, Role::kRelations);
   MemoryOp ghost;
   ghost.kind = OpKind::kUpdate;
   ghost.object_id = 9999;
   ghost.entry = before.entries.front();
-  send_update("rogue/ghost", Role::kReid, ghost);
+  send_update("rogue/ghost", Role::kReid, ghost, Role::kReid);
+  // A reid update on the relations topic: the topic, not the role byte, says who wrote it.
+  send_update("rogue/topic", Role::kReid, ghost, Role::kRelations);
   MemoryOp nan_box = ghost;
   nan_box.object_id = before.entries.front().id;
   nan_box.base_revision = before.entries.front().reid_revision;
   nan_box.entry.box.max.x() = std::nan("");
-  send_update("rogue/nan", Role::kReid, nan_box);
+  send_update("rogue/nan", Role::kReid, nan_box, Role::kReid);
 
   // Every counted node reports its count in its Health heartbeat (once a second, best effort):
   // wait until each of them has reported at least what it must have counted, and the owner has
-  // answered the three updates, with one deadline for all.
+  // answered the four updates, with one deadline for all.
   const std::map<std::string, std::uint64_t> expected = {
-      {"lifting", 4}, {"reid", 4}, {"memory_owner", 3}};
+      {"lifting", 4}, {"reid", 4}, {"memory_owner", 4}};
   std::map<std::string, std::string> reasons;
   std::map<std::string, std::uint64_t> rejected;
   const auto all_reported = [&] {
-    if (reasons.size() < 3) return false;
+    if (reasons.size() < 4) return false;
     for (const auto& [node, n] : expected) {
       const auto it = rejected.find(node);
       if (it == rejected.end() || it->second < n) return false;
@@ -122,6 +129,8 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   }
   EXPECT_NE(reasons["rogue/role"].find("belongs to role state"), std::string::npos)
       << reasons["rogue/role"];
+  EXPECT_NE(reasons["rogue/topic"].find("each role writes only its own topic"), std::string::npos)
+      << reasons["rogue/topic"];
   EXPECT_NE(reasons["rogue/ghost"].find("no such object"), std::string::npos)
       << reasons["rogue/ghost"];
   EXPECT_NE(reasons["rogue/nan"].find("box"), std::string::npos) << reasons["rogue/nan"];

@@ -3,6 +3,7 @@
 // final memory equals the one of an uninterrupted run: the restarted reid rebuilds its view from
 // the transient-local pom/object topic, the replay publishes the frame that was never acked
 // again, and the owner applies a resent update once. stop.sh-style SIGTERM stops everything.
+// It runs the graph as config/graph.yaml has it, with DDS Security on.
 #include <csignal>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -101,7 +102,10 @@ struct GraphRun {
 GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
                    const std::string& recording, const std::string& dds_uri, bool kill_reid) {
   const std::string run_dir = d / ("run_" + tag);
-  const std::map<std::string, std::string> env = {{"CYCLONEDDS_URI", dds_uri}};
+  // config/graph.yaml's default: DDS Security, each node with its own identity (and the replay
+  // too) from the certificates the test made.
+  const std::map<std::string, std::string> env = {
+      {"CYCLONEDDS_URI", dds_uri}, {"POM_SECURITY", "on"}, {"POM_SECURITY_DIR", d / "certs"}};
   GraphRun r;
   {
     Process launcher(
@@ -182,6 +186,8 @@ TEST(Launcher, RestartsAKilledReidAndTheMemoryEqualsAnUninterruptedRun) {
             0)
       << read_text(d / "import.log");
   const std::string dds = fast_lease_config(d);
+  ASSERT_EQ(run(POM_SOURCE_DIR "/launch_scripts/make_certs.sh", {d / "certs"}, d / "certs.log"), 0)
+      << read_text(d / "certs.log");
 
   const auto t0 = std::chrono::steady_clock::now();
   const GraphRun plain = run_graph(d, "plain", kDomainUninterrupted, d / "scene.lcm", dds, false);

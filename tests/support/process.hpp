@@ -58,7 +58,9 @@ class Process {
     // Everything the child needs is prepared before fork: it only calls async-signal-safe
     // functions.
     std::vector<std::string> vars;
-    Env all = {{"CYCLONEDDS_URI", "file://" POM_SOURCE_DIR "/config/dds.xml"}};
+    // Plain DDS unless a test asks for security (POM_SECURITY=on and a certificate folder).
+    Env all = {{"CYCLONEDDS_URI", "file://" POM_SOURCE_DIR "/config/dds.xml"},
+               {"POM_SECURITY", "off"}};
     for (const auto& [k, v] : env) all[k] = v;
     for (char** e = environ; e != nullptr && *e != nullptr; ++e) {
       const char* eq = std::strchr(*e, '=');

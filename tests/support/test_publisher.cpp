@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
   if (const auto code = set.parse(argc, argv)) return *code;
   use_dds_config(args);
   try {
+    use_security(args);
     Participant p(args.domain);
     const TopicInfo& tf = find_topic(topics::kFrame);
     const TopicInfo& tn = find_topic(topics::kNarration);

@@ -219,5 +219,29 @@ TEST_F(LaunchFile, ExecutablesAreFoundInTheBinDirThenInPath) {
                pom::options::OptionError);
 }
 
+// config/graph.yaml runs every node with DDS Security on; --set security=off is plain DDS.
+TEST_F(LaunchFile, TheGraphRunsWithSecurityUnlessToldOtherwise) {
+  const std::string graph = POM_SOURCE_DIR "/config/graph.yaml";
+  for (const char* exe : {"pom_memory_owner", "pom_detector", "pom_lifting", "pom_reid",
+                          "pom_relations", "pom_vlm_state", "pom_tool_server"}) {
+    const fs::path p = dir_ / "bin" / exe;
+    std::ofstream(p) << "#!/bin/sh\nexit 0\n";
+    ::chmod(p.c_str(), 0755);
+  }
+  const auto security_of = [](const NodeSpec& n) {
+    for (std::size_t i = 0; i + 1 < n.args.size(); ++i) {
+      if (n.args[i] == "--security") return n.args[i + 1];
+    }
+    return std::string("(not given)");
+  };
+  const LaunchSpec secure = load_launch_file(graph, overrides_);
+  ASSERT_GE(secure.nodes.size(), 7u);
+  for (const NodeSpec& n : secure.nodes) EXPECT_EQ(security_of(n), "on") << n.name;
+  overrides_.vars["security"] = "off";
+  for (const NodeSpec& n : load_launch_file(graph, overrides_).nodes) {
+    EXPECT_EQ(security_of(n), "off") << n.name;
+  }
+}
+
 }  // namespace
 }  // namespace pom::launch
