@@ -6,7 +6,8 @@
 #  - realtime: frames published at 30 Hz with wall-clock stamps, nodes in realtime mode (latest
 #    frame wins); acked frames per second, latency from frame stamp to the reid ack, drops;
 #  - pom_offline on the same data, for the ratio.
-# usage: tests/bench/bench_graph.sh [BUILD_DIR]   (prints one JSON object per run)
+# usage: tests/bench/bench_graph.sh [BUILD_DIR]   (prints one JSON object per run; DDS domains
+# 201 and 202, apart from the tests')
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 build="${1:-$root/build}"
@@ -30,12 +31,12 @@ graph() {  # domain mode
   "$n/pom_relations" --domain "$d" 2>/dev/null &
 }
 
-graph 61 lossless
-"$n/pom_replay" --dataset "$work/data" --domain 61 --window 2 --report "$work/lossless.json" >/dev/null
+graph 201 lossless
+"$n/pom_replay" --dataset "$work/data" --domain 201 --window 2 --report "$work/lossless.json" >/dev/null
 echo "lossless ($frames frames): $(cat "$work/lossless.json")"
 kill $(jobs -p); wait 2>/dev/null || true
 
-graph 62 realtime
-"$n/pom_replay" --dataset "$work/data" --domain 62 --rate 30 --restamp --pace-on reid \
+graph 202 realtime
+"$n/pom_replay" --dataset "$work/data" --domain 202 --rate 30 --restamp --pace-on reid \
   --report "$work/realtime.json" >/dev/null
 echo "realtime 30 Hz ($frames frames): $(cat "$work/realtime.json")"

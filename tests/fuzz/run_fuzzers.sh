@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets (clang, ASan + UBSan, the whole tree instrumented) and runs each
+# Builds the libFuzzer targets (clang, ASan + UBSan, the whole tree instrumented:
+# tests/configure_sanitized.sh, the build tests/run_sanitized.sh uses too) and runs each
 # for SECONDS (default 60) from the seeds pom_fuzz_seeds writes plus what earlier runs found.
 #   tests/fuzz/run_fuzzers.sh [SECONDS] [BUILD_DIR]      (CI: 10 s each)
 # A crash, a sanitizer report or an exception other than the target's own error type stops the
@@ -8,15 +9,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 seconds="${1:-60}"
 build="${2:-$root/build-fuzz}"
-generator=()
-if command -v ninja >/dev/null 2>&1; then generator=(-G Ninja); fi
-if [ ! -f "$build/CMakeCache.txt" ]; then
-  CC=clang CXX=clang++ cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Debug \
-    -DPOM_BUILD_FUZZERS=ON -DPOM_BUILD_BENCHMARKS=OFF \
-    -DCMAKE_C_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer" \
-    -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
-    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
-fi
+"$root/tests/configure_sanitized.sh" "$build"
 targets=(fuzz_config fuzz_dataset fuzz_recording fuzz_idl)
 cmake --build "$build" --parallel "${POM_JOBS:-$(nproc)}" --target "${targets[@]}" pom_fuzz_seeds
 fuzz="$build/tests/fuzz"
