@@ -8,6 +8,8 @@ domain: 0
 vars:
   db: ${run_dir}/memory.db       # --set db=/path/memory.db to keep another one
   tool_port: "8765"              # --set tool_port=0: any free port (see ${run_dir}/tool_server.port)
+  view: "false"                  # --set view=true: also the browser view (pom_view)
+  view_port: "8780"              # its port on 127.0.0.1 (0: any free port, see ${run_dir}/view.port)
 common_args: [--domain, "${domain}"]
 restart_delay_s: 0.2             # a crashed node is back after this (plus its start-up)
 max_restarts: 5                  # within restart_window_s; then the node is given up
@@ -45,4 +47,11 @@ nodes:
     executable: pom_tool_server
     args: [--config, "${config_dir}/tool_server.yaml", --store, "${db}", --port, "${tool_port}",
            --port-file, "${run_dir}/tool_server.port"]
+    restart: true
+  # The browser view (optional: --set view=true; the demo's --view): reads the memory from the
+  # bus, the store once read-only for the history; never writes either. http://127.0.0.1:8780/
+  - name: view
+    executable: pom_view
+    enabled: "${view}"
+    args: [--store, "${db}", --port, "${view_port}", --port-file, "${run_dir}/view.port"]
     restart: true

@@ -7,12 +7,23 @@
 # Before stopping the graph it asks the tool server (pom_tool_server, Appendix F tools) a few
 # questions through pom_agent's one-tool client and prints the answers.
 #   POM_DEMO_SCENARIO=fridge_open_take_close ./launch_scripts/demo.sh   (another scenario)
+#   ./launch_scripts/demo.sh --view   (also the browser view, pom_view: prints its address,
+#                                      keeps the graph and the view up until Ctrl-C;
+#                                      POM_VIEW_PORT sets its port, 8780 by default)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+view=false
+for arg in "$@"; do
+  case "$arg" in
+    --view) view=true ;;
+    *) echo "demo: unknown argument '$arg' (the only one is --view)" >&2; exit 2 ;;
+  esac
+done
 "$root/launch_scripts/setup.sh"
-"$root/launch_scripts/build.sh" pom_sim pom_record pom_replay pom_launch pom_eval \
-  pom_memory_owner pom_detector pom_lifting pom_reid pom_relations pom_vlm_state \
-  pom_tool_server pom_agent >/dev/null
+targets=(pom_sim pom_record pom_replay pom_launch pom_eval pom_memory_owner pom_detector
+  pom_lifting pom_reid pom_relations pom_vlm_state pom_tool_server pom_agent)
+if $view; then targets+=(pom_view); fi
+"$root/launch_scripts/build.sh" "${targets[@]}" >/dev/null
 build="${POM_BUILD_DIR:-$root/build}"
 out="${POM_DEMO_OUT:-$root/out/demo}"
 scenario="${POM_DEMO_SCENARIO:-move_one_object}"
@@ -27,9 +38,24 @@ echo "== 1. simulating '$scenario'"
 
 echo "== 2. launching the node graph on DDS domain $domain (logs in $out/run/logs)"
 "$root/launch_scripts/launch.sh" "$root/config/graph.yaml" --domain "$domain" \
-  --run-dir "$out/run" --set db="$out/memory.db" --set tool_port=0 >"$out/launch.log" 2>&1 &
+  --run-dir "$out/run" --set db="$out/memory.db" --set tool_port=0 --set view="$view" \
+  --set view_port="${POM_VIEW_PORT:-8780}" >"$out/launch.log" 2>&1 &
 launcher=$!
 trap '"$root/launch_scripts/stop.sh" "$out/run" >/dev/null 2>&1 || kill $launcher 2>/dev/null || true' EXIT
+view_url=""
+if $view; then
+  for _ in $(seq 100); do
+    view_port="$(cat "$out/run/view.port" 2>/dev/null || true)"
+    [ -n "$view_port" ] && break
+    sleep 0.1
+  done
+  if [ -n "$view_port" ]; then
+    view_url="http://127.0.0.1:$view_port/"
+    echo "   the view: open $view_url in a browser (it shows the memory live)"
+  else
+    echo "demo: the view did not start (see $out/run/logs/view.log)" >&2
+  fi
+fi
 
 echo "== 3. replaying the recording losslessly (each frame paced on its acks)"
 "$build/bin/pom_replay" "$out/scenario.lcm" --lossless --domain "$domain" \
@@ -56,9 +82,11 @@ if [ -n "$port" ]; then
 else
   echo "demo: the tool server did not start (see $out/run/logs/tool_server.log)" >&2
 fi
-"$root/launch_scripts/stop.sh" "$out/run" >/dev/null
-wait $launcher 2>/dev/null || true
-trap - EXIT
+if ! $view; then
+  "$root/launch_scripts/stop.sh" "$out/run" >/dev/null
+  wait $launcher 2>/dev/null || true
+  trap - EXIT
+fi
 
 echo "== 5. the memory ($out/memory.db)"
 sqlite3 -column -header "$out/memory.db" "
@@ -74,3 +102,10 @@ echo "== 6. evaluation against the ground truth"
 "$build/bin/pom_eval" --ground-truth "$out/dataset/ground_truth.json" \
   --memory "$out/memory.db" --json "$out/scores.json"
 echo "demo: outputs in $out (memory.db, scores.json, scenario.lcm, dataset/)"
+if $view; then
+  echo "== 7. the graph and the view stay up: $view_url (Ctrl-C stops them)"
+  trap 'echo; echo "demo: stopping"' INT
+  wait $launcher 2>/dev/null || true
+  "$root/launch_scripts/stop.sh" "$out/run" >/dev/null 2>&1 || true
+  trap - EXIT INT
+fi

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs every Debian package POM needs. Idempotent: when everything is present it
+# Installs every Debian package POM needs (three.js for the browser view, chromium and its
+# WebDriver for the view's browser test among them). Idempotent: when everything is present it
 # prints nothing and returns in well under a second. `setup.sh --fuzz` adds clang and its
 # libFuzzer runtime (tests/fuzz/run_fuzzers.sh, CI).
 set -euo pipefail
@@ -11,6 +12,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
   zlib1g-dev python3 python3-numpy python3-onnx
+  libjs-three chromium chromium-driver
 )
 if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=(clang libclang-rt-dev); fi
 

@@ -12,6 +12,12 @@ target_compile_definitions(pom_test_support PUBLIC
   POM_SHARED_DATA_DIR="${POM_SHARED_DATA_DIR}" POM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   POM_BIN_DIR="${POM_BIN_DIR}")
 
+# A headless chromium driven through chromedriver (the browser view's test and benchmark).
+add_library(pom_webdriver STATIC support/webdriver.cpp)
+target_include_directories(pom_webdriver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(pom_webdriver PUBLIC pom_test_support nlohmann_json::nlohmann_json
+                      ${OpenCV_LIBS} PRIVATE PkgConfig::HTTPLIB pom_warnings)
+
 # pom_demo_scene --out DIR: the two-table demo scene as a dataset folder.
 add_executable(pom_demo_scene support/demo_scene_main.cpp)
 target_link_libraries(pom_demo_scene PRIVATE pom_test_support pom_io pom_options pom_warnings)
@@ -99,6 +105,15 @@ foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})
 endforeach()
+
+# The browser view: its model in process; the node in a real headless browser.
+pom_add_test(view_model_test unit/view_model_test.cpp pom_view_core)
+pom_add_test(view_shows_the_memory_in_a_browser_test
+             integration/view_shows_the_memory_in_a_browser_test.cpp pom_webdriver pom_node_common
+             pom_io)
+add_dependencies(view_shows_the_memory_in_a_browser_test pom_demo_scene pom_offline
+                 pom_memory_owner pom_detector pom_lifting pom_reid pom_relations pom_replay
+                 pom_view)
 
 # pom_agent against a fake LLM endpoint and a fake tool server in the test process.
 pom_add_test(agent_cli_test integration/agent_cli_test.cpp pom_llm PkgConfig::HTTPLIB)

@@ -6,5 +6,5 @@ set_target_properties(pom_io PROPERTIES EXPORT_NAME io)
 target_include_directories(pom_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(pom_io PUBLIC pom_memory
-                      PRIVATE pom_warnings yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(pom_io PUBLIC pom_memory nlohmann_json::nlohmann_json
+                      PRIVATE pom_warnings yaml-cpp)

@@ -14,12 +14,20 @@ OwnerObjects::OwnerObjects(NodeContext& ctx)
 
 int OwnerObjects::take(const std::function<void(const ObjectEntry&, std::uint64_t)>& on_entry,
                        const std::function<void(ObjectId, std::uint64_t)>& on_removal) {
+  return take_stamped(
+      [&](const ObjectEntry& e, std::uint64_t version, std::int64_t) { on_entry(e, version); },
+      [&](ObjectId id, std::uint64_t version, std::int64_t) { on_removal(id, version); });
+}
+
+int OwnerObjects::take_stamped(
+    const std::function<void(const ObjectEntry&, std::uint64_t, std::int64_t)>& on_entry,
+    const std::function<void(ObjectId, std::uint64_t, std::int64_t)>& on_removal) {
   int n = 0;
   const auto deliver = [&](const Sample& s) {
     if (s.removal) {
-      on_removal(s.entry.id, s.version);
+      on_removal(s.entry.id, s.version, s.published_ns);
     } else {
-      on_entry(s.entry, s.version);
+      on_entry(s.entry, s.version, s.published_ns);
     }
     ++n;
   };
@@ -29,12 +37,13 @@ int OwnerObjects::take(const std::function<void(const ObjectEntry&, std::uint64_
   int got;
   do {
     got = reader_.take(
-        [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
-          held_.offer(owners_.roster(), m.owner, Sample{false, from_msg(m), m.memory_version}, now,
+        [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t& info) {
+          held_.offer(owners_.roster(), m.owner,
+                      Sample{false, from_msg(m), m.memory_version, info.source_timestamp}, now,
                       deliver);
         },
-        [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t&) {
-          Sample s{true, ObjectEntry{}, m.memory_version};
+        [&](const pom_msgs_ObjectEntry& m, const dds_sample_info_t& info) {
+          Sample s{true, ObjectEntry{}, m.memory_version, info.source_timestamp};
           s.entry.id = m.id;
           held_.offer(owners_.roster(), m.owner, std::move(s), now, deliver);
         },

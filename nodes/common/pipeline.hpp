@@ -33,6 +33,11 @@ class OwnerObjects {
   //! many were passed on.
   int take(const std::function<void(const ObjectEntry&, std::uint64_t)>& on_entry,
            const std::function<void(ObjectId, std::uint64_t)>& on_removal);
+  //! As take(), with the time the owner wrote each sample (its DDS source timestamp, ns since
+  //! the epoch): what a viewer measures its delay from.
+  int take_stamped(
+      const std::function<void(const ObjectEntry&, std::uint64_t, std::int64_t)>& on_entry,
+      const std::function<void(ObjectId, std::uint64_t, std::int64_t)>& on_removal);
   dds_entity_t reader() const { return reader_.get(); }
 
  private:
@@ -40,6 +45,7 @@ class OwnerObjects {
     bool removal = false;
     ObjectEntry entry;  //!< the id only, for a removal
     std::uint64_t version = 0;
+    std::int64_t published_ns = 0;
   };
   Reader<pom_msgs_ObjectEntry> reader_;
   ClaimWatcher& owners_;

@@ -7,3 +7,9 @@ target_link_libraries(bench_update PRIVATE pom_memory pom_test_support benchmark
 add_executable(bench_tools bench_tools.cpp)
 set_target_properties(bench_tools PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(bench_tools PRIVATE pom_tools pom_warnings)
+# bench_view: the browser view at 10,000 objects in headless chromium (load time, frame rate).
+add_executable(bench_view bench_view.cpp)
+set_target_properties(bench_view PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_view PRIVATE pom_webdriver pom_warnings)
+target_compile_definitions(bench_view PRIVATE POM_BENCH_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+add_dependencies(bench_view bench_tools pom_memory_owner pom_view)

@@ -92,6 +92,14 @@ inline int simulate(const std::string& scenario, const std::string& out, int wid
              log, std::chrono::seconds(300));
 }
 
+//! The DDS domain of the test running now: its entry in `domains` (by test name), else
+//! `fallback`. ctest runs each test of a program as its own process, two at a time: each gets
+//! its own domain (and graph), so that two graphs never share one.
+inline int domain_of_this_test(const std::map<std::string, int>& domains, int fallback) {
+  const auto it = domains.find(::testing::UnitTest::GetInstance()->current_test_info()->name());
+  return it != domains.end() ? it->second : fallback;
+}
+
 //! Waits until the file at `path` contains `text` (a node's log line); false after `timeout`.
 inline bool wait_for_text(const std::string& path, const std::string& text,
                           std::chrono::milliseconds timeout) {

@@ -26,29 +26,14 @@ namespace {
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-// ctest runs each test of this program as its own process, two at a time: each gets its own
-// domain (and graph), so that two graphs never share one.
 int domain_of_this_test() {
-  const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-  const std::map<std::string, int> domains = {{"ServesTheOwnersMemoryOverHttp", 60},
-                                              {"RefusesHostileRequestsAndKeepsServing", 61},
-                                              {"AnswersOverDdsAsOverHttp", 62},
-                                              {"TheAgentAnswersThroughItEndToEnd", 63}};
-  const auto it = domains.find(name);
-  return it != domains.end() ? it->second : 64;
+  return pom::test::domain_of_this_test({{"ServesTheOwnersMemoryOverHttp", 60},
+                                         {"RefusesHostileRequestsAndKeepsServing", 61},
+                                         {"AnswersOverDdsAsOverHttp", 62},
+                                         {"TheAgentAnswersThroughItEndToEnd", 63}},
+                                        64);
 }
 constexpr const char* kToken = "s3cret-token";
-
-int read_port(const std::string& file, std::chrono::seconds timeout) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    std::ifstream in(file);
-    int port = 0;
-    if (in >> port && port > 0) return port;
-    std::this_thread::sleep_for(20ms);
-  }
-  return 0;
-}
 
 struct Served {
   TempDir dir{"tool_server"};

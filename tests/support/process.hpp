@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <string>
@@ -140,6 +141,18 @@ inline int run(const std::string& exe, const std::vector<std::string>& args, con
   Process p(exe, args, log);
   const auto code = p.wait(timeout);
   return code ? *code : p.stop(SIGKILL);
+}
+
+//! The port a node wrote to `file` (its --port-file), once it is there; 0 after `timeout`.
+inline int read_port(const std::string& file, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    std::ifstream in(file);
+    int port = 0;
+    if (in >> port && port > 0) return port;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return 0;
 }
 
 }  // namespace pom::test

@@ -203,6 +203,27 @@ TEST_F(LaunchFile, BadFilesAreRefusedWithTheProblemNamed) {
                pom::options::OptionError);
 }
 
+TEST_F(LaunchFile, AnOptionalNodeIsLeftOutUnlessEnabled) {
+  const std::string text =
+      "vars: {view: \"false\"}\n"
+      "nodes:\n"
+      "  - {name: a, executable: pom_a}\n"
+      "  - {name: v, executable: pom_not_built, enabled: \"${view}\"}\n";
+  // Left out, its executable is not even looked for.
+  const LaunchSpec off = load(text);
+  ASSERT_EQ(off.nodes.size(), 1u);
+  EXPECT_EQ(off.nodes[0].name, "a");
+  overrides_.vars["view"] = "true";
+  EXPECT_NE(error(text).find("pom_not_built"), std::string::npos);
+  const std::string b =
+      "nodes:\n  - {name: a, executable: pom_a}\n"
+      "  - {name: b, executable: pom_b, enabled: \"${view}\"}\n";
+  EXPECT_EQ(load(b).nodes.size(), 2u);
+  overrides_.vars["view"] = "maybe";
+  EXPECT_NE(error(b).find("enabled"), std::string::npos);
+  EXPECT_NE(error(b).find("must be true or false, got 'maybe'"), std::string::npos);
+}
+
 TEST_F(LaunchFile, SubstituteReplacesEveryVariable) {
   const std::map<std::string, std::string> vars = {{"a", "1"}, {"bc", "two"}};
   EXPECT_EQ(substitute("x${a}y${bc}${a}", vars), "x1ytwo1");

@@ -160,14 +160,22 @@ LaunchSpec load_launch_file(const std::string& path, const Overrides& o) {
     }
     YamlSection node(n, "nodes." + spec.name, path);
     node.has("name");
-    std::string exe, restart = "true";
+    std::string exe, restart = "true", enabled = "true";
     node.get("executable", exe);
     node.get("restart", restart);
+    node.get("enabled", enabled);
     node.get("start_delay_s", spec.start_delay_s, Range::closed(0, 3600));
     spec.args = string_list(node, n, "args", vars);
     std::map<std::string, std::string> env_vars = vars;
     string_map(node, n, "env", env_vars, spec.env, false);
     node.finish();
+    try {
+      enabled = substitute(enabled, vars);
+    } catch (const OptionError& e) {
+      fail_value(node, "enabled", e.what());
+    }
+    if (enabled == "false") continue;  // an optional node left out (its executable may be absent)
+    if (enabled != "true") node.fail("enabled", "must be true or false, got '" + enabled + "'");
     if (exe.empty()) node.fail("executable", "is required");
     try {
       spec.executable = find_executable(exe, o.bin_dir, config_dir);

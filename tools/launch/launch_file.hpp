@@ -23,6 +23,8 @@
 //                                   # always: after any exit; false: never
 //       start_delay_s: 0            # pause after starting it, before the next node; [0, 3600]
 //       env: {KEY: value}
+//       enabled: "${view}"          # true or false after substitution; false leaves the node
+//                                   # out (an optional node: --set view=true starts it)
 // Built-in variables: ${run_dir}, ${domain}, ${config_dir}, ${data_dir}, ${bin_dir}.
 
 #include <filesystem>
