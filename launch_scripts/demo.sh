@@ -104,8 +104,9 @@ echo "== 6. evaluation against the ground truth"
 echo "demo: outputs in $out (memory.db, scores.json, scenario.lcm, dataset/)"
 if $view; then
   echo "== 7. the graph and the view stay up: $view_url (Ctrl-C stops them)"
-  trap 'echo; echo "demo: stopping"' INT
+  trap ':' INT  # Ctrl-C reaches the launcher too (it stops the graph); this script goes on
   wait $launcher 2>/dev/null || true
   "$root/launch_scripts/stop.sh" "$out/run" >/dev/null 2>&1 || true
   trap - EXIT INT
+  echo "demo: the graph and the view are stopped"
 fi

@@ -99,6 +99,10 @@ int main(int argc, char** argv) {
   }
   const double load_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!a.screenshot.empty()) {
+    std::this_thread::sleep_for(1s);  // the keyframe thumbnail
+    cv::imwrite(a.screenshot, browser.screenshot());
+  }
   // Orbit the camera: every frame redraws all the boxes and moves every label.
   browser.eval(
       "const loop = () => { pomView.orbit(performance.now() / 3000); "
@@ -116,6 +120,5 @@ int main(int argc, char** argv) {
       "(headless chromium, WebGL on SwiftShader, %s labels)\n",
       int(objects), load_s, sum / a.seconds, worst,
       browser.eval("return String(pomView.labels);").get<std::string>().c_str());
-  if (!a.screenshot.empty()) cv::imwrite(a.screenshot, browser.screenshot());
   return 0;
 }
