@@ -57,14 +57,20 @@ class View : public Node {
 
   void spin_once() override {
     if (!store_.empty() && !loaded_) load_store();
+    std::int64_t oldest_ns = 0;  // the earliest publication taken now: the bus's delay
+    const auto note = [&](std::int64_t published_ns) {
+      if (oldest_ns == 0 || published_ns < oldest_ns) oldest_ns = published_ns;
+    };
     const int n = objects_.take_stamped(
         [&](const ObjectEntry& e, std::uint64_t version, std::int64_t published_ns) {
           follow_owner();
           model_.upsert(e, version, published_ns);
+          note(published_ns);
         },
         [&](ObjectId id, std::uint64_t version, std::int64_t published_ns) {
           follow_owner();
           model_.remove(id, version, published_ns);
+          note(published_ns);
         });
     if (n > 0) loaded_ = true;  // the history goes on from the bus now
     follow_owner();
@@ -76,7 +82,8 @@ class View : public Node {
         ctx_.health().rejected(std::string("frame record: ") + e.what());
       }
     });
-    if (n > 0) ctx_.health().processed(0);
+    // Health's latency: the owner's publication to this view (one host, one clock).
+    if (n > 0) ctx_.health().processed(double(now_ns() - oldest_ns) / 1e6);
     ctx_.health().set_memory_version(model_.memory_version());
   }
 

@@ -141,7 +141,9 @@ TEST(ViewInBrowser, ShowsTheMemoryLiveAndFollowsItsOwner) {
   json page_mug = browser.eval("return pomView.object(" + id + ");");
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(page_mug["center"][i].get<double>(), at_a[i], 1e-6);
   // Clicking it (where the page draws it) opens its entry and highlights it.
-  browser.eval("pomView.select(" + id + "); return true;");
+  const json point = browser.eval("return pomView.screenPoint(" + id + ");");
+  ASSERT_TRUE(point.is_array()) << point;
+  browser.click(point[0].get<double>(), point[1].get<double>());
   ASSERT_TRUE(
       browser.wait_for("const h = document.querySelector('#entry h3'); return !!h && "
                        "h.textContent === '" +

@@ -157,6 +157,18 @@ bool Browser::wait_for(const std::string& script, std::chrono::milliseconds time
   }
 }
 
+void Browser::click(double x, double y) {
+  const json pointer = {
+      {"type", "pointer"},
+      {"id", "mouse"},
+      {"parameters", {{"pointerType", "mouse"}}},
+      {"actions",
+       {{{"type", "pointerMove"}, {"x", int(x)}, {"y", int(y)}, {"origin", "viewport"}},
+        {{"type", "pointerDown"}, {"button", 0}},
+        {{"type", "pointerUp"}, {"button", 0}}}}};
+  call("POST", "/session/" + session_ + "/actions", {{"actions", {pointer}}});
+}
+
 cv::Mat Browser::screenshot() {
   const std::string png = base64_decode(call("GET", "/session/" + session_ + "/screenshot"));
   return cv::imdecode(std::vector<unsigned char>(png.begin(), png.end()), cv::IMREAD_COLOR);

@@ -43,6 +43,8 @@ class Browser {
   //! Evaluates `script` until it returns true or `timeout` passes; the last value it returned.
   bool wait_for(const std::string& script, std::chrono::milliseconds timeout,
                 nlohmann::json* last = nullptr);
+  //! A left click of the mouse at (x, y), page pixels of the viewport.
+  void click(double x, double y);
   //! The viewport as a BGR image.
   cv::Mat screenshot();
 
