@@ -59,6 +59,21 @@ fs::path folder(const std::string& path, const char* what) {
   return p;
 }
 
+//! The Host header names this server: its bind address, or a loopback name when it serves on
+//! loopback, or anything when it serves on every interface (the user chose to).
+bool known_host(const std::string& header, const std::string& bound) {
+  if (bound == "0.0.0.0" || bound == "::") return true;
+  std::string name = header;
+  if (!name.empty() && name.front() == '[') {
+    name = name.substr(0, name.find(']') + 1);  // [::1]:8780
+  } else {
+    name = name.substr(0, name.find(':'));
+  }
+  if (name == bound) return true;
+  const bool loopback = bound == "127.0.0.1" || bound == "localhost" || bound == "::1";
+  return loopback && (name == "127.0.0.1" || name == "localhost" || name == "[::1]");
+}
+
 std::string sse(const ViewEvent& e) {
   return "id: " + std::to_string(e.seq) + "\nevent: " + e.name + "\ndata: " + e.data + "\n\n";
 }
@@ -142,11 +157,20 @@ HttpServer::HttpServer(ViewModel& model, HttpOptions options) : impl_(std::make_
   s.set_payload_max_length(1 << 16);
   s.set_read_timeout(std::chrono::seconds(5));
   s.set_write_timeout(std::chrono::seconds(5));
-  s.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
-    if (req.method == "GET") return httplib::Server::HandlerResponse::Unhandled;
-    res.set_header("Allow", "GET");
-    send_error(res, 405, "method " + req.method + " is not allowed: the view answers GET only");
-    return httplib::Server::HandlerResponse::Handled;
+  const std::string host = options.host;
+  s.set_pre_routing_handler([host](const httplib::Request& req, httplib::Response& res) {
+    if (req.method != "GET") {
+      res.set_header("Allow", "GET");
+      send_error(res, 405, "method " + req.method + " is not allowed: the view answers GET only");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!known_host(req.get_header_value("Host"), host)) {
+      // A page of another site whose name was pointed at 127.0.0.1 (DNS rebinding) names
+      // itself in Host: it does not get the memory.
+      send_error(res, 403, "Host '" + req.get_header_value("Host") + "' is not this server's");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
   });
   s.Get("/", [assets](const httplib::Request&, httplib::Response& res) {
     send_file(res, assets, "index.html");

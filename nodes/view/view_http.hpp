@@ -9,7 +9,8 @@
 //   GET /api/at?stamp=NS    the memory at a time, from the history (the time slider)
 //   GET /api/health         object count, memory version, owner, stream clients
 // Any other method is refused with 405, any other path with 404; a file path that leaves its
-// folder (.., a symlink out of it, an encoded slash) is 404 too.
+// folder (.., a symlink out of it, an encoded slash) is 404 too. A request whose Host header
+// names another server than this one (DNS rebinding) is refused with 403.
 
 #include <atomic>
 #include <filesystem>

@@ -61,17 +61,24 @@ class View : public Node {
     const auto note = [&](std::int64_t published_ns) {
       if (oldest_ns == 0 || published_ns < oldest_ns) oldest_ns = published_ns;
     };
-    const int n = objects_.take_stamped(
-        [&](const ObjectEntry& e, std::uint64_t version, std::int64_t published_ns) {
-          follow_owner();
-          model_.upsert(e, version, published_ns);
-          note(published_ns);
-        },
-        [&](ObjectId id, std::uint64_t version, std::int64_t published_ns) {
-          follow_owner();
-          model_.remove(id, version, published_ns);
-          note(published_ns);
-        });
+    int n = 0;
+    try {
+      n = objects_.take_stamped(
+          [&](const ObjectEntry& e, std::uint64_t version, std::int64_t published_ns) {
+            follow_owner();
+            model_.upsert(e, version, published_ns);
+            note(published_ns);
+          },
+          [&](ObjectId id, std::uint64_t version, std::int64_t published_ns) {
+            follow_owner();
+            model_.remove(id, version, published_ns);
+            note(published_ns);
+          });
+    } catch (const InputError& e) {
+      // A malformed entry is not shown; the samples after it are taken on the next turn.
+      ctx_.health().rejected(std::string("object entry: ") + e.what());
+      ctx_.log(std::string("refused an object entry: ") + e.what());
+    }
     if (n > 0) loaded_ = true;  // the history goes on from the bus now
     follow_owner();
     model_.flush();

@@ -30,7 +30,7 @@ int domain_of_this_test() {
 }
 
 //! The status code of a request sent byte for byte (no client normalises the path).
-int raw_status(int port, const std::string& request) {
+int raw_status(int port, const std::string& request, const std::string& host = "127.0.0.1") {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
@@ -40,7 +40,7 @@ int raw_status(int port, const std::string& request) {
     ::close(fd);
     return -1;
   }
-  const std::string full = request + "\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  const std::string full = request + "\r\nHost: " + host + "\r\nConnection: close\r\n\r\n";
   ::send(fd, full.data(), full.size(), 0);
   char buf[64] = {};
   const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
@@ -271,6 +271,11 @@ TEST(ViewServer, AnswersOnlyGetAndServesNoFileOutsideIt) {
     EXPECT_EQ(raw_status(port, std::string(method) + " /api/snapshot HTTP/1.1"), 405) << method;
   }
   EXPECT_EQ(raw_status(port, "GET /api/at?stamp=12abc HTTP/1.1"), 400);
+  // Another site's name pointed at 127.0.0.1 (DNS rebinding) gets nothing; loopback names do.
+  EXPECT_EQ(raw_status(port, "GET /api/snapshot HTTP/1.1", "evil.example:" + std::to_string(port)),
+            403);
+  EXPECT_EQ(raw_status(port, "GET /api/snapshot HTTP/1.1", "localhost:" + std::to_string(port)),
+            200);
   EXPECT_EQ(raw_status(port, "GET /api/keyframe.jpg HTTP/1.1"), 404);  // none yet
   EXPECT_TRUE(view.running());
 }
