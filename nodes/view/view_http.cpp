@@ -13,10 +13,17 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+// Debian's cpp-httplib compresses a response whose type starts with text/ or is exactly
+// application/json or application/javascript, with brotli when the client accepts it, as
+// browsers do: three.js (1.1 MB) then took 2.3 to 6 s to send here, 0.04 s uncompressed. The
+// types below say the same with a charset parameter, which it leaves alone (loopback needs no
+// compression).
+constexpr const char* kJson = "application/json; charset=utf-8";
+
 void send_json(httplib::Response& res, int status, const json& body) {
   res.status = status;
   res.set_header("Cache-Control", "no-store");
-  res.set_content(body.dump(), "application/json");
+  res.set_content(body.dump(), kJson);
 }
 
 void send_error(httplib::Response& res, int status, const std::string& message) {
@@ -26,9 +33,9 @@ void send_error(httplib::Response& res, int status, const std::string& message) 
 const char* content_type(const fs::path& p) {
   const std::string ext = p.extension().string();
   if (ext == ".html") return "text/html; charset=utf-8";
-  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "application/javascript; charset=utf-8";
   if (ext == ".css") return "text/css; charset=utf-8";
-  if (ext == ".json") return "application/json";
+  if (ext == ".json") return kJson;
   if (ext == ".png") return "image/png";
   if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
   if (ext == ".svg") return "image/svg+xml";
