@@ -155,6 +155,29 @@ TEST(ViewInBrowser, ShowsTheMemoryLiveAndFollowsItsOwner) {
                 .find("STATE"),
             std::string::npos);
   EXPECT_TRUE(browser.eval("return document.querySelector('.label.selected') !== null;"));
+  // The filters: a category keeps its boxes and rows only; a search by id finds one.
+  std::size_t mugs = 0;
+  for (const ObjectEntry& e : before.entries) mugs += e.category == "mug";
+  const auto set_filter = [&](const std::string& element, const std::string& value) {
+    browser.eval("const e = document.getElementById('" + element + "'); e.value = '" + value +
+                 "'; e.dispatchEvent(new Event('input')); return true;");
+  };
+  set_filter("f-category", "mug");
+  EXPECT_TRUE(browser.wait_for(
+      "return pomView.instances === " + std::to_string(mugs) +
+          " && document.querySelectorAll('#list li').length === " + std::to_string(mugs) + ";",
+      5s, &last))
+      << last;
+  set_filter("f-category", "");
+  set_filter("search", id);
+  EXPECT_TRUE(
+      browser.wait_for("const li = document.querySelectorAll('#list li'); return "
+                       "pomView.instances === 1 && li.length === 1 && li[0].dataset.id "
+                       "=== '" +
+                           id + "';",
+                       5s, &last))
+      << last;
+  set_filter("search", "");
   // The trajectory and the latest keyframe came from the frame records.
   EXPECT_EQ(browser.eval("return pomView.trajectoryLength;"), 40);
   EXPECT_FALSE(browser.eval("return pomView.keyframeFrame;").is_null());
