@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Installs every Debian package POM needs and makes the DDS Security certificates of the node
-# graph when they are missing (launch_scripts/make_certs.sh --if-missing). Idempotent: when
-# everything is present it prints nothing and returns in well under a second.
+# Installs every Debian package POM needs (three.js for the browser view, chromium and its
+# WebDriver for the view's browser test among them) and makes the DDS Security certificates of
+# the node graph when they are missing (launch_scripts/make_certs.sh --if-missing). Idempotent:
+# when everything is present it prints nothing and returns in well under a second.
 # `setup.sh --fuzz` adds clang and its libFuzzer runtime (tests/fuzz/run_fuzzers.sh, CI).
 set -euo pipefail
 
@@ -12,6 +13,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
   zlib1g-dev python3 python3-numpy python3-onnx openssl
+  libjs-three chromium chromium-driver
 )
 if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=(clang libclang-rt-dev); fi
 
