@@ -12,10 +12,12 @@ add_library(pom_memory STATIC
   src/clip_tokenizer.cpp
   src/config.cpp
   src/dedup.cpp
+  src/detector.cpp
   src/drift.cpp
   src/dynamic_split.cpp
   src/feature.cpp
   src/frame.cpp
+  src/geometry_detector.cpp
   src/image_encoder.cpp
   src/lifting.cpp
   src/limits.cpp
@@ -28,6 +30,7 @@ add_library(pom_memory STATIC
   src/merge.cpp
   src/object_entry.cpp
   src/object_store.cpp
+  src/onnx_detector.cpp
   src/outlier_filter.cpp
   src/query_guard.cpp
   src/reid.cpp

@@ -46,8 +46,9 @@ target_link_libraries(action_buffer_test PRIVATE SQLite::SQLite3)
 # pom::actions: Appendix D's LLM / VLM steps against a scripted chat backend.
 pom_add_test(action_decider_test unit/action_decider_test.cpp pom_actions)
 # CLIP's tokenizer and text tower; text_encoder_test runs tools/models/prepare_clip_text.py
-# with /usr/bin/python3 and python3-onnx (launch_scripts/setup.sh installs them).
-foreach(name clip_tokenizer_test text_encoder_test)
+# with /usr/bin/python3 and python3-onnx (launch_scripts/setup.sh installs them);
+# onnx_detector_test builds its tiny models with tests/support/make_tiny_detectors.py.
+foreach(name clip_tokenizer_test text_encoder_test onnx_detector_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 pom_add_test(option_set_test unit/option_set_test.cpp pom_options)
@@ -63,7 +64,7 @@ pom_add_test(convert_test unit/convert_test.cpp pom_node_common)
 pom_add_test(dataset_roundtrip_test unit/dataset_roundtrip_test.cpp pom_io)
 pom_add_test(ground_truth_test unit/ground_truth_test.cpp pom_evaluation)
 pom_add_test(evaluation_test unit/evaluation_test.cpp pom_evaluation pom_io)
-foreach(name sim_output_test sim_renderer_test sim_scenario_test)
+foreach(name sim_output_test sim_renderer_test sim_scenario_test geometry_detector_test)
   pom_add_test(${name} unit/${name}.cpp pom_simulator pom_evaluation)
 endforeach()
 pom_add_test(launch_file_test unit/launch_file_test.cpp pom_launch_file)

@@ -117,6 +117,32 @@ void numeric_keys(UpdaterConfig& c, Key&& key) {
     key(section, "mean", e->mean, kUnit);  // RGB, 0..1 scale
     key(section, "std", e->stddev, kPositiveUnit);
   }
+  GeometryDetectorConfig& gd = c.detector.geometry;  // ours: detector.hpp
+  key("detector.geometry", "pixel_stride", gd.segmentation.pixel_stride, kStride);
+  key("detector.geometry", "plane_distance", gd.segmentation.plane_distance, kPositiveMetres);
+  key("detector.geometry", "plane_max_iterations", gd.segmentation.plane_max_iterations,
+      Range::closed(1, 1e5));
+  key("detector.geometry", "min_plane_fraction", gd.segmentation.min_plane_fraction, kPositiveUnit);
+  key("detector.geometry", "max_planes", gd.segmentation.max_planes, Range::closed(0, 64));
+  key("detector.geometry", "max_plane_attempts", gd.segmentation.max_plane_attempts,
+      Range::closed(0, 64));
+  key("detector.geometry", "support_side_fraction", gd.segmentation.support_side_fraction, kUnit);
+  key("detector.geometry", "cluster_tolerance", gd.segmentation.cluster_tolerance, kPositiveMetres);
+  key("detector.geometry", "min_cluster_points", gd.segmentation.min_cluster_points,
+      Range::closed(1, double(kMaxImagePixels)));
+  key("detector.geometry", "max_range", gd.max_range, kPositiveDepth);
+  key("detector.geometry", "min_size", gd.min_size, kMetres);
+  key("detector.geometry", "max_size", gd.max_size, kPositiveMetres);
+  key("detector.geometry", "min_mask_pixels", gd.min_mask_pixels,
+      Range::closed(1, double(kMaxImagePixels)));
+  OnnxDetectorConfig& od = c.detector.onnx;
+  key("detector.onnx", "input_width", od.input_width, Range::closed(32, 4096));
+  key("detector.onnx", "input_height", od.input_height, Range::closed(32, 4096));
+  key("detector.onnx", "score_threshold", od.score_threshold, kPositiveUnit);
+  key("detector.onnx", "nms_iou", od.nms_iou, kPositiveUnit);
+  key("detector.onnx", "mask_threshold", od.mask_threshold, Range::closed(0.01, 0.99));
+  key("detector.onnx", "max_detections", od.max_detections,
+      Range::closed(1, double(kMaxDetectionsPerFrame)));
   key("index", "cell_size", c.index.cell_size, Range::closed(0.01, 100));
   KeyframeConfig& k = c.keyframes;
   key("keyframes", "min_interval_s", k.min_interval_s, kSeconds);
@@ -224,6 +250,13 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     s.get("output", e->output);
   }
   section("keyframes").get("enabled", c.keyframes.enabled);
+  section("detector").get("type", c.detector.type);
+  section("detector.geometry").get("category", c.detector.geometry.category);
+  c.detector.geometry.up_axis = c.relations.up_axis;  // unless the section says otherwise
+  section("detector.geometry").get("up_axis", c.detector.geometry.up_axis);
+  section("detector.onnx").get("model", c.detector.onnx.model_path);
+  section("detector.onnx").get("vocabulary", c.detector.onnx.vocabulary_path);
+  section("detector.onnx").get("layout", c.detector.onnx.layout);
   for (const auto& [name, s] : sections) s.finish();
   top.finish();
   try {

@@ -41,6 +41,7 @@ void UpdaterConfig::validate() const {
   tracks.validate();
   drift.validate();
   relations.validate();
+  detector.validate();
 }
 
 MemoryUpdater::MemoryUpdater(UpdaterConfig config)

@@ -1,8 +1,15 @@
 #pragma once
-// pom_detector: publishes the detections of each frame on pom/detections. Backend "oracle":
-// the instance masks the recording carries (simulator or labelled dataset).
+// pom_detector: publishes the detections of each frame on pom/detections, made by the backend
+// that `detector.type` of the engine config chooses (libmemory detector.hpp): "oracle" (the
+// detections the frame carries: a simulator, a labelled recording), "geometry" (objects from
+// depth alone, no model file), "onnx" (an exported open-vocabulary detector) or "auto" (the
+// default: geometry until a frame carries detections, the oracle from then on).
+
+#include <memory>
 
 #include "convert.hpp"
+#include "pipeline.hpp"
+#include "pom/memory/detector.hpp"
 #include "pom/memory/errors.hpp"
 #include "runner.hpp"
 
@@ -10,26 +17,48 @@ namespace pom::node {
 
 class Detector : public Node {
  public:
-  struct Options {};
-  static void declare(options::OptionSet&, Options&) {}
+  struct Options {
+    std::string engine;    //!< engine config file (relative to the node's YAML)
+    std::string detector;  //!< overrides the engine config's detector.type
+  };
+  static void declare(options::OptionSet& set, Options& o) {
+    set.add("engine", o.engine,
+            "engine config file with the detector: section (default: built-in)");
+    set.add("detector", o.detector,
+            "backend: auto, oracle, geometry or onnx (default: the engine config's detector.type)");
+  }
 
-  Detector(NodeContext& ctx, const Options&)
+  Detector(NodeContext& ctx, const Options& o)
       : ctx_(ctx),
+        backend_(make_backend(ctx, o)),
         frames_(ctx.reader<pom_msgs_Frame>(topics::kFrame)),
-        out_(ctx.writer<pom_msgs_Detections>(topics::kDetections)) {}
+        out_(ctx.writer<pom_msgs_Detections>(topics::kDetections)) {
+    ctx_.log("detector backend: " + backend_->name());
+  }
 
   void spin_once() override {
     frames_.take([&](const pom_msgs_Frame& m, const dds_sample_info_t&) { detect(m); });
   }
 
  private:
+  static std::unique_ptr<pom::Detector> make_backend(NodeContext& ctx, const Options& o) {
+    DetectorConfig c = engine_config(ctx.options(), o.engine).detector;
+    if (!o.detector.empty()) c.type = o.detector;
+    return make_detector(c);
+  }
+
   void detect(const pom_msgs_Frame& m) {
     const auto t0 = std::chrono::steady_clock::now();
     Msg<pom_msgs_Detections> d(&pom_msgs_Detections_desc);
     try {
       const int w = int(m.intrinsics.width), h = int(m.intrinsics.height);
       check_image_size(w, h, "frame " + std::to_string(m.frame_id) + ": intrinsics");
-      const auto dets = from_msg(m.detections, w, h);
+      std::vector<Detection> dets;
+      if (backend_->name() == "oracle") {
+        dets = from_msg(m.detections, w, h);  // no images needed
+      } else {
+        dets = backend_->detect(from_msg(m));
+      }
       to_msg(m.frame_id, m.stamp_ns, dets, cv::Size(w, h), *d);
     } catch (const InputError& e) {
       ctx_.health().rejected(e.what());
@@ -41,6 +70,7 @@ class Detector : public Node {
   }
 
   NodeContext& ctx_;
+  std::unique_ptr<pom::Detector> backend_;
   Reader<pom_msgs_Frame> frames_;
   Writer<pom_msgs_Detections> out_;
 };

@@ -4,5 +4,6 @@
 int main(int argc, char** argv) {
   return pom::node::run_node<pom::node::Detector>(
       argc, argv, "detector",
-      "Oracle detector: republishes the detections carried by each frame on pom/detections.");
+      "Detector: publishes the detections of each frame on pom/detections (oracle, geometry or "
+      "onnx backend).");
 }

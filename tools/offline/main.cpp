@@ -15,13 +15,16 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <set>
 #include <string>
 
 #include "pom/io/dataset.hpp"
 #include "pom/io/memory_json.hpp"
+#include "pom/io/overlay.hpp"
 #include "pom/memory/config.hpp"
+#include "pom/memory/detector.hpp"
 #include "pom/memory/errors.hpp"
 #include "pom/memory/memory_updater.hpp"
 #include "pom/memory/object_store.hpp"
@@ -32,6 +35,8 @@ namespace {
 
 struct Args {
   std::string dataset, config, out;
+  std::string detector;           //!< overrides detector.type of the config
+  std::vector<std::string> draw;  //!< FRAME:FILE pictures of the final memory
   long max_frames = -1;
   bool quiet = false;
   bool print = false;
@@ -81,6 +86,15 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
                 "process the others");
   opts.add_cli_only("max_frames", max_frames, "process only the first N frames (default: all)")
       ->type_name("N");
+  opts.add_cli_only("detector", a.detector,
+                    "detector backend: auto, oracle, geometry or onnx (default: the config's "
+                    "detector.type, auto: oracle when the dataset carries detections, else "
+                    "geometry)")
+      ->type_name("TYPE");
+  opts.add_cli_only("draw", a.draw,
+                    "after the run, draw the memory's boxes on frame FRAME (0-based) into FILE "
+                    "(PNG or JPEG); may be repeated")
+      ->type_name("FRAME:FILE");
   opts.add_flag("quiet", a.quiet, "no progress lines");
   opts.add_flag("print", a.print, "list the final memory");
   opts.add_flag("trace", a.trace, "one line per frame: what re-ID did with its observations");
@@ -96,6 +110,14 @@ std::optional<int> parse(int argc, char** argv, Args& a) {
     if (a.dataset.empty() || a.out.empty()) {
       throw pom::options::OptionError("--dataset and --out are required");
     }
+    for (const std::string& d : a.draw) {
+      const auto colon = d.find(':');
+      if (colon == 0 || colon == std::string::npos || colon + 1 == d.size() ||
+          d.find_first_not_of("0123456789") != colon) {
+        throw pom::options::OptionError(
+            "--draw must be FRAME:FILE (FRAME a 0-based frame index), got " + d);
+      }
+    }
     if (a.overwrite && a.resume) {
       throw pom::options::OptionError("--overwrite and --resume exclude each other");
     }
@@ -110,9 +132,21 @@ int main(int argc, char** argv) {
   if (const std::optional<int> code = parse(argc, argv, args)) return *code;
   try {
     namespace fs = std::filesystem;
-    const pom::UpdaterConfig config =
+    pom::UpdaterConfig config =
         args.config.empty() ? pom::UpdaterConfig{} : pom::load_updater_config(args.config);
+    if (!args.detector.empty()) config.detector.type = args.detector;
     const pom::Dataset dataset = pom::Dataset::open(args.dataset);
+    for (const std::string& d : args.draw) {
+      if (std::stoul(d.substr(0, d.find(':'))) >= dataset.size()) {
+        throw pom::InputError("--draw " + d + ": the dataset has " +
+                              std::to_string(dataset.size()) + " frames");
+      }
+    }
+    // "auto": the oracle when any frame of the dataset carries detections, else geometry.
+    bool labelled = false;
+    for (std::size_t i = 0; i < dataset.size() && !labelled; ++i)
+      labelled = !dataset.spec(i).detections.empty();
+    const std::unique_ptr<pom::Detector> detector = pom::make_detector(config.detector, labelled);
     fs::create_directories(args.out);
     const fs::path db_path = fs::path(args.out) / "memory.db";
     const bool holds_memory = pom::ObjectStore::exists(db_path.string());
@@ -145,7 +179,8 @@ int main(int argc, char** argv) {
                               : dataset.size();
     std::cerr << "pom_offline: " << dataset.layout() << " dataset " << args.dataset << ", " << n
               << " frames, " << dataset.intrinsics().width << "x" << dataset.intrinsics().height
-              << (args.config.empty() ? ", default config" : ", config " + args.config) << "\n";
+              << (args.config.empty() ? ", default config" : ", config " + args.config)
+              << ", detector " << detector->name() << "\n";
     if (args.resume) {
       std::cerr << "pom_offline: resuming " << db_path.string() << ": " << memory.size()
                 << " objects, " << recorded.size() << " frames recorded, version "
@@ -180,7 +215,7 @@ int main(int argc, char** argv) {
     std::map<std::string, int> rejected;
     int bad_frames = 0, resumed = 0, detections = 0, lifted = 0, dynamic_matches = 0,
         duplicates = 0;
-    double update_seconds = 0;
+    double update_seconds = 0, detect_seconds = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (std::size_t i = 0; i < n; ++i) {
       const pom::DatasetFrameSpec& spec = dataset.spec(i);
@@ -200,7 +235,10 @@ int main(int argc, char** argv) {
       pom::FrameInput frame;
       try {
         frame = dataset.load(i);
+        const auto td = std::chrono::steady_clock::now();
+        frame.detections = detector->detect(frame);
         const auto t = std::chrono::steady_clock::now();
+        detect_seconds += std::chrono::duration<double>(t - td).count();
         const pom::FrameReport r = updater.process(frame, memory, &store);
         update_seconds +=
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -262,6 +300,8 @@ int main(int argc, char** argv) {
     const std::size_t updated = n - std::size_t(bad_frames) - std::size_t(resumed);
     std::cout << "pom_offline: " << updated << "/" << n << " frames in " << total << " s (update "
               << (updated > 0 ? 1000.0 * update_seconds / double(updated) : 0.0)
+              << " ms/frame, detector " << detector->name() << " "
+              << (updated > 0 ? 1000.0 * detect_seconds / double(updated) : 0.0)
               << " ms/frame); detections " << detections << ", lifted " << lifted
               << ", dynamic re-IDs " << dynamic_matches << ", duplicates merged " << duplicates
               << ", state changes " << state_changes << "\n";
@@ -278,6 +318,17 @@ int main(int argc, char** argv) {
       std::cout << std::flush;
       print_memory(memory);
       std::fflush(stdout);
+    }
+    for (const std::string& d : args.draw) {
+      const std::size_t f = std::stoul(d.substr(0, d.find(':')));
+      const std::string file = d.substr(d.find(':') + 1);
+      const pom::FrameInput frame = dataset.load(f);
+      int drawn = 0;
+      const cv::Mat picture =
+          pom::draw_memory_boxes(frame.rgb, frame.intrinsics, frame.pose, memory, &drawn);
+      if (!cv::imwrite(file, picture)) throw pom::StoreError("--draw: cannot write " + file);
+      std::cout << "  drew " << drawn << " boxes of the memory on frame " << f << " into " << file
+                << "\n";
     }
     std::cout << "  wrote " << db_path.string() << " and "
               << (fs::path(args.out) / "memory.json").string() << "\n";

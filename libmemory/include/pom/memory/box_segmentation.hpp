@@ -13,7 +13,10 @@
 //     a *support* plane (floor, wall, table top) when at least `support_side_fraction` of the
 //     other points that are clearly off it (> plane_distance) lie on the camera's side: things
 //     stand in front of a support, while the rest of a convex object lies behind one of its own
-//     faces. Support planes are removed (at most `max_planes` of them: floor + wall); an
+//     faces (counting only points within `support_band` of the plane, when set); or when its
+//     inliers spread wider than `support_min_extent` (off by default). With
+//     `plane_min_component`, small pieces of the plane apart from its main parts are not inliers.
+//     Support planes are removed (at most `max_planes` of them: floor + wall); an
 //     object face is only set aside from further plane fits and stays for clustering.
 //  3. Euclidean clustering (pcl::EuclideanClusterExtraction, KdTree) of what is left: of the
 //     centroids of voxels of cluster_leaf_fraction × cluster_tolerance, each sample taking
@@ -39,8 +42,15 @@ struct BoxSegmentationConfig {
   double min_depth = 0.05, max_depth = 20.0;  //!< metres; other readings are holes
   double plane_distance = 0.02;               //!< RANSAC inlier distance, metres
   int plane_max_iterations = 200;
+  //! RANSAC draws its planes from every n-th point in play and their inliers are then counted
+  //! on all of them (1 = RANSAC on all points, the box default; a frame has ~30,000 samples).
+  int plane_fit_stride = 1;
   //! remove the plane only if it holds this share of the points in play (see rule 2 above)
   double min_plane_fraction = 0.15;
+  //! ... and at least this share of all samples (0 = no such bound, the box default). On a
+  //! frame, once the room's planes are out, a "plane" of the few points left is often a line
+  //! of objects at one depth.
+  double min_plane_share_of_all = 0.0;
   //! Euclidean clustering distance, metres. Must exceed the sample spacing on the most oblique
   //! surface of the object (pixel_stride × z / fx / sin(viewing angle)), or its faces split.
   double cluster_tolerance = 0.04;
@@ -52,6 +62,33 @@ struct BoxSegmentationConfig {
   int max_plane_attempts = 4;  //!< plane fits at most (support or object face)
   //! A plane is a support when this share of the clearly-off-plane points is on its camera side.
   double support_side_fraction = 0.8;
+  //! A plane is also a support when its inliers (the largest connected piece of them, with
+  //! plane_min_component) spread at least this far (metres, the 5th to the 95th percentile
+  //! along their longest in-plane direction): no object face is that wide,
+  //! while a table top seen with its legs and the floor beneath fails the side rule. 0 = off
+  //! (one box: its planes are as small as the box); the geometry detector uses it on frames.
+  double support_min_extent = 0.0;
+  //! Only points within this distance of the plane (metres) count for the side rule; 0 = all.
+  //! On a whole frame, the next room seen through a doorway lies behind a wall and would make
+  //! it look like an object's face; what stands on a support is near it.
+  double support_band = 0.0;
+  //! The side rule also needs this many points on the camera side, as a share of the plane's
+  //! inliers (0 = none: the box default). A lone face of an object (a screen, a microwave's
+  //! front) has nothing near it on either side, which must not make it a support.
+  double support_min_evidence = 0.0;
+  //! A plane keeps only the connected pieces (8-connected on the stride grid) holding at least
+  //! this share of its inliers (0 = every inlier, the box default). RANSAC's plane is infinite:
+  //! on a frame it also catches the silhouettes of objects standing at the depth of a wall or a
+  //! cabinet front, which would cut them apart.
+  double plane_min_component = 0.0;
+  //! When the world's up direction is known (the geometry detector, from the pose), a plane
+  //! whose normal is within this many degrees of it, with the camera above it, is a support
+  //! (floor, table top, counter, shelf): things stand on it. 0 = off.
+  double support_max_tilt_deg = 0.0;
+  //! With the up direction known, a vertical plane (within support_max_tilt_deg) is a wall, a
+  //! support, when its inliers rise this far above the camera (metres), else the face of an
+  //! object (the side rule is not used for it). 0 = never a wall by this rule.
+  double wall_min_rise = 0.0;
 
   //! Throws InputError naming the bad field.
   void validate() const;

@@ -12,6 +12,7 @@
 
 #include "pom/memory/box_segmentation.hpp"
 #include "pom/memory/dedup.hpp"
+#include "pom/memory/detector.hpp"
 #include "pom/memory/drift.hpp"
 #include "pom/memory/dynamic_split.hpp"
 #include "pom/memory/frame.hpp"
@@ -68,6 +69,10 @@ struct UpdaterConfig {
   EncoderConfig ctx_encoder = EncoderConfig::builtin("builtin_color");
   SpatialIndexConfig index;
   KeyframeConfig keyframes;
+  //! The 2D detector in front of lifting (detector.hpp). Not used by the updater itself: the
+  //! runners (pom_offline, pom_detector) read it from the same file, so one config file says
+  //! how a source is detected and how its detections are turned into memory.
+  DetectorConfig detector;
   //! Throws InputError naming the first bad key.
   void validate() const;
 };
