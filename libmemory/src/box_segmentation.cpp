@@ -85,16 +85,22 @@ Eigen::Vector4f fit_plane(const pcl::PointCloud<pcl::PointXYZ>& cloud, const pcl
 }
 
 //! Rule 2's decision for a plane with its inliers `idx`, `near` / `far` points clearly off it
-//! on the camera's side / the other side (see box_segmentation.hpp).
+//! on the camera's side / the other side (see box_segmentation.hpp), `standing` of the near
+//! ones seen over the plane's largest piece.
 bool is_support(const pcl::PointCloud<pcl::PointXYZ>& cloud, const pcl::Indices& idx,
                 const pcl::Indices& largest_piece, const Eigen::Vector4d& plane, double camera_side,
-                int near, int far, const Eigen::Vector3d* up, const BoxSegmentationConfig& config) {
+                int near, int far, int standing, const Eigen::Vector3d* up,
+                const BoxSegmentationConfig& config) {
   if (std::abs(plane[3]) <= config.plane_distance) return false;  // seen edge-on
   const bool gravity = up && config.support_max_tilt_deg > 0;
   const double tilt = config.support_max_tilt_deg * M_PI / 180.0;
   const double up_dot = gravity ? camera_side * plane.head<3>().dot(*up) : 0.0;
   // A horizontal surface below the camera (its camera side is up): a floor, a table top.
-  if (gravity && up_dot >= std::cos(tilt)) return true;
+  // (With support_min_evidence: only when something stands on it, seen over its largest piece;
+  // the empty top of a cabinet is the cabinet's face.)
+  if (gravity && up_dot >= std::cos(tilt)) {
+    return double(standing) >= config.support_min_evidence * double(idx.size());
+  }
   // Wider than any object.
   if (config.support_min_extent > 0 &&
       in_plane_extent(cloud, largest_piece, plane) >= config.support_min_extent) {
@@ -300,18 +306,25 @@ DepthClusters cluster_depth(const cv::Mat& depth, const cv::Rect& region, const 
     const double camera_side = plane[3] >= 0 ? 1.0 : -1.0;
     std::vector<std::uint8_t> is_inlier(std::size_t(n), 0);
     for (const auto i : inliers.indices) is_inlier[std::size_t(i)] = 1;
-    int near_side = 0, far_side = 0;
+    if (config.plane_min_component <= 0) largest_piece = inliers.indices;
+    // The image rectangle of the plane's largest piece: what stands on it is seen over it.
+    cv::Rect piece;
+    for (const auto i : largest_piece)
+      piece |= cv::Rect(res.pixel_of[std::size_t(i)], cv::Size(1, 1));
+    int near_side = 0, far_side = 0, standing = 0;
     for (int i = 0; i < n; ++i) {
       if (is_inlier[std::size_t(i)] || state[std::size_t(i)] == kRemoved) continue;
       const auto& q = (*cloud)[std::size_t(i)];
       const double d = (plane[0] * q.x + plane[1] * q.y + plane[2] * q.z + plane[3]) * camera_side;
       if (config.support_band > 0 && std::abs(d) > config.support_band) continue;
-      if (d > config.plane_distance) ++near_side;
+      if (d > config.plane_distance) {
+        ++near_side;
+        if (piece.contains(res.pixel_of[std::size_t(i)])) ++standing;
+      }
       if (d < -config.plane_distance) ++far_side;
     }
-    if (config.plane_min_component <= 0) largest_piece = inliers.indices;
     const bool support = is_support(*cloud, inliers.indices, largest_piece, plane, camera_side,
-                                    near_side, far_side, up, config);
+                                    near_side, far_side, standing, up, config);
     for (const auto i : inliers.indices) state[std::size_t(i)] = support ? kRemoved : kAside;
     if (support) {
       ++res.support_planes_removed;

@@ -135,6 +135,7 @@ void numeric_keys(UpdaterConfig& c, Key&& key) {
   key("detector.geometry", "max_size", gd.max_size, kPositiveMetres);
   key("detector.geometry", "min_mask_pixels", gd.min_mask_pixels,
       Range::closed(1, double(kMaxImagePixels)));
+  key("detector.geometry", "min_fill", gd.min_fill, kUnit);
   OnnxDetectorConfig& od = c.detector.onnx;
   key("detector.onnx", "input_width", od.input_width, Range::closed(32, 4096));
   key("detector.onnx", "input_height", od.input_height, Range::closed(32, 4096));

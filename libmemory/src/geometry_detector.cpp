@@ -28,6 +28,7 @@ void GeometryDetectorConfig::validate() const {
     bad_field("max_size", max_size, "must be > min_size");
   }
   if (min_mask_pixels < 1) bad_field("min_mask_pixels", min_mask_pixels, "must be >= 1");
+  if (!(min_fill >= 0 && min_fill <= 1)) bad_field("min_fill", min_fill, "must be in [0, 1]");
   if (category.empty()) throw InputError("detector.geometry: category must not be empty");
   if (up_axis != "none") {
     try {
@@ -125,7 +126,8 @@ std::vector<Detection> detect_geometry(const cv::Mat& depth, const Intrinsics& K
   }
   for (std::size_t l = 1; l < bounds.size(); ++l) {
     const Bounds& b = bounds[l];
-    if (b.pixels < config.min_mask_pixels) {
+    const double fill = double(b.pixels) / double((b.x1 - b.x0 + 1) * (b.y1 - b.y0 + 1));
+    if (b.pixels < config.min_mask_pixels || fill < config.min_fill) {
       ++st.too_few_pixels;
       continue;
     }

@@ -83,7 +83,9 @@ struct BoxSegmentationConfig {
   double plane_min_component = 0.0;
   //! When the world's up direction is known (the geometry detector, from the pose), a plane
   //! whose normal is within this many degrees of it, with the camera above it, is a support
-  //! (floor, table top, counter, shelf): things stand on it. 0 = off.
+  //! (floor, table top, counter, shelf) when things stand on it: at least support_min_evidence
+  //! of its inliers' count of points above it (within support_band) and seen over its largest
+  //! piece in the image; an empty horizontal face (a cabinet's top) stays. 0 = off.
   double support_max_tilt_deg = 0.0;
   //! With the up direction known, a vertical plane (within support_max_tilt_deg) is a wall, a
   //! support, when its inliers rise this far above the camera (metres), else the face of an

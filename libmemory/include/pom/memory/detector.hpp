@@ -46,12 +46,15 @@ struct GeometryDetectorConfig {
   //! Kinect's 1-2 cm at 1 m is 6-8 cm at 4 m, clusters there are mostly noise).
   double max_range = 4.0;
   //! Metres: a cluster whose largest 3D extent is smaller is dropped (noise, plane residue).
-  double min_size = 0.03;
+  double min_size = 0.05;
   //! Metres: a cluster whose largest 3D extent is larger is structure (a wall at a slant, a
   //! room corner, the rest of a sofa), not an object.
   double max_size = 2.0;
   //! Clusters with fewer mask pixels are dropped (at the frame's resolution).
-  int min_mask_pixels = 80;
+  int min_mask_pixels = 150;
+  //! Clusters whose mask covers less of their box are dropped: on real depth, the speckle of
+  //! holes and mixed pixels (a black screen, the edge of a table) clusters into sparse blotches.
+  double min_fill = 0.3;
   //! The category every geometry detection gets. One class for all: re-ID's IoS term and the
   //! duplicate merge only join boxes of one category, and a shape class read from one partial
   //! view flips between views, which would split an object (docs/algorithms.md, Detectors).

@@ -10,7 +10,8 @@
 //     objects are set aside and kept.
 //  3. Euclidean clustering of the rest (rule 3): what stands on a support or in front of a wall.
 //  4. Each cluster whose median depth is within max_range, whose largest 3D extent is within
-//     [min_size, max_size] and whose mask has at least min_mask_pixels pixels is a detection:
+//     [min_size, max_size] and whose mask has at least min_mask_pixels pixels and covers at
+//     least min_fill of its box is a detection:
 //     the pixels labelled with it by rule 5 are its mask, their bounding rectangle its box,
 //     `category` its category and the share of its box its mask covers its score.
 
@@ -26,7 +27,8 @@ struct GeometryDetectionStats {
   int samples = 0;
   int support_planes = 0;
   int clusters = 0;  //!< before the gates
-  int too_far = 0, too_small = 0, too_large = 0, too_few_pixels = 0;
+  int too_far = 0, too_small = 0, too_large = 0;
+  int too_few_pixels = 0;  //!< fewer than min_mask_pixels, or a fill under min_fill
 };
 
 //! The detections of one frame. `depth` is CV_32FC1 metres of the intrinsics' size; `up` is the
