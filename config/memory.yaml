@@ -120,6 +120,46 @@ features:                   # A: OBJ / DINO / CTX features; builtin_* need no do
   dino: {type: builtin_appearance}  # DINOv2 slot (builtin_texture: the gradient descriptor alone)
   ctx:  {type: builtin_color}     # frame feature (CLIP slot)
 
+detector:                   # ours (docs/algorithms.md, Detectors): what turns a frame into detections
+  type: auto                # auto (oracle when the source carries detections, else geometry)
+                            #   | oracle | geometry | onnx; pom_offline --detector, pom_detector
+                            #   --detector override it
+  geometry:                 # class-agnostic objects from depth alone: supports out, clusters in
+    pixel_stride: 4         # sample every 4th pixel (19,200 samples at 640x480)
+    plane_distance: 0.02    # RANSAC inlier distance (objects thinner than this are not seen)
+    plane_max_iterations: 100
+    plane_fit_stride: 8     # RANSAC draws from every 8th sample, inliers counted on all
+    min_plane_fraction: 0.06      # a plane holds this share of the samples still in play
+    min_plane_share_of_all: 0.02  # ... and this share of all samples
+    max_planes: 10          # supports removed at most (floor, walls, tops, shelves)
+    max_plane_attempts: 12
+    support_side_fraction: 0.8    # side rule: this share of what is near it on the camera side
+    support_band: 0.5       # ... counting points within 0.5 m of the plane
+    support_min_evidence: 0.05    # ... and at least 5 % of its inliers' count there
+    support_min_extent: 0.9       # a plane wider than this is a support
+    plane_min_component: 0.05     # a plane keeps the connected pieces with 5 % of its inliers
+    support_max_tilt_deg: 15.0    # horizontal (to up_axis) with things on it: a support
+    wall_min_rise: 0.1      # vertical and rising 0.1 m above the camera: a wall
+    cluster_tolerance: 0.04 # Euclidean clustering distance
+    min_cluster_points: 12
+    max_range: 4.0          # clusters farther than this (median depth) are dropped
+    min_size: 0.05          # largest 3D extent of an object at least ...
+    max_size: 2.0           # ... and at most (larger: structure)
+    min_mask_pixels: 150
+    min_fill: 0.3           # the mask covers this share of its box at least
+    category: object        # one class for all (docs/algorithms.md, Detectors)
+                            # up_axis: the top-level up_axis unless set here (none: unknown)
+  onnx:                     # docs/models.md: YOLO-World / YOLOv8-seg exports
+    model: ""
+    vocabulary: ""          # one class name per line, the model's class order
+    layout: yolo            # yolo (boxes + class scores) | yolo_seg (+ mask coefficients, prototypes)
+    input_width: 640
+    input_height: 640
+    score_threshold: 0.25
+    nms_iou: 0.45
+    mask_threshold: 0.5
+    max_detections: 100
+
 index:
   cell_size: 0.5            # spatial hash grid cell (candidate generation, frustum culling)
 

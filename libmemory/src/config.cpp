@@ -123,6 +123,15 @@ void numeric_keys(UpdaterConfig& c, Key&& key) {
   key("detector.geometry", "plane_max_iterations", gd.segmentation.plane_max_iterations,
       Range::closed(1, 1e5));
   key("detector.geometry", "min_plane_fraction", gd.segmentation.min_plane_fraction, kPositiveUnit);
+  key("detector.geometry", "plane_fit_stride", gd.segmentation.plane_fit_stride, kStride);
+  key("detector.geometry", "min_plane_share_of_all", gd.segmentation.min_plane_share_of_all, kUnit);
+  key("detector.geometry", "support_band", gd.segmentation.support_band, kMetres);
+  key("detector.geometry", "support_min_evidence", gd.segmentation.support_min_evidence, kUnit);
+  key("detector.geometry", "support_min_extent", gd.segmentation.support_min_extent, kMetres);
+  key("detector.geometry", "plane_min_component", gd.segmentation.plane_min_component, kUnit);
+  key("detector.geometry", "support_max_tilt_deg", gd.segmentation.support_max_tilt_deg,
+      Range::closed(0, 89));
+  key("detector.geometry", "wall_min_rise", gd.segmentation.wall_min_rise, kMetres);
   key("detector.geometry", "max_planes", gd.segmentation.max_planes, Range::closed(0, 64));
   key("detector.geometry", "max_plane_attempts", gd.segmentation.max_plane_attempts,
       Range::closed(0, 64));
