@@ -116,6 +116,8 @@ void numeric_keys(UpdaterConfig& c, Key&& key) {
     key(section, "input_height", e->input_height, Range::closed(1, 4096));
     key(section, "mean", e->mean, kUnit);  // RGB, 0..1 scale
     key(section, "std", e->stddev, kPositiveUnit);
+    key(section, "crop_fraction", e->crop_fraction, kPositiveUnit);
+    key(section, "dimension", e->dimension, Range::closed(0, 65536));  // 0: any
   }
   GeometryDetectorConfig& gd = c.detector.geometry;  // ours: detector.hpp
   key("detector.geometry", "pixel_stride", gd.segmentation.pixel_stride, kStride);
@@ -226,6 +228,19 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     const std::string name = dot == std::string::npos ? path : path.substr(dot + 1);
     return sections.emplace(path, parent.child(name.c_str())).first->second;
   };
+  // A slot's preset first: the slot's own keys then override what it set.
+  for (auto [name, e] :
+       {std::pair{"features.obj", &c.obj_encoder}, std::pair{"features.dino", &c.dino_encoder},
+        std::pair{"features.ctx", &c.ctx_encoder}}) {
+    std::string preset;
+    section(name).get("preset", preset);
+    if (preset.empty()) continue;
+    try {
+      apply_encoder_preset(*e, preset);
+    } catch (const InputError& err) {
+      section(name).fail("preset", err.what());
+    }
+  }
   numeric_keys(c, [&](const char* s, const char* key, auto& field, const Range& range) {
     section(s).get(key, field, range);
   });
@@ -258,6 +273,7 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
     s.get("name", e->name);
     s.get("swap_rb", e->swap_rb);
     s.get("output", e->output);
+    s.get("token", e->token);
   }
   section("keyframes").get("enabled", c.keyframes.enabled);
   section("detector").get("type", c.detector.type);

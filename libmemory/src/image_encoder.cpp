@@ -576,14 +576,25 @@ class OnnxEncoder final : public ImageEncoder {
     }
     // Dry run on a mid-grey image to learn the output size (and fail now, not on frame 1).
     const cv::Mat grey(config_.input_height, config_.input_width, CV_8UC3, cv::Scalar::all(128));
+    const std::string input = "[1, 3, " + std::to_string(config_.input_height) + ", " +
+                              std::to_string(config_.input_width) + "]";
+    const std::string want =
+        config_.token == "cls"
+            ? "[1, T, " + (config_.dimension > 0 ? std::to_string(config_.dimension) : "D") + "]"
+            : "[1, " + (config_.dimension > 0 ? std::to_string(config_.dimension) : "D") + "]";
     try {
       dimension_ = int(run(preprocess(grey)).size());
     } catch (const InputError& e) {
-      throw InputError("onnx encoder: model '" + config_.model_path +
-                       "' fails on a test input: " + e.what());
+      throw InputError("onnx encoder: model '" + config_.model_path + "' fails on a " + input +
+                       " input (expected output " + want + "): " + e.what());
     }
     if (dimension_ == 0) {
       throw InputError("onnx encoder: model '" + config_.model_path + "' produces no output");
+    }
+    if (config_.dimension > 0 && dimension_ != config_.dimension) {
+      throw InputError("onnx encoder: model '" + config_.model_path + "' for input " + input +
+                       " gives a feature of " + std::to_string(dimension_) +
+                       " values, expected output " + want);
     }
   }
 
@@ -625,6 +636,8 @@ class OnnxEncoder final : public ImageEncoder {
     if (!(config_.crop_fraction > 0 && config_.crop_fraction <= 1)) {
       bad("crop_fraction", "must be in (0, 1]");
     }
+    if (config_.token != "all" && config_.token != "cls") bad("token", "must be all or cls");
+    if (config_.dimension < 0) bad("dimension", "must be >= 0");
   }
 
   cv::Mat preprocess(const cv::Mat& bgr) const {
@@ -667,7 +680,21 @@ class OnnxEncoder final : public ImageEncoder {
     if (out.depth() != CV_32F) out.convertTo(out, CV_32F);
     if (!out.isContinuous()) out = out.clone();
     const float* p = out.ptr<float>();
-    return std::vector<float>(p, p + out.total() * out.channels());
+    std::size_t n = out.total() * out.channels();
+    if (config_.token == "cls") {  // row 0 of [1, T, D]
+      if (out.dims != 3 || out.size[0] != 1) {
+        std::string shape;
+        for (int i = 0; i < out.dims; ++i) shape += (i ? ", " : "") + std::to_string(out.size[i]);
+        throw InputError("onnx encoder '" + name_ +
+                         "': token: cls needs a [1, T, D] output, got [" + shape + "]");
+      }
+      n = std::size_t(out.size[2]);
+    }
+    if (!cv::checkRange(out)) {
+      throw InputError("onnx encoder '" + name_ +
+                       "': the model output holds NaN or infinite values");
+    }
+    return std::vector<float>(p, p + n);
   }
 
   EncoderConfig config_;
@@ -709,6 +736,24 @@ const std::array<Backend, 4>& backends() {
 }
 
 }  // namespace
+
+void apply_encoder_preset(EncoderConfig& c, const std::string& preset) {
+  c.input_width = c.input_height = 224;
+  c.swap_rb = true;
+  if (preset == "clip") {
+    c.crop_fraction = 1.0;  // Resize(224) + CenterCrop(224)
+    c.mean = {0.48145466, 0.4578275, 0.40821073};
+    c.stddev = {0.26862954, 0.26130258, 0.27577711};
+    c.token = "all";
+  } else if (preset == "dinov2") {
+    c.crop_fraction = 224.0 / 256.0;  // Resize(256) + CenterCrop(224)
+    c.mean = {0.485, 0.456, 0.406};
+    c.stddev = {0.229, 0.224, 0.225};
+    c.token = "cls";
+  } else {
+    throw InputError("encoder preset must be clip or dinov2, got '" + preset + "'");
+  }
+}
 
 std::unique_ptr<ImageEncoder> make_encoder(const EncoderConfig& config) {
   for (const Backend& b : backends()) {

@@ -1,7 +1,8 @@
-// The onnx detector and the ViT-style encoder output on tiny models with the real layouts
+// The onnx detector and the onnx image encoders on tiny models with the real layouts
 // (tests/support/make_tiny_detectors.py writes them with python3-onnx): letterbox, channel
 // order, box decoding back to the image, score threshold, class-wise NMS, YOLOv8-seg masks from
-// prototypes, and each bad model a clear error. Needs /usr/bin/python3 with python3-onnx
+// prototypes, CLIP's and DINOv2's preprocessing with a ViT-style token output, and each bad
+// model a clear error. Needs /usr/bin/python3 with python3-onnx
 // (launch_scripts/setup.sh installs it): without it these tests fail, saying so.
 
 #include "pom/memory/onnx_detector.hpp"
@@ -13,6 +14,7 @@
 #include <fstream>
 #include <string>
 
+#include "pom/memory/config.hpp"
 #include "pom/memory/errors.hpp"
 #include "pom/memory/image_encoder.hpp"
 #include "temp_dir.hpp"
@@ -191,6 +193,92 @@ TEST_F(OnnxDetectorTest, NanOutputsAreAnErrorNotDetections) {
   }
   FrameInput no_colour;
   EXPECT_THROW(det->detect(no_colour), InputError);
+}
+
+// ---- image encoders: each model's preprocessing, the token, the shape check ----------------
+
+//! A black 640x480 image with a white strip at x < 100: DINOv2's Resize(256) + CenterCrop(224)
+//! cuts the strip away, CLIP's Resize(224) + CenterCrop(224) keeps 9.7 of its columns.
+cv::Mat strip_image() {
+  cv::Mat m(480, 640, CV_8UC3, cv::Scalar::all(0));
+  m(cv::Rect(0, 0, 100, 480)).setTo(cv::Scalar::all(255));
+  return m;
+}
+
+TEST_F(OnnxDetectorTest, Dinov2PresetCropsNormalisesAndTakesTheClassToken) {
+  EncoderConfig c;
+  c.type = "onnx";
+  c.model_path = path("vit.onnx");
+  apply_encoder_preset(c, "dinov2");
+  c.dimension = 4;
+  const auto enc = make_encoder(c);
+  EXPECT_EQ(enc->dimension(), 4);  // the class token of [1, 5, 4], not the 20 values
+  const Feature f = enc->encode(strip_image());
+  ASSERT_EQ(f.values.size(), 4u);
+  // All black after the crop: (0 - mean) / std per channel, R G B, and their sum (the tiny
+  // net's float32 mean of 50,176 pixels is off by 1e-3; a crop that kept the strip: +0.19).
+  EXPECT_NEAR(f.values[0], -0.485 / 0.229, 3e-3);
+  EXPECT_NEAR(f.values[1], -0.456 / 0.224, 3e-3);
+  EXPECT_NEAR(f.values[2], -0.406 / 0.225, 3e-3);
+  EXPECT_NEAR(f.values[3], -0.485 / 0.229 - 0.456 / 0.224 - 0.406 / 0.225, 6e-3);
+}
+
+TEST_F(OnnxDetectorTest, ClipPresetKeepsWhatItsCropKeeps) {
+  EncoderConfig c;
+  c.type = "onnx";
+  c.model_path = path("vit.onnx");
+  apply_encoder_preset(c, "clip");
+  c.token = "cls";
+  const Feature f = make_encoder(c)->encode(strip_image());
+  ASSERT_EQ(f.values.size(), 4u);
+  const double white = (100.0 * 224.0 / 480.0 - 37.0) / 224.0;  // 9.67 of 224 columns
+  EXPECT_NEAR(f.values[0], (white - 0.48145466) / 0.26862954, 0.02);
+  EXPECT_GT(f.values[0], -0.48145466 / 0.26862954 + 0.1);  // not all black
+}
+
+TEST_F(OnnxDetectorTest, EncoderOfTheWrongShapeIsAClearErrorAtStart) {
+  EncoderConfig c;
+  c.type = "onnx";
+  c.model_path = path("vit.onnx");
+  apply_encoder_preset(c, "clip");
+  c.dimension = 512;  // CLIP ViT-B/32's embedding; this model gives [1, 5, 4]
+  std::string e;
+  try {
+    make_encoder(c);
+  } catch (const InputError& x) {
+    e = x.what();
+  }
+  EXPECT_NE(e.find(c.model_path), std::string::npos) << e;
+  EXPECT_NE(e.find("expected output [1, 512]"), std::string::npos) << e;
+  c.dimension = 0;
+  c.input_width = c.input_height = 256;
+  try {
+    make_encoder(c);
+    FAIL() << "a 256x256 input was accepted by a 224x224 export";
+  } catch (const InputError& x) {
+    EXPECT_NE(std::string(x.what()).find("fails on a [1, 3, 256, 256] input"), std::string::npos)
+        << x.what();
+  }
+  EXPECT_THROW(apply_encoder_preset(c, "vit"), InputError);
+}
+
+TEST_F(OnnxDetectorTest, PresetIsChosenPerFeatureSlotInYaml) {
+  const UpdaterConfig u = updater_config_from_yaml(
+      "features:\n  dino: {type: onnx, model: " + path("vit.onnx") +
+      ", preset: dinov2, dimension: 4}\n  obj: {type: onnx, model: " + path("vit.onnx") +
+      ", preset: clip, token: cls, input_width: 224}\n");
+  EXPECT_DOUBLE_EQ(u.dino_encoder.crop_fraction, 224.0 / 256.0);
+  EXPECT_EQ(u.dino_encoder.token, "cls");
+  EXPECT_EQ(u.dino_encoder.dimension, 4);
+  EXPECT_DOUBLE_EQ(u.obj_encoder.crop_fraction, 1.0);
+  EXPECT_DOUBLE_EQ(u.obj_encoder.mean[0], 0.48145466);
+  EXPECT_EQ(u.ctx_encoder.type, "builtin_color");  // untouched slot
+  try {
+    updater_config_from_yaml("features:\n  dino: {type: onnx, preset: vit}\n");
+    FAIL() << "an unknown preset was accepted";
+  } catch (const InputError& x) {
+    EXPECT_NE(std::string(x.what()).find("features.dino.preset"), std::string::npos) << x.what();
+  }
 }
 
 }  // namespace

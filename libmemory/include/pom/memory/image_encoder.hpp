@@ -38,6 +38,11 @@ struct EncoderConfig {
   //! the box spans this fraction of the resized shorter side. 1.0 is CLIP's Resize(224) +
   //! CenterCrop(224); 0.875 is DINOv2's Resize(256) + CenterCrop(224). Must be in (0, 1].
   double crop_fraction = 1.0;
+  //! onnx: which part of the output is the feature: "all" (the output flattened: CLIP's image
+  //! embedding [1, D]) or "cls" (row 0 of a [1, T, D] token output: ViT / DINOv2's class token).
+  std::string token = "all";
+  //! onnx: the feature size the model must give (0: whatever it gives); checked at start.
+  int dimension = 0;
 
   //! A built-in backend (no model file) of `type`.
   static EncoderConfig builtin(std::string type) {
@@ -46,6 +51,15 @@ struct EncoderConfig {
     return c;
   }
 };
+
+//! Sets the preprocessing (input size, crop, mean / std, channel order) and the output token
+//! of a known model: "clip" (OpenAI CLIP and open_clip ViT image towers: Resize(224, shorter
+//! side) + CenterCrop(224), CLIP's mean (0.48145466, 0.4578275, 0.40821073) and std
+//! (0.26862954, 0.26130258, 0.27577711), RGB, the [1, D] embedding) or "dinov2" (torch hub /
+//! Hugging Face DINOv2: Resize(256) + CenterCrop(224), ImageNet mean (0.485, 0.456, 0.406) and
+//! std (0.229, 0.224, 0.225), RGB, the class token of [1, T, D]). Throws InputError on another
+//! name. The YAML key `preset` calls it before the slot's other keys are read.
+void apply_encoder_preset(EncoderConfig& config, const std::string& preset);
 
 //! Builds the backend named by config.type. Throws InputError on an unknown type or a model
 //! file that cannot be loaded (naming the file and OpenCV's reason).
