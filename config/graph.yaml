@@ -1,4 +1,4 @@
-# The lossless node graph (docs/architecture.md, The node graph): memory owner, oracle detector,
+# The lossless node graph (docs/architecture.md, The node graph): memory owner, detector (auto),
 # lifting, reid and relations as separate processes on one DDS domain. Start it with
 #   launch_scripts/launch.sh config/graph.yaml [--domain N] [--run-dir DIR]
 # then feed it: pom_replay --dataset DIR --lossless, or pom_replay RECORDING.lcm --lossless.
