@@ -397,19 +397,32 @@ DepthClusters cluster_depth(const cv::Mat& depth, const cv::Rect& region, const 
 }
 
 cv::Mat label_pixels(const DepthClusters& c, const std::vector<std::uint16_t>& label_of_sample,
-                     const cv::Mat& depth, const Intrinsics& K,
-                     const BoxSegmentationConfig& config) {
+                     const cv::Mat& depth, const Intrinsics& K, const BoxSegmentationConfig& config,
+                     const std::vector<cv::Rect>* regions) {
   cv::Mat labels = cv::Mat::zeros(depth.size(), CV_16UC1);
+  if (!regions) {
+    label_region(c, label_of_sample, depth, K, config, c.roi, labels);
+  } else {
+    for (const cv::Rect& r : *regions) {
+      label_region(c, label_of_sample, depth, K, config, r & c.roi, labels);
+    }
+  }
+  return labels;
+}
+
+void label_region(const DepthClusters& c, const std::vector<std::uint16_t>& label_of_sample,
+                  const cv::Mat& depth, const Intrinsics& K, const BoxSegmentationConfig& config,
+                  const cv::Rect& region, cv::Mat& labels) {
   const cv::Rect roi = c.roi;
   const int s = c.stride, gw = c.grid_w, gh = c.grid_h;
   const float zmin = float(config.min_depth), zmax = float(config.max_depth);
   const double tol2 = config.cluster_tolerance * config.cluster_tolerance;
-  for (int v = roi.y; v < roi.y + roi.height; ++v) {
+  for (int v = region.y; v < region.y + region.height; ++v) {
     const float* drow = depth.ptr<float>(v);
     std::uint16_t* lrow = labels.ptr<std::uint16_t>(v);
     const int gy0 = (v - roi.y) / s;
     const bool on_row = (v - roi.y) % s == 0;
-    for (int u = roi.x; u < roi.x + roi.width; ++u) {
+    for (int u = region.x; u < region.x + region.width; ++u) {
       const float z = drow[u];
       if (!(z >= zmin && z <= zmax)) continue;  // false for NaN
       const int gx0 = (u - roi.x) / s;
@@ -440,7 +453,6 @@ cv::Mat label_pixels(const DepthClusters& c, const std::vector<std::uint16_t>& l
       lrow[u] = label;
     }
   }
-  return labels;
 }
 
 }  // namespace detail

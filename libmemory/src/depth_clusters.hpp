@@ -35,9 +35,14 @@ DepthClusters cluster_depth(const cv::Mat& depth, const cv::Rect& roi, const Int
 //! Rule 5: a CV_16UC1 image of the depth's size, 0 outside `c.roi`; every pixel of the region
 //! with valid depth takes label_of_sample[i] of the nearest (in 3D, within
 //! config.cluster_tolerance) of the up to four samples at its stride cell's corners, 0 when none
-//! is near. `label_of_sample` has one entry per sample (0 = none).
+//! is near. `label_of_sample` has one entry per sample (0 = none). With `regions`, only the
+//! pixels inside them (within c.roi) are labelled, the rest stay 0.
 cv::Mat label_pixels(const DepthClusters& c, const std::vector<std::uint16_t>& label_of_sample,
-                     const cv::Mat& depth, const Intrinsics& K,
-                     const BoxSegmentationConfig& config);
+                     const cv::Mat& depth, const Intrinsics& K, const BoxSegmentationConfig& config,
+                     const std::vector<cv::Rect>* regions = nullptr);
+//! label_pixels() for the pixels of `region` (inside c.roi) into `labels`.
+void label_region(const DepthClusters& c, const std::vector<std::uint16_t>& label_of_sample,
+                  const cv::Mat& depth, const Intrinsics& K, const BoxSegmentationConfig& config,
+                  const cv::Rect& region, cv::Mat& labels);
 
 }  // namespace pom::detail

@@ -75,7 +75,8 @@ std::vector<Detection> detect_geometry(const cv::Mat& depth, const Intrinsics& K
 
   // 4a. The 3D gates, on the samples.
   std::vector<std::uint16_t> label(c.points.size(), 0);
-  std::vector<int> kept;  // cluster index of each label - 1
+  std::vector<int> kept;         // cluster index of each label - 1
+  std::vector<cv::Rect> around;  // the kept clusters' samples, one stride cell wider
   std::vector<float> z;
   for (std::size_t k = 0; k < c.clusters.size() && kept.size() < 65535; ++k) {
     const std::vector<int>& members = c.clusters[k];
@@ -97,7 +98,13 @@ std::vector<Detection> detect_geometry(const cv::Mat& depth, const Intrinsics& K
       ++st.too_large;
     } else {
       kept.push_back(int(k));
-      for (const int i : members) label[std::size_t(i)] = std::uint16_t(kept.size());
+      cv::Rect r;
+      for (const int i : members) {
+        label[std::size_t(i)] = std::uint16_t(kept.size());
+        r |= cv::Rect(c.pixel_of[std::size_t(i)], cv::Size(1, 1));
+      }
+      const int s = c.stride;
+      around.push_back(cv::Rect(r.x - s, r.y - s, r.width + 2 * s, r.height + 2 * s));
     }
   }
   std::vector<Detection> out;
@@ -107,7 +114,8 @@ std::vector<Detection> detect_geometry(const cv::Mat& depth, const Intrinsics& K
   }
 
   // 4b. Masks (rule 5) and boxes.
-  const cv::Mat labels = detail::label_pixels(c, label, depth, K, seg);
+  // Pixels far from every kept cluster would take no label: only their surroundings are read.
+  const cv::Mat labels = detail::label_pixels(c, label, depth, K, seg, &around);
   struct Bounds {
     int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1, pixels = 0;
   };
