@@ -7,3 +7,7 @@ target_link_libraries(bench_update PRIVATE pom_memory pom_test_support benchmark
 add_executable(bench_tools bench_tools.cpp)
 set_target_properties(bench_tools PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(bench_tools PRIVATE pom_tools pom_warnings)
+# bench_detector: per-frame time of each detector backend and image encoder on a dataset.
+add_executable(bench_detector bench_detector.cpp)
+set_target_properties(bench_detector PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_detector PRIVATE pom_memory pom_io pom_warnings)
