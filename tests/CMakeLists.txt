@@ -52,8 +52,9 @@ target_link_libraries(action_buffer_test PRIVATE SQLite::SQLite3)
 # pom::actions: Appendix D's LLM / VLM steps against a scripted chat backend.
 pom_add_test(action_decider_test unit/action_decider_test.cpp pom_actions)
 # CLIP's tokenizer and text tower; text_encoder_test runs tools/models/prepare_clip_text.py
-# with /usr/bin/python3 and python3-onnx (launch_scripts/setup.sh installs them).
-foreach(name clip_tokenizer_test text_encoder_test)
+# with /usr/bin/python3 and python3-onnx (launch_scripts/setup.sh installs them);
+# onnx_detector_test builds its tiny models with tests/support/make_tiny_detectors.py.
+foreach(name clip_tokenizer_test text_encoder_test onnx_detector_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()
 pom_add_test(option_set_test unit/option_set_test.cpp pom_options)
@@ -69,7 +70,7 @@ pom_add_test(convert_test unit/convert_test.cpp pom_node_common)
 pom_add_test(dataset_roundtrip_test unit/dataset_roundtrip_test.cpp pom_io)
 pom_add_test(ground_truth_test unit/ground_truth_test.cpp pom_evaluation)
 pom_add_test(evaluation_test unit/evaluation_test.cpp pom_evaluation pom_io)
-foreach(name sim_output_test sim_renderer_test sim_scenario_test)
+foreach(name sim_output_test sim_renderer_test sim_scenario_test geometry_detector_test)
   pom_add_test(${name} unit/${name}.cpp pom_simulator pom_evaluation)
 endforeach()
 pom_add_test(launch_file_test unit/launch_file_test.cpp pom_launch_file)
@@ -101,7 +102,8 @@ foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              tool_server_answers_over_http_and_dds_test second_owner_is_refused_test
              rejected_frame_is_reported_not_resent_test replaying_again_changes_nothing_test
              flipped_bytes_are_caught_test dds_config_flag_wins_test
-             unauthorised_writers_change_nothing_test)
+             unauthorised_writers_change_nothing_test
+             unlabelled_stream_through_the_graph_test)
   pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})

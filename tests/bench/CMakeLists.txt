@@ -13,3 +13,7 @@ set_target_properties(bench_view PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CUR
 target_link_libraries(bench_view PRIVATE pom_webdriver pom_warnings)
 target_compile_definitions(bench_view PRIVATE POM_BENCH_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(bench_view bench_tools pom_memory_owner pom_view)
+# bench_detector: per-frame time of each detector backend and image encoder on a dataset.
+add_executable(bench_detector bench_detector.cpp)
+set_target_properties(bench_detector PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_detector PRIVATE pom_memory pom_io pom_warnings)
