@@ -1,6 +1,8 @@
 // pom_offline: the whole memory pipeline (Algorithm 4) in one process over a dataset folder.
 //   pom_offline --dataset DIR [--config FILE] --out DIR [--overwrite | --resume] [--max-frames N]
-//               [--quiet]
+//               [--detector auto|oracle|geometry|onnx] [--draw FRAME:FILE] [--quiet]
+// Each frame is detected by the backend of the config's detector section (libmemory
+// detector.hpp; auto: the oracle when the dataset carries detections, else geometry).
 // Writes DIR/memory.db (SQLite, written frame by frame) and DIR/memory.json. A DIR that already
 // holds a memory is refused unless --overwrite (replace it) or --resume (continue it) says what
 // to do with it.
