@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs every Debian package POM needs (three.js for the browser view, chromium and its
-# WebDriver for the view's browser test among them). Idempotent: when everything is present it
-# prints nothing and returns in well under a second. `setup.sh --fuzz` adds clang and its
-# libFuzzer runtime (tests/fuzz/run_fuzzers.sh, CI).
+# WebDriver for the view's browser test among them) and makes the DDS Security
+# certificates of the node graph when they are missing (launch_scripts/make_certs.sh
+# --if-missing). Idempotent: when everything is present it prints nothing and returns in
+# well under a second. `setup.sh --fuzz` adds clang and its libFuzzer runtime
+# (tests/fuzz/run_fuzzers.sh, CI).
 set -euo pipefail
 
 PACKAGES=(
@@ -11,7 +13,7 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libpcl-dev liblcm-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev libsqlite3-dev sqlite3
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev clang-format
-  zlib1g-dev python3 python3-numpy python3-onnx
+  zlib1g-dev python3 python3-numpy python3-onnx openssl
   libjs-three chromium chromium-driver
 )
 if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=(clang libclang-rt-dev); fi
@@ -23,7 +25,9 @@ for p in "${PACKAGES[@]}"; do
     missing+=("$p")
   fi
 done
-[ ${#missing[@]} -eq 0 ] && exit 0
+# The node graph's DDS Security certificates (docs/security.md), made once per user.
+make_certs() { "$(dirname "${BASH_SOURCE[0]}")/make_certs.sh" --if-missing >/dev/null; }
+if [ ${#missing[@]} -eq 0 ]; then make_certs; exit 0; fi
 
 echo "setup: installing ${#missing[@]} package(s): ${missing[*]}"
 SUDO=""
@@ -39,4 +43,5 @@ if ! $SUDO apt-get install "${apt_opts[@]}" "${missing[@]}" >/tmp/pom-setup.log 
     exit 1
   fi
 fi
+make_certs
 echo "setup: done"
