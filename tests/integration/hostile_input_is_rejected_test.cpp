@@ -58,6 +58,10 @@ TEST(HostileInput, IsRejectedCountedAndChangesNothing) {
   send_frame([](pom_msgs_Frame& m) { m.depth.width = 100; });                 // wrong size
   send_frame([](pom_msgs_Frame& m) { m.detections._buffer[0].x = 100000; });  // mask out of bounds
   send_frame([](pom_msgs_Frame& m) {                                          // huge sequence
+    for (std::uint32_t i = 0; i < m.detections._length; ++i) {  // what the old items own
+      dds_free(m.detections._buffer[i].category);
+      dds_free(m.detections._buffer[i].mask.data._buffer);
+    }
     dds_free(m.detections._buffer);
     const std::uint32_t n = 100000;
     m.detections._buffer =
