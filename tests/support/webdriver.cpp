@@ -5,6 +5,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
@@ -34,9 +35,10 @@ int free_port() {
 
 std::string base64_decode(const std::string& in) {
   std::string out;
-  int bits = 0, value = 0;
+  int bits = 0;
+  std::uint32_t value = 0;  // only the low 14 bits are ever needed (UBSan: no signed overflow)
   for (const char c : in) {
-    int d;
+    std::uint32_t d;
     if (c >= 'A' && c <= 'Z') {
       d = c - 'A';
     } else if (c >= 'a' && c <= 'z') {
@@ -50,7 +52,7 @@ std::string base64_decode(const std::string& in) {
     } else {
       continue;  // '=' padding, line breaks
     }
-    value = (value << 6) | d;
+    value = ((value << 6) | d) & 0x3fffu;
     bits += 6;
     if (bits >= 8) {
       bits -= 8;
