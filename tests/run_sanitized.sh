@@ -14,4 +14,6 @@ cmake --build "$build" --parallel "${POM_JOBS:-$(nproc)}"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:exitcode=23:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 cd "$build"
-ctest --output-on-failure --timeout 900 -j "${POM_TEST_JOBS:-$(nproc)}" "$@"
+# package_consumer_test builds an outside project with the plain compiler against this build's
+# installed libraries: it cannot link against sanitizer-instrumented ones.
+ctest --output-on-failure --timeout 900 -j "${POM_TEST_JOBS:-$(nproc)}" -E '^package_consumer_test$' "$@"
