@@ -108,12 +108,7 @@ int main(int argc, char** argv) {
     source->serve();
     // Lossless: the owner's acks must reach this replay before the first frame (an ack written
     // before its writer matched this reader is lost; with DDS Security matching takes longer).
-    if (lossless) {
-      const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-      while (!stop_requested() && !acks.owner_serving() && std::chrono::steady_clock::now() < end)
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      if (!acks.owner_serving()) log("replay", "no memory owner serves the domain yet; going on");
-    }
+    if (lossless) acks.wait_for_owner(std::chrono::duration<double>(timeout_s));
     std::map<FrameId, std::int64_t> sent_at;  // frame -> publication time (ns)
     struct InFlight {
       std::size_t index;  //!< in the dataset

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <thread>
 
 #include "node.hpp"
 #include "topic_registry.hpp"
@@ -24,6 +25,14 @@ bool PaceAcks::owner_serving() {
   dds_subscription_matched_status_t st{};
   dds_get_subscription_matched_status(acks_.reader(), &st);
   return owners_.roster().followed() != nullptr && st.current_count > 0;
+}
+
+void PaceAcks::wait_for_owner(std::chrono::duration<double> timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (!stop_requested() && !owner_serving() && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!owner_serving()) log("replay", "no memory owner serves the domain yet; going on");
 }
 
 void PaceAcks::take(const std::function<void(const Ack&)>& on_ack) {

@@ -31,6 +31,9 @@ class PaceAcks {
   //! True once a memory owner serves the domain (its claim on pom/owner) and a writer of
   //! pom/update_ack is matched (an ack written before would be lost).
   bool owner_serving();
+  //! Waits (until a stop request or `timeout`) for owner_serving(); logs when it is not, so
+  //! that a lossless replay goes on knowing its first acks may be lost.
+  void wait_for_owner(std::chrono::duration<double> timeout);
   //! Calls on_ack for every ack of the pacing role; a refused or skipped frame is counted and
   //! its reason logged first.
   void take(const std::function<void(const Ack&)>& on_ack);

@@ -199,13 +199,7 @@ int replay_recording(int argc, char** argv) {
 
     // Lossless pacing needs the owner's acks: wait for a memory owner to serve the domain
     // (an update sent before the owner is there is lost, and the pipeline would stall).
-    if (lossless && writers.count(&frame_topic)) {
-      const auto end = Clock::now() + timeout;
-      while (!stop_requested() && !acks.owner_serving() && Clock::now() < end) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      }
-      if (!acks.owner_serving()) log("replay", "no memory owner serves the domain yet; going on");
-    }
+    if (lossless && writers.count(&frame_topic)) acks.wait_for_owner(timeout);
 
     // A frame in flight, by (frame id, stamp): a recording may reuse a frame id.
     using FrameKey = std::pair<FrameId, StampNs>;
