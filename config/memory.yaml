@@ -93,10 +93,34 @@ tracks:                     # ours (docs/algorithms.md, Tracks): track life and 
   carry_volsim_gate: 0.5    # a hand hides part of a carried object
   absent_after_frames: 3    # place seen empty in 3 frames -> absent (0 = never)
 
-drift_correction:           # ours (docs/algorithms.md, Drift): a Kalman filter corrects the poses
-                            #   (x, y, z and yaw about up_axis) against the memory's objects
-  enabled: false            # false = the paper: poses used as given (see docs: on clean poses
-                            #   the anchors' box noise moves the memory)
+drift_correction:           # ours (docs/algorithms.md, Drift): the frame poses are refined
+  enabled: true             # false = the paper: poses used as given
+  method: surface           # surface: each frame's depth aligned with a map of the room's
+                            #   surfaces (point-to-plane ICP); anchors: a Kalman filter on x, y,
+                            #   z and yaw against the memory's objects (its keys follow `surface`)
+  surface:
+    voxel_m: 0.04           # map resolution
+    stride_px: 8            # aligned depth samples, every 8 pixels
+    map_stride_px: 4        # samples added to the map, every 4 pixels
+    map_min_move_m: 0.05    # a frame is added to the map after the camera moved 5 cm
+    map_min_turn_deg: 3.0   #   or turned 3 degrees since the last one added
+    min_depth_m: 0.2        # depth used, m
+    max_depth_m: 5.0
+    iterations: 10          # Gauss-Newton steps per frame at most
+    gate_m: 0.15            # pairing gate of the first step, shrinking to min_gate_m
+    min_gate_m: 0.03
+    max_normal_deg: 35.0    # frame and map normals further apart do not pair
+    huber_m: 0.01           # robust weight beyond this residual
+    point_sigma_m: 0.01     # noise of one residual
+    prior_sigma_m: 0.02     # prior on the change per frame (holds what the view cannot measure)
+    prior_sigma_deg: 1.0
+    min_constraint: 50      # a direction is measured when constrained like 50 samples facing it
+    max_movable_m: 0.8      # lifted objects with a smaller box diagonal are left out (they move)
+    min_inliers: 200        # fewer pairs within min_gate_m at the end: the alignment is not used
+    min_inlier_fraction: 0.3
+    deadband_m: 0.002       # smaller changes are not applied: poses that do not drift stay exact
+    deadband_deg: 0.05
+    max_voxels: 1048576     # map size limit (about 60 MB)
   drift_m_per_sqrt_s: 0.005 # drift of the pose source, sigma after 1 s (process noise)
   drift_deg_per_sqrt_s: 0.08
   anchor_sigma_m: 0.03      # noise of one anchor (whole view vs the memory's box centre)

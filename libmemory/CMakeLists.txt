@@ -15,6 +15,7 @@ add_library(pom_memory STATIC
   src/detector.cpp
   src/drift.cpp
   src/dynamic_split.cpp
+  src/surface_tracker.cpp
   src/feature.cpp
   src/frame.cpp
   src/geometry_detector.cpp

@@ -42,6 +42,7 @@ endfunction()
 foreach(name camera_test config_test dynamic_split_test image_encoder_test lifting_test
              matching_test memory_test memory_updater_test merge_test object_store_test
              relations_test spatial_test state_rules_test tracks_test history_test drift_test
+             surface_tracker_test
              action_buffer_test store_lock_test store_validation_test)
   pom_add_test(${name} unit/${name}.cpp pom_memory)
 endforeach()

@@ -106,6 +106,29 @@ void numeric_keys(UpdaterConfig& c, Key&& key) {
   key("drift_correction", "max_residual", d.max_residual, kPositiveMetres);
   key("drift_correction", "restart_sigma_m", d.restart_sigma_m, kMetres);
   key("drift_correction", "restart_sigma_deg", d.restart_sigma_deg, kDegrees);
+  SurfaceTrackerConfig& sf = d.surface;
+  key("drift_correction.surface", "voxel_m", sf.voxel_m, Range::above(0, 1));
+  key("drift_correction.surface", "stride_px", sf.stride_px, Range::closed(1, 64));
+  key("drift_correction.surface", "map_stride_px", sf.map_stride_px, Range::closed(1, 64));
+  key("drift_correction.surface", "map_min_move_m", sf.map_min_move_m, kMetres);
+  key("drift_correction.surface", "map_min_turn_deg", sf.map_min_turn_deg, kDegrees);
+  key("drift_correction.surface", "min_depth_m", sf.min_depth_m, kPositiveDepth);
+  key("drift_correction.surface", "max_depth_m", sf.max_depth_m, kPositiveDepth);
+  key("drift_correction.surface", "iterations", sf.iterations, Range::closed(1, 100));
+  key("drift_correction.surface", "gate_m", sf.gate_m, Range::above(0, 2));
+  key("drift_correction.surface", "min_gate_m", sf.min_gate_m, Range::above(0, 2));
+  key("drift_correction.surface", "max_normal_deg", sf.max_normal_deg, Range::above(0, 89.9));
+  key("drift_correction.surface", "huber_m", sf.huber_m, kPositiveMetres);
+  key("drift_correction.surface", "point_sigma_m", sf.point_sigma_m, kPositiveMetres);
+  key("drift_correction.surface", "prior_sigma_m", sf.prior_sigma_m, kPositiveMetres);
+  key("drift_correction.surface", "prior_sigma_deg", sf.prior_sigma_deg, Range::above(0, 180));
+  key("drift_correction.surface", "min_constraint", sf.min_constraint, Range::closed(0, 1e7));
+  key("drift_correction.surface", "max_movable_m", sf.max_movable_m, kMetres);
+  key("drift_correction.surface", "min_inliers", sf.min_inliers, Range::closed(6, 1e7));
+  key("drift_correction.surface", "min_inlier_fraction", sf.min_inlier_fraction, kUnit);
+  key("drift_correction.surface", "deadband_m", sf.deadband_m, kMetres);
+  key("drift_correction.surface", "deadband_deg", sf.deadband_deg, kDegrees);
+  key("drift_correction.surface", "max_voxels", sf.max_voxels, Range::closed(1, 1 << 26));
   key("dedup", "iou_gate", c.dedup.iou_gate, kUnit);
   key("dedup", "ios_gate", c.dedup.ios_gate, kUnit);
   key("relations", "contact_tolerance", c.relations.contact_tolerance, kMetres);
@@ -262,6 +285,7 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
   section("merge").get("reset_box_on_move", c.merge.reset_box_on_move);
   section("tracks").get("follow_carried", c.tracks.follow_carried);
   section("drift_correction").get("enabled", c.drift.enabled);
+  section("drift_correction").get("method", c.drift.method);
   section("relations").get("enabled", c.relations_enabled);
   section("features").get("enabled", c.compute_features);
   for (auto [name, e] :

@@ -36,6 +36,11 @@ void DriftConfig::validate() const {
   positive(max_residual, "max_residual");
   non_negative(restart_sigma_m, "restart_sigma_m");
   non_negative(restart_sigma_deg, "restart_sigma_deg");
+  if (method != "surface" && method != "anchors") {
+    throw InputError("drift_correction.method must be 'surface' or 'anchors', got '" + method +
+                     "'");
+  }
+  surface.validate();
   if (min_anchors < 1) throw InputError("drift_correction.min_anchors must be >= 1");
   if (anchor_min_observations < 1) {
     throw InputError("drift_correction.anchor_min_observations must be >= 1");

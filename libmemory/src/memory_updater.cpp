@@ -47,6 +47,9 @@ void UpdaterConfig::validate() const {
 MemoryUpdater::MemoryUpdater(UpdaterConfig config)
     : config_((config.validate(), std::move(config))),
       drift_(config_.drift, UpAxis::parse(config_.relations.up_axis)) {
+  if (config_.drift.enabled && config_.drift.method == "surface") {
+    surface_ = std::make_unique<SurfaceTracker>(config_.drift.surface);
+  }
   if (config_.compute_features) {
     obj_encoder_ = make_encoder(config_.obj_encoder);
     dino_encoder_ = make_encoder(config_.dino_encoder);
@@ -711,16 +714,28 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& raw, std::vect
   validate_frame(raw);
   // Into the memory's world (DriftConfig): the same for frames lifted here or by the lifting node.
   // The frame is copied only when its pose changes.
+  FrameReport local;
+  FrameReport& report = report_out ? *report_out : local;
   FrameInput corrected;
-  if (config_.drift.enabled) {
+  if (surface_) {
+    // The frame's own depth corrects its pose (SurfaceTracker).
+    std::vector<cv::Rect> movable;
+    for (const Observation& o : obs) {
+      if ((o.box.max - o.box.min).norm() < config_.drift.surface.max_movable_m) {
+        movable.push_back(o.box2d);
+      }
+    }
+    report.surface = surface_->track(raw.pose, raw.depth, raw.intrinsics, movable);
+    corrected = raw;
+    corrected.pose = surface_->correct(raw.pose);
+    for (Observation& o : obs) o.box = correct_box(surface_->correction(), o.box);
+  } else if (config_.drift.enabled) {
     drift_.predict(raw.stamp, raw.pose, memory.size() == 0);
     corrected = raw;
     corrected.pose = drift_.correct(raw.pose);
     for (Observation& o : obs) o.box = correct_box(drift_.correction(), o.box);
   }
   const FrameInput& f = config_.drift.enabled ? corrected : raw;
-  FrameReport local;
-  FrameReport& report = report_out ? *report_out : local;
   report.frame_id = f.frame_id;
   ReidFrame s(f, memory, obs, report, config_, obj_encoder_.get(), dino_encoder_.get());
   s.have_features = config_.compute_features && !f.rgb.empty();
@@ -743,10 +758,12 @@ MemoryUpdate MemoryUpdater::compute_reid_update(const FrameInput& raw, std::vect
   MemoryUpdate u = build_batch(s);
   u.frame = frame_record(s, !obs.empty() ? obs.front().ctx_feat : frame_feature(f.rgb));
   u.frame->keyframe = make_keyframe(f);
-  if (config_.drift.enabled) {
-    report.drift_anchors = drift_.update(drift_anchors(s));
+  if (surface_) {
+    report.correction = surface_->correction();
+  } else {
+    if (config_.drift.enabled) report.drift_anchors = drift_.update(drift_anchors(s));
+    report.correction = drift_.correction();
   }
-  report.correction = drift_.correction();
   return u;
 }
 

@@ -45,6 +45,10 @@ TEST(Config, ShippedFileHoldsThePapersValues) {
   EXPECT_EQ(c.dino_encoder.type, d.dino_encoder.type);
   EXPECT_EQ(c.index.cell_size, d.index.cell_size);
   EXPECT_EQ(c.segmentation.cluster_tolerance, d.segmentation.cluster_tolerance);
+  EXPECT_EQ(c.drift.enabled, d.drift.enabled);
+  EXPECT_EQ(c.drift.method, d.drift.method);
+  EXPECT_EQ(c.drift.surface.min_constraint, d.drift.surface.min_constraint);
+  EXPECT_EQ(c.drift.surface.max_voxels, d.drift.surface.max_voxels);
 }
 
 TEST(Config, EmptyDocumentGivesDefaults) {
@@ -192,6 +196,28 @@ const KeyRange kKeyRanges[] = {
     {"drift_correction.max_residual", "(0, 100]", "0", "101"},
     {"drift_correction.restart_sigma_m", "[0, 100]", "-1", "101"},
     {"drift_correction.restart_sigma_deg", "[0, 180]", "-1", "181"},
+    {"drift_correction.surface.voxel_m", "(0, 1]", "0", "1.5"},
+    {"drift_correction.surface.stride_px", "[1, 64]", "0", "65"},
+    {"drift_correction.surface.map_stride_px", "[1, 64]", "0", "65"},
+    {"drift_correction.surface.map_min_move_m", "[0, 100]", "-1", "101"},
+    {"drift_correction.surface.map_min_turn_deg", "[0, 180]", "-1", "181"},
+    {"drift_correction.surface.min_depth_m", "(0, 1000]", "0", "1001"},
+    {"drift_correction.surface.max_depth_m", "(0, 1000]", "0", "1001"},
+    {"drift_correction.surface.iterations", "[1, 100]", "0", "101"},
+    {"drift_correction.surface.gate_m", "(0, 2]", "0", "3"},
+    {"drift_correction.surface.min_gate_m", "(0, 2]", "0", "3"},
+    {"drift_correction.surface.max_normal_deg", "(0, 89.9]", "0", "90"},
+    {"drift_correction.surface.huber_m", "(0, 100]", "0", "101"},
+    {"drift_correction.surface.point_sigma_m", "(0, 100]", "0", "101"},
+    {"drift_correction.surface.prior_sigma_m", "(0, 100]", "0", "101"},
+    {"drift_correction.surface.prior_sigma_deg", "(0, 180]", "0", "181"},
+    {"drift_correction.surface.min_constraint", "[0, 10000000]", "-1", "10000001"},
+    {"drift_correction.surface.max_movable_m", "[0, 100]", "-1", "101"},
+    {"drift_correction.surface.min_inliers", "[6, 10000000]", "5", "10000001"},
+    {"drift_correction.surface.min_inlier_fraction", "[0, 1]", "-1", "1.5"},
+    {"drift_correction.surface.deadband_m", "[0, 100]", "-1", "101"},
+    {"drift_correction.surface.deadband_deg", "[0, 180]", "-1", "181"},
+    {"drift_correction.surface.max_voxels", "[1, 67108864]", "0", "67108865"},
     {"dedup.iou_gate", "[0, 1]", "-1", "1.1"},
     {"dedup.ios_gate", "[0, 1]", "-1", "1.1"},
     {"relations.contact_tolerance", "[0, 100]", "-1", "101"},

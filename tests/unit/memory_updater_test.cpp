@@ -320,17 +320,28 @@ DriftRun run_drifted(const UpdaterConfig& config) {
 }
 
 TEST(MemoryUpdater, PoseDriftIsCorrectedAgainstTheMemory) {
-  // The drift is fast for the four seconds of the sequence: tell the filter so.
   UpdaterConfig config;
-  config.drift.enabled = true;
-  config.drift.drift_m_per_sqrt_s = 0.06;
-  config.drift.drift_deg_per_sqrt_s = 1.0;
-  const DriftRun corrected = run_drifted(config);
   config.drift.enabled = false;
   const DriftRun as_given = run_drifted(config);
-  EXPECT_EQ(corrected.objects, int(demo().objects.size()));
-  EXPECT_LT(corrected.mean_error, 0.5 * as_given.mean_error);
-  EXPECT_LT(corrected.mean_error, 0.03);
+  // The default: each frame aligned with the room's surfaces.
+  config.drift.enabled = true;
+  const DriftRun surface = run_drifted(config);
+  // The Kalman filter on the memory's objects. The drift is fast for the four seconds of the
+  // sequence: tell the filter so.
+  config.drift.method = "anchors";
+  config.drift.drift_m_per_sqrt_s = 0.06;
+  config.drift.drift_deg_per_sqrt_s = 1.0;
+  const DriftRun anchors = run_drifted(config);
+  std::cout << "mean distance of the objects to their places: as given " << as_given.mean_error
+            << " m, surface " << surface.mean_error << " m, anchors " << anchors.mean_error
+            << " m\n";
+  for (const DriftRun* r : {&surface, &anchors}) {
+    EXPECT_EQ(r->objects, int(demo().objects.size()));
+    EXPECT_LT(r->mean_error, 0.5 * as_given.mean_error);
+    EXPECT_LT(r->mean_error, 0.03);
+  }
+  // With the true poses the boxes themselves are 1.0 cm off on this sequence.
+  EXPECT_LT(surface.mean_error, 0.02);
 }
 
 // A bowl 5 cm high is moved from table A to table B while the camera looks away. Seen from

@@ -258,12 +258,16 @@ int main(int argc, char** argv) {
               stderr,
               "frame %lld: lifted %d, static %d, carried %d, dynamic %d (late %d), "
               "created %d, duplicates %d, newly dynamic %d, revalidated %d, "
-              "confirmed %d, dropped %d, absent %d; drift anchors %d, correction at the camera "
-              "(%.3f, %.3f, %.3f) m, rotation (%.2f, %.2f, %.2f) deg\n",
+              "confirmed %d, dropped %d, absent %d; drift anchors %d, surface %d of %d in %d "
+              "steps (%s, %.1f mm %.2f deg, %d unmeasured), correction at the camera (%.3f, %.3f, "
+              "%.3f) m, "
+              "rotation (%.2f, %.2f, %.2f) deg\n",
               static_cast<long long>(r.frame_id), r.lifted, r.static_matches, r.carried_matches,
               r.dynamic_matches, r.late_dynamic_matches, r.created, r.duplicates_merged,
               r.newly_dynamic, r.revalidated, r.confirmed, r.dropped_tentative, r.became_absent,
-              r.drift_anchors, shift.x(), shift.y(), shift.z(), turn.x(), turn.y(), turn.z());
+              r.drift_anchors, r.surface.inliers, r.surface.samples, r.surface.iterations,
+              r.surface.used ? "used" : "kept", 1e3 * r.surface.change_m, r.surface.change_deg,
+              r.surface.degenerate, shift.x(), shift.y(), shift.z(), turn.x(), turn.y(), turn.z());
         }
         const auto range = narrations.equal_range(frame.frame_id);
         for (auto it = range.first; it != range.second; ++it) {

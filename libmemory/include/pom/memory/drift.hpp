@@ -12,19 +12,27 @@
 // frames' pose and observations: the memory stays in the frame of its first observations.
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "pom/memory/aabb.hpp"
 #include "pom/memory/camera.hpp"
 #include "pom/memory/frame.hpp"
+#include "pom/memory/surface_tracker.hpp"
 #include "pom/memory/up_axis.hpp"
 
 namespace pom {
 
 struct DriftConfig {
-  //! Off (the default, and the paper): the frame poses are used as given. On clean poses the
-  //! anchors' own box noise moves the memory (docs/algorithms.md, Drift, measured).
-  bool enabled = false;
+  //! On by default: the frame poses are refined against the scene (`method`). Off: the paper,
+  //! the poses are used as given.
+  bool enabled = true;
+  //! "surface" (the default): SurfaceTracker aligns each frame's depth with a map of the room's
+  //! surfaces and corrects the frame itself; "anchors": DriftCorrector, a Kalman filter on the
+  //! memory's objects, corrects the next frames (on clean poses the anchors' own box noise
+  //! moves the memory: docs/algorithms.md, Drift, measured).
+  std::string method = "surface";
+  SurfaceTrackerConfig surface;
   //! Drift of the pose source, sigma after 1 s (a random walk): translation per axis, m, and
   //! heading, degrees. The filter's process noise.
   double drift_m_per_sqrt_s = 0.005;

@@ -97,8 +97,9 @@ struct FrameReport {
   int swaps = 0;  //!< static matches vetoed because the object looks like another one (a swap)
   int revalidated = 0;
   int relation_changes = 0;
-  int drift_anchors = 0;  //!< static matches the drift correction used
-  Pose correction;        //!< the drift correction after this frame (memory world <- pose world)
+  int drift_anchors = 0;     //!< static matches the drift correction used (method anchors)
+  SurfaceAlignment surface;  //!< the frame's alignment with the surface map (method surface)
+  Pose correction;           //!< the drift correction after this frame (memory world <- pose world)
   std::uint64_t version = 0;
   std::vector<ObjectId> visible;  //!< memory ids seen in this frame (after the update)
 };
@@ -151,7 +152,8 @@ class MemoryUpdater {
   std::unique_ptr<ImageEncoder> obj_encoder_, dino_encoder_, ctx_encoder_;
   LiftScratch scratch_;
   DriftCorrector drift_;
-  std::optional<StampNs> last_keyframe_;  //!< stamp of the last keyframe made (cadence)
+  std::unique_ptr<SurfaceTracker> surface_;  //!< drift correction by method surface
+  std::optional<StampNs> last_keyframe_;     //!< stamp of the last keyframe made (cadence)
 };
 
 }  // namespace pom
