@@ -182,7 +182,19 @@ Pose from_msg(const pom_msgs_Pose& m) {
   return p;
 }
 
-void to_msg(const FrameInput& f, pom_msgs_Frame& m) {
+cv::Mat depth_to_raw(const cv::Mat& metres, double scale) {
+  if (!(scale > 0) || !std::isfinite(scale)) {
+    throw InputError("depth scale must be positive, got " + std::to_string(scale));
+  }
+  if (metres.type() != CV_32FC1) throw InputError("depth in metres must be CV_32FC1");
+  cv::Mat clean = metres.clone();
+  cv::patchNaNs(clean, 0.0);  // a hole stays a hole
+  cv::Mat raw;
+  clean.convertTo(raw, CV_16UC1, scale);  // rounds, saturates at 0 and 65535
+  return raw;
+}
+
+void to_msg(const FrameInput& f, pom_msgs_Frame& m, double depth_scale) {
   m.frame_id = f.frame_id;
   m.stamp_ns = f.stamp;
   to_msg(f.intrinsics, m.intrinsics);
@@ -199,7 +211,14 @@ void to_msg(const FrameInput& f, pom_msgs_Frame& m) {
       std::memcpy(b + std::size_t(r) * im.step, mat.ptr(r), im.step);
   };
   image(f.rgb, f.rgb.empty() ? "" : "bgr8", m.rgb);
-  image(f.depth, "32FC1", m.depth);
+  if (depth_scale > 0) {
+    image(f.depth.type() == CV_16UC1 ? f.depth : depth_to_raw(f.depth, depth_scale), "16UC1",
+          m.depth);
+    m.depth.depth_scale = depth_scale;
+  } else {
+    if (f.depth.type() == CV_16UC1) throw InputError("16-bit depth without its scale");
+    image(f.depth, "32FC1", m.depth);
+  }
   auto* d = alloc_seq(m.detections, f.detections.size());
   const cv::Size size(f.intrinsics.width, f.intrinsics.height);
   for (std::size_t i = 0; i < f.detections.size(); ++i) to_msg(f.detections[i], size, d[i]);

@@ -37,10 +37,18 @@ class Msg {
 // category bytes, pose) before anything it claims is allocated: a sequence length of 2^31 must
 // not allocate gigabytes.
 
-// Frame: rgb as "bgr8" and depth as "32FC1" when written; both encodings of the sensor_msgs
-// family are read ("rgb8"/"bgr8", "16UC1" with depth_scale, "32FC1").
-void to_msg(const FrameInput& f, pom_msgs_Frame& m);
+// Frame: rgb as "bgr8"; depth as "16UC1" with its depth_scale (raw value per metre, the
+// sensor_msgs convention: half the bytes of "32FC1") when `depth_scale` > 0, else "32FC1". Both
+// encodings of the sensor_msgs family are read ("rgb8"/"bgr8", "16UC1" with depth_scale,
+// "32FC1"), so recordings made before 16UC1 keep replaying. f.depth may be metres (CV_32FC1,
+// quantized here: exact for depth read from a 16-bit image at the same scale) or already raw
+// 16-bit values at `depth_scale` (CV_16UC1, copied as they are).
+void to_msg(const FrameInput& f, pom_msgs_Frame& m, double depth_scale = 0);
 FrameInput from_msg(const pom_msgs_Frame& m);
+//! Depth in metres (CV_32FC1) as raw 16-bit values at `scale` per metre, rounded; holes (0,
+//! NaN) become 0, depth beyond 65535 / scale saturates. depth_to_metres (pom/memory/frame.hpp)
+//! gives back exactly the float image a 16-bit source at that scale decodes to.
+cv::Mat depth_to_raw(const cv::Mat& metres, double scale);
 
 //! Detections of an image of size `image` (masks travel box-sized: the box clipped to the image).
 void to_msg(FrameId frame, StampNs stamp, const std::vector<Detection>& d, cv::Size image,

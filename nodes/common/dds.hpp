@@ -140,6 +140,33 @@ class Reader {
     return take(
         on_data, [](const T&, const dds_sample_info_t&) {}, max);
   }
+  //! Takes up to `max` samples and calls on_batch(samples) once with the valid ones, still
+  //! Cyclone's (no copy; valid only during the call), so that a node can pick one of them
+  //! (realtime: the newest). Returns the count taken.
+  template <typename OnBatch>
+  int take_all(OnBatch on_batch, int max = 64) const {
+    std::vector<void*> samples(static_cast<std::size_t>(max), nullptr);
+    std::vector<dds_sample_info_t> infos(static_cast<std::size_t>(max));
+    const dds_return_t n =
+        dds_take(e_.get(), samples.data(), infos.data(), std::size_t(max), std::uint32_t(max));
+    check(n, "take from " + topic_);
+    std::vector<const T*> valid;
+    for (int i = 0; i < n; ++i) {
+      if (infos[std::size_t(i)].valid_data)
+        valid.push_back(static_cast<const T*>(samples[std::size_t(i)]));
+    }
+    if (n > 0) {
+      // The loan goes back even when on_batch throws.
+      struct Loan {
+        dds_entity_t r;
+        std::vector<void*>& s;
+        dds_return_t n;
+        ~Loan() { dds_return_loan(r, s.data(), n); }
+      } loan{e_.get(), samples, n};
+      on_batch(valid);
+    }
+    return n;
+  }
   dds_entity_t get() const { return e_.get(); }
   const std::string& topic() const { return topic_; }
 

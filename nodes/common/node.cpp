@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 #include <mutex>
+#include <sstream>
 
 #include "pom/options/install_paths.hpp"
 #include "security.hpp"
@@ -23,6 +26,26 @@ std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::system_clock::now().time_since_epoch())
       .count();
+}
+
+void Health::processing_frame(std::int64_t id) {
+  if (last_frame_ >= 0 && id > last_frame_ + 1) dropped_ += std::uint64_t(id - last_frame_ - 1);
+  last_frame_ = id;
+}
+
+double process_cpu_seconds() {
+  std::ifstream in("/proc/self/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Fields 14 and 15 (utime, stime) in clock ticks; the command name (field 2) may hold spaces,
+  // so count from the closing parenthesis.
+  const std::size_t close = stat.rfind(')');
+  if (close == std::string::npos) return 0;
+  std::istringstream fields(stat.substr(close + 2));
+  std::string skip;
+  for (int i = 3; i < 14; ++i) fields >> skip;
+  unsigned long long utime = 0, stime = 0;
+  fields >> utime >> stime;
+  return double(utime + stime) / double(sysconf(_SC_CLK_TCK));
 }
 
 double since_ms(std::chrono::steady_clock::time_point t0) {
@@ -136,6 +159,7 @@ void Health::tick() {
   h.last_error = const_cast<char*>(last_error_.c_str());
   h.latency = {pct(0.5), pct(0.9), pct(0.99), l.empty() ? 0.0 : l.back(), std::uint32_t(l.size())};
   h.memory_version = version_;
+  h.queued = std::uint32_t(std::min<std::size_t>(queued_, UINT32_MAX));
   writer_.write(h);
 }
 

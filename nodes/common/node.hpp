@@ -73,6 +73,13 @@ class Health {
   Health(const Participant& p, const Topic& topic, std::string node);
   void processed(double latency_ms);
   void dropped(std::uint64_t n = 1) { dropped_ += n; }
+  //! Realtime mode: the node is about to process frame `id` and no frame in between the
+  //! previous one it processed and this one: those are counted as dropped (stale), whether DDS
+  //! replaced them in the reader's keep-last history or the node passed over them. A frame id
+  //! lower than the previous one (a recording's next lap) starts the count again.
+  void processing_frame(std::int64_t id);
+  //! Inputs the node holds (published with the next heartbeat).
+  void set_queued(std::size_t n) { queued_ = n; }
   void rejected(const std::string& why);
   //! A frame passed on without an update because an upstream stage refused it.
   void skipped(std::uint64_t n = 1) { skipped_ += n; }
@@ -88,12 +95,17 @@ class Health {
   std::string node_;
   Writer<pom_msgs_Health> writer_;
   std::uint64_t processed_ = 0, dropped_ = 0, rejected_ = 0, skipped_ = 0, version_ = 0;
+  std::int64_t last_frame_ = -1;
+  std::size_t queued_ = 0;
   std::string last_error_;
   std::deque<double> latencies_;  //!< the last 1000
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
 std::int64_t now_ns();
+//! CPU time (user + system, every thread) this process has used, in seconds, from
+//! /proc/self/stat (what a benchmark reads of the other processes from /proc/PID/stat).
+double process_cpu_seconds();
 //! Milliseconds since `t0` (steady clock), for Health::processed.
 double since_ms(std::chrono::steady_clock::time_point
                     t0);  //!< CLOCK_REALTIME in ns (frame stamps are wall-clock in realtime mode)

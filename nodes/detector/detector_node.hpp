@@ -37,7 +37,21 @@ class Detector : public Node {
   }
 
   void spin_once() override {
-    frames_.take([&](const pom_msgs_Frame& m, const dds_sample_info_t&) { detect(m); });
+    if (!ctx_.realtime()) {
+      frames_.take([&](const pom_msgs_Frame& m, const dds_sample_info_t&) { detect(m); });
+      return;
+    }
+    // Realtime: only the newest frame of what is waiting is processed; Health counts the
+    // others as dropped (processing_frame).
+    const pom_msgs_Frame* newest = nullptr;
+    frames_.take_all([&](const std::vector<const pom_msgs_Frame*>& batch) {
+      for (const pom_msgs_Frame* m : batch) {
+        if (!newest || m->frame_id > newest->frame_id) newest = m;
+      }
+      if (!newest) return;
+      ctx_.health().processing_frame(newest->frame_id);
+      detect(*newest);
+    });
   }
 
  private:

@@ -43,6 +43,7 @@ class Lifting : public Node {
           [&](const pom_msgs_Detections& m, const dds_sample_info_t&) { take_detections(m); });
     }
     for (FrameId id : ready_frames()) lift(id);
+    ctx_.health().set_queued(pending_.size());
   }
 
  private:
@@ -76,7 +77,8 @@ class Lifting : public Node {
     }
   }
 
-  //! Complete frames: in order (lossless) or only the newest (realtime, the rest dropped).
+  //! Complete frames: in order (lossless) or only the newest (realtime, the rest dropped:
+  //! Health counts them, processing_frame).
   std::vector<FrameId> ready_frames() {
     std::vector<FrameId> ready;
     for (const auto& [id, s] : pending_) {
@@ -84,7 +86,6 @@ class Lifting : public Node {
     }
     if (ctx_.realtime() && ready.size() > 1) {
       for (std::size_t i = 0; i + 1 < ready.size(); ++i) pending_.erase(ready[i]);
-      ctx_.health().dropped(ready.size() - 1);
       ready.erase(ready.begin(), ready.end() - 1);
     }
     return ready;
@@ -93,11 +94,10 @@ class Lifting : public Node {
   void lift(FrameId id) {
     Pending s = std::move(pending_[id]);
     pending_.erase(id);
-    // Anything older that never completed is abandoned.
-    while (!pending_.empty() && pending_.begin()->first < id) {
-      pending_.erase(pending_.begin());
-      ctx_.health().dropped();
-    }
+    // Anything older that never completed is abandoned (lossless: a frame whose partner
+    // was lost; realtime: counted as dropped by processing_frame).
+    while (!pending_.empty() && pending_.begin()->first < id) pending_.erase(pending_.begin());
+    if (ctx_.realtime()) ctx_.health().processing_frame(id);
     const auto t0 = std::chrono::steady_clock::now();
     FrameInput f = std::move(*s.frame);
     f.detections = std::move(*s.detections);

@@ -1,8 +1,8 @@
 #pragma once
 // pom_monitor: prints the Health heartbeat of every node on a domain (pom/health), one line
-// per node per second: processed, dropped, rejected, skipped, latency percentiles, memory
-// version; and the claims of the domain (pom/owner, pom/source) whenever they change, with the
-// owner the nodes follow.
+// per node per second: processed, dropped, rejected, skipped, latency percentiles, inputs
+// queued, memory version; and the claims of the domain (pom/owner, pom/source) whenever they
+// change, with the owner the nodes follow.
 //   pom_monitor [--domain N] [--duration S]
 
 #include <cstdio>
@@ -44,11 +44,12 @@ class Monitor : public Node {
   static void print(const pom_msgs_Health& h) {
     std::printf(
         "%-13s pid %-7d processed %-7llu dropped %-5llu rejected %-5llu skipped %-5llu latency "
-        "p50 %6.2f p90 %6.2f p99 %6.2f max %7.2f ms  version %llu%s%s\n",
+        "p50 %6.2f p90 %6.2f p99 %6.2f max %7.2f ms  queued %u  version %llu%s%s\n",
         str(h.node).c_str(), h.pid, (unsigned long long)h.processed, (unsigned long long)h.dropped,
         (unsigned long long)h.rejected, (unsigned long long)h.skipped, h.latency.p50_ms,
-        h.latency.p90_ms, h.latency.p99_ms, h.latency.max_ms, (unsigned long long)h.memory_version,
-        h.last_error && *h.last_error ? "  last error: " : "", str(h.last_error).c_str());
+        h.latency.p90_ms, h.latency.p99_ms, h.latency.max_ms, h.queued,
+        (unsigned long long)h.memory_version, h.last_error && *h.last_error ? "  last error: " : "",
+        str(h.last_error).c_str());
     std::fflush(stdout);
   }
 

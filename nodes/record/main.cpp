@@ -205,7 +205,7 @@ int import(const NodeOptions& args, const std::string& dir, const std::string& o
       const FrameInput f = ds.load(i);
       stamp = f.stamp;
       Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
-      to_msg(f, *m);
+      to_msg(f, *m, ds.depth_scale());  // depth as 16UC1 at the folder's scale, as the sensor
       const std::vector<std::uint8_t> bytes = frames.serialize(&*m);
       out.write(frame_topic, false, f.stamp / 1000, bytes.data(), bytes.size());
     } catch (const InputError& e) {

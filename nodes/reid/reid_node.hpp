@@ -60,6 +60,7 @@ class Reid : public Node {
     owner_.resend_if_due();
     if (!previous_frame_done()) return;
     if (const std::optional<FrameId> id = next_frame()) handle(*id);
+    ctx_.health().set_queued(pending_.size());
   }
 
  private:
@@ -155,9 +156,9 @@ class Reid : public Node {
     }
     if (ready.empty()) return std::nullopt;
     FrameId id = ready.front();
-    if (ctx_.realtime() && ready.size() > 1) {
+    if (ctx_.realtime()) {
       id = ready.back();
-      ctx_.health().dropped(ready.size() - 1);
+      ctx_.health().processing_frame(id);  // the frames in between are counted as dropped
     }
     return id;
   }

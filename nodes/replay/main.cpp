@@ -1,7 +1,10 @@
 // pom_replay: a sensor source that publishes a dataset folder's frames on pom/frame (with the
 // oracle detections the folder carries), at a fixed rate (realtime) or as fast as the pipeline
 // acknowledges them (lossless: frame t + window is sent once frame t is acked by the pacing
-// role). Prints throughput and frame-stamp-to-ack latency at the end.
+// role). Every frame is decoded before the first publication, as a camera hands over frames
+// it does not have to decode: the publishing loop only stamps, converts and writes. Depth
+// travels as 16UC1 with the dataset's scale. Prints throughput and frame-stamp-to-ack latency
+// at the end.
 // `pom_replay FILE ...` publishes a recording instead (recording_replay.cpp).
 
 #include <algorithm>
@@ -28,7 +31,7 @@ constexpr const char* kUsage =
     "usage: pom_replay --dataset DIR [--lossless | --rate HZ] [--pace-on reid|relations]\n"
     "                  [--window N] [--max-frames N] [--loop] [--restamp] [--report FILE]\n"
     "                  [--domain N] [--timeout S] [--readers N] [--claim-ms MS]\n"
-    "                  [--resend-after S]\n"
+    "                  [--resend-after S] [--depth 16UC1|32FC1] [--preload-limit-mb MB]\n"
     "  Publishes the frames of a dataset folder on pom/frame. --lossless waits for each frame's\n"
     "  ack (default), --rate publishes at HZ and never waits. --restamp stamps frames with the\n"
     "  wall clock at publication (for latency figures). --readers: readers of pom/frame to wait\n"
@@ -38,7 +41,47 @@ constexpr const char* kUsage =
     "  per domain: a replay that finds another one (pom/source, within --claim-ms) refuses to\n"
     "  start and names it (exit 5). A lossless replay waits for the memory owner first, and\n"
     "  publishes a frame again (same id and stamp) when its ack is --resend-after S late.\n"
+    "  Every frame is decoded before the first one is published (at most --preload-limit-mb,\n"
+    "  default 4096, of decoded images: use --max-frames or pom_record --import beyond it).\n"
+    "  --depth: 16UC1 with the dataset's depth scale (default, as the sensor gives it) or\n"
+    "  32FC1 metres (twice the bytes).\n"
     "\n";
+
+//! The first `n` frames of `ds`, decoded (depth as raw 16-bit values at `depth_scale` when it
+//! is > 0, which halves what is held and sent). A frame that does not load is logged and left
+//! out, as the publishing loop did before. Throws InputError when the decoded frames would
+//! need more than `limit_bytes`.
+std::vector<FrameInput> preload(const Dataset& ds, std::size_t n, double depth_scale,
+                                double limit_bytes) {
+  const Intrinsics& K = ds.intrinsics();
+  const double per_frame = double(K.width) * K.height * (3 + (depth_scale > 0 ? 2 : 4));
+  if (per_frame * double(n) > limit_bytes) {
+    throw InputError(ds.dir() + ": " + std::to_string(n) + " decoded frames need " +
+                     std::to_string(long(per_frame * double(n) / 1048576)) +
+                     " MiB, more than --preload-limit-mb " +
+                     std::to_string(long(limit_bytes / 1048576)) +
+                     ": publish fewer (--max-frames) or import the folder as a recording "
+                     "(pom_record --import), which needs no decoding");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<FrameInput> frames;
+  frames.reserve(n);
+  for (std::size_t i = 0; i < n && !stop_requested(); ++i) {
+    try {
+      FrameInput f = ds.load(i);
+      if (depth_scale > 0) f.depth = depth_to_raw(f.depth, depth_scale);
+      frames.push_back(std::move(f));
+    } catch (const InputError& e) {
+      log("replay", std::string("skipping frame: ") + e.what());
+    }
+  }
+  char line[160];
+  std::snprintf(line, sizeof line, "%zu frames decoded in %.2f s (%.0f MiB)", frames.size(),
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                per_frame * double(frames.size()) / 1048576);
+  log("replay", line);
+  return frames;
+}
 
 }  // namespace
 
@@ -55,6 +98,8 @@ int main(int argc, char** argv) {
   long window = 1, max_frames = -1;
   bool loop = false, restamp = false;
   int readers_arg = 3, claim_ms = 1000;
+  std::string depth_encoding = "16UC1";
+  double preload_limit_mb = 4096;
   options::OptionSet set("pom_replay", kUsage);
   declare_common(set, args);
   set.add_cli_only("dataset", dataset, "the dataset folder")->required();
@@ -80,14 +125,23 @@ int main(int argc, char** argv) {
   set.add_cli_only("claim_ms", claim_ms,
                    "listen this long (ms) on pom/source for another replay of the domain")
       ->check(CLI::Range(0, 60000));
+  set.add_cli_only("depth", depth_encoding, "depth encoding on pom/frame: 16UC1 or 32FC1")
+      ->check(CLI::IsMember({"16UC1", "32FC1"}));
+  set.add_cli_only("preload_limit_mb", preload_limit_mb,
+                   "refuse a dataset whose decoded frames need more than MB")
+      ->check(CLI::PositiveNumber);
   if (const auto code = set.parse(argc, argv)) return *code;
   use_dds_config(args);
   install_stop_handlers();
   try {
     use_security(args);
     const Dataset ds = Dataset::open(dataset);
-    const std::size_t n =
+    const std::size_t wanted =
         max_frames >= 0 ? std::min<std::size_t>(ds.size(), std::size_t(max_frames)) : ds.size();
+    const double depth_scale = depth_encoding == "16UC1" ? ds.depth_scale() : 0.0;
+    const std::vector<FrameInput> decoded =
+        preload(ds, wanted, depth_scale, preload_limit_mb * 1024 * 1024);
+    const std::size_t n = decoded.size();
     Participant p(args.domain);
     const bool lossless = rate == 0;
     Topic t_frame = make_topic(p, topics::kFrame, !lossless);
@@ -111,7 +165,7 @@ int main(int argc, char** argv) {
     if (lossless) acks.wait_for_owner(std::chrono::duration<double>(timeout_s));
     std::map<FrameId, std::int64_t> sent_at;  // frame -> publication time (ns)
     struct InFlight {
-      std::size_t index;  //!< in the dataset
+      std::size_t index;  //!< in `decoded`
       StampNs stamp;      //!< as published (a resend keeps it: same update ids downstream)
       std::chrono::steady_clock::time_point last_sent;
     };
@@ -123,11 +177,11 @@ int main(int argc, char** argv) {
       for (auto& [id, f] : in_flight) {
         if (!sent_at.count(id) || now - f.last_sent < std::chrono::duration<double>(resend_after_s))
           continue;
-        FrameInput again = ds.load(f.index);
+        FrameInput again = decoded[f.index];  // shares the images
         again.frame_id = id;
         again.stamp = f.stamp;
         Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
-        to_msg(again, *m);
+        to_msg(again, *m, depth_scale);
         frames.write(*m);
         f.last_sent = now;
         ++resent;
@@ -139,7 +193,10 @@ int main(int argc, char** argv) {
     std::size_t acked = 0, published = 0;
     FrameId next = 0;
     std::uint64_t final_version = 0;
+    log("replay", "publishing " + std::to_string(n) + " frames" +
+                      (lossless ? " (lossless)" : " at " + std::to_string(rate) + " Hz"));
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = process_cpu_seconds();
     auto last_progress = std::chrono::steady_clock::now();
     auto drain = [&]() {
       acks.take([&](const Ack& a) {
@@ -178,19 +235,12 @@ int main(int argc, char** argv) {
         next_time += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
         drain();
       }
-      FrameInput f;
-      try {
-        f = ds.load(std::size_t(next));
-      } catch (const InputError& e) {
-        log("replay", std::string("skipping frame: ") + e.what());
-        ++next;
-        continue;
-      }
+      FrameInput f = decoded[std::size_t(next)];  // a header: the images are shared
       f.frame_id = FrameId(round * n) + f.frame_id;
       const std::int64_t t = now_ns();
       if (restamp) f.stamp = t;
       Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
-      to_msg(f, *m);
+      to_msg(f, *m, depth_scale);
       sent_at[f.frame_id] = t;
       if (lossless)
         in_flight[f.frame_id] = {std::size_t(next), f.stamp, std::chrono::steady_clock::now()};
@@ -209,6 +259,7 @@ int main(int argc, char** argv) {
     }
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double cpu_s = process_cpu_seconds() - cpu_start;
     char line[512];
     std::snprintf(
         line, sizeof line,
@@ -225,7 +276,7 @@ int main(int argc, char** argv) {
         << ", \"resent\": " << resent << ", \"fps\": " << double(acked) / secs
         << ", \"latency_p50_ms\": " << percentile(latency_ms, 0.5)
         << ", \"latency_p99_ms\": " << percentile(latency_ms, 0.99)
-        << ", \"memory_version\": " << final_version << "}\n";
+        << ", \"memory_version\": " << final_version << ", \"cpu_s\": " << cpu_s << "}\n";
     }
     return (lossless && acked < published) ? 3 : 0;
   } catch (const ClaimRefused& e) {

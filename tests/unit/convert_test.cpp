@@ -170,5 +170,43 @@ TEST(Convert, ImagesPastTheSizeBoundAreRefusedBeforeTheyAreRead) {
   EXPECT_NE(error_of([&] { from_msg(*d); }).find("depth image is 8192x4096"), std::string::npos);
 }
 
+// Depth travels as the sensor gives it (16UC1 + scale, half the bytes of 32FC1), and a reader
+// gets back exactly the metres a 16-bit source decodes to: every raw value, at the two scales
+// of the datasets (1000 for the simulator, 5000 for TUM).
+TEST(Convert, DepthAs16UC1RoundTripsEveryRawValueExactly) {
+  for (const double scale : {1000.0, 5000.0}) {
+    cv::Mat raw(256, 256, CV_16UC1);
+    for (int i = 0; i < raw.rows * raw.cols; ++i) raw.at<std::uint16_t>(i) = std::uint16_t(i);
+    FrameInput f = small_frame();
+    f.intrinsics = Intrinsics::from_hfov(256, 256, M_PI / 2);
+    f.rgb = cv::Mat(256, 256, CV_8UC3, cv::Scalar(1, 2, 3));
+    f.detections.clear();
+    f.depth = depth_to_metres(raw, scale);  // what Dataset::load gives
+    Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
+    to_msg(f, *m, scale);
+    EXPECT_STREQ(m->depth.encoding, "16UC1");
+    EXPECT_EQ(m->depth.depth_scale, scale);
+    EXPECT_EQ(m->depth.data._length, 256u * 256u * 2u);
+    const FrameInput back = from_msg(*m);
+    ASSERT_EQ(back.depth.type(), CV_32FC1);
+    EXPECT_EQ(cv::norm(back.depth, f.depth, cv::NORM_INF), 0.0) << "scale " << scale;
+    // Raw 16-bit depth is sent as it is.
+    FrameInput r = f;
+    r.depth = raw;
+    Msg<pom_msgs_Frame> m2(&pom_msgs_Frame_desc);
+    to_msg(r, *m2, scale);
+    EXPECT_EQ(std::memcmp(m2->depth.data._buffer, m->depth.data._buffer, m->depth.data._length), 0);
+  }
+  // A hole stays a hole; 32FC1 is still what a writer without a scale sends.
+  FrameInput f = small_frame();
+  f.depth.at<float>(0, 0) = std::nanf("");
+  EXPECT_EQ(depth_to_raw(f.depth, 1000).at<std::uint16_t>(0, 0), 0);
+  EXPECT_EQ(depth_to_raw(f.depth, 1000).at<std::uint16_t>(0, 1), 1500);
+  Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
+  to_msg(f, *m);
+  EXPECT_STREQ(m->depth.encoding, "32FC1");
+  EXPECT_NE(error_of([&] { depth_to_raw(f.depth, 0); }).find("depth scale"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace pom::node
