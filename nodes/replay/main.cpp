@@ -231,9 +231,19 @@ int main(int argc, char** argv) {
           }
         }
       } else {
-        std::this_thread::sleep_until(next_time);
+        // Acks are taken as they come (their latency is not rounded up to the next tick).
+        for (auto now = std::chrono::steady_clock::now(); !stop_requested() && now < next_time;
+             now = std::chrono::steady_clock::now()) {
+          const auto left =
+              std::chrono::duration_cast<std::chrono::milliseconds>(next_time - now);
+          if (left.count() > 0) {
+            ws.wait(left);
+          } else {
+            std::this_thread::sleep_until(next_time);
+          }
+          drain();
+        }
         next_time += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
-        drain();
       }
       FrameInput f = decoded[std::size_t(next)];  // a header: the images are shared
       f.frame_id = FrameId(round * n) + f.frame_id;

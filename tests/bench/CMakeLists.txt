@@ -17,3 +17,8 @@ add_dependencies(bench_view bench_tools pom_memory_owner pom_view)
 add_executable(bench_detector bench_detector.cpp)
 set_target_properties(bench_detector PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(bench_detector PRIVATE pom_memory pom_io pom_warnings)
+# bench_inprocess: pom_offline's loop on decoded frames, the in-process side of
+# bench_realtime.sh.
+add_executable(bench_inprocess bench_inprocess.cpp)
+set_target_properties(bench_inprocess PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_inprocess PRIVATE pom_memory pom_io pom_warnings)
