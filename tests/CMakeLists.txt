@@ -103,7 +103,8 @@ foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              rejected_frame_is_reported_not_resent_test replaying_again_changes_nothing_test
              flipped_bytes_are_caught_test dds_config_flag_wins_test
              unauthorised_writers_change_nothing_test
-             unlabelled_stream_through_the_graph_test)
+             unlabelled_stream_through_the_graph_test
+             realtime_nodes_take_the_newest_frame_test)
   pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})

@@ -234,8 +234,7 @@ int main(int argc, char** argv) {
         // Acks are taken as they come (their latency is not rounded up to the next tick).
         for (auto now = std::chrono::steady_clock::now(); !stop_requested() && now < next_time;
              now = std::chrono::steady_clock::now()) {
-          const auto left =
-              std::chrono::duration_cast<std::chrono::milliseconds>(next_time - now);
+          const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(next_time - now);
           if (left.count() > 0) {
             ws.wait(left);
           } else {

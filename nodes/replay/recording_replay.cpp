@@ -30,6 +30,7 @@ struct Options {
   long laps = 1;        //!< times through the file; 0 (--loop): until stopped
   int claim_ms = 1000;  //!< listen this long on pom/source for another replay
   bool check_only = false;
+  double stats_every_s = 0;  //!< print the latency of the last S seconds every S (0: never)
 };
 
 //! Declares the recording replay's options on `set` (kRecordingReplayUsage explains them).
@@ -59,6 +60,9 @@ void declare(options::OptionSet& set, Options& o) {
       ->check(CLI::NonNegativeNumber);
   set.add_cli_only("report", o.report_path, "write the figures as JSON to FILE");
   set.add_flag("check", o.check_only, "read and validate the file, publish nothing");
+  set.add_cli_only("stats_every", o.stats_every_s,
+                   "every S seconds, print the acks and latency of the last S seconds (0: never)")
+      ->check(CLI::NonNegativeNumber);
   set.check([&o] {
     if (!o.topic_filter.empty()) {
       try {
@@ -208,10 +212,29 @@ int replay_recording(int argc, char** argv) {
       Clock::time_point first_sent, last_sent;
     };
     std::map<FrameKey, Outstanding> outstanding;
-    std::vector<double> latency_ms;
+    std::vector<double> latency_ms, window_ms;
     std::size_t published = 0, frames = 0, acked = 0, resent = 0, refused = 0;
     std::uint64_t final_version = 0;
     const auto start = Clock::now();
+    auto window_start = Clock::now();
+    std::size_t window_frames = 0;
+    // --stats-every: one line per window, for a soak to watch latency drift.
+    auto print_window = [&]() {
+      if (o.stats_every_s <= 0) return;
+      const auto now = Clock::now();
+      const double span = std::chrono::duration<double>(now - window_start).count();
+      if (span < o.stats_every_s) return;
+      char w[256];
+      std::snprintf(w, sizeof w,
+                    "replay: stats: %.0f s: last %.1f s: %zu frames published, %zu acked, "
+                    "latency p50 %.1f ms, p99 %.1f ms",
+                    std::chrono::duration<double>(now - start).count(), span, window_frames,
+                    window_ms.size(), percentile(window_ms, 0.5), percentile(window_ms, 0.99));
+      std::cout << w << std::endl;
+      window_ms.clear();
+      window_frames = 0;
+      window_start = now;
+    };
     auto last_progress = Clock::now();
     auto drain = [&]() {
       acks.take([&](const Ack& a) {
@@ -220,6 +243,7 @@ int replay_recording(int argc, char** argv) {
         latency_ms.push_back(
             std::chrono::duration<double, std::milli>(Clock::now() - it->second.first_sent)
                 .count());
+        if (o.stats_every_s > 0) window_ms.push_back(latency_ms.back());
         outstanding.erase(it);
         ++acked;
         final_version = std::max(final_version, a.version);
@@ -305,11 +329,18 @@ int replay_recording(int argc, char** argv) {
         const auto due =
             round_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
                               double(e.stamp_us - round_first) / o.rate / 1e6));
+        // Acks are taken while waiting (their latency is not rounded up to the next sample).
         while (!stop_requested() && Clock::now() < due) {
-          std::this_thread::sleep_until(
-              std::min(due, Clock::now() + std::chrono::milliseconds(100)));
+          const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+              std::min<Clock::duration>(due - Clock::now(), std::chrono::milliseconds(100)));
+          if (left.count() > 0) {
+            ws.wait(left);
+          } else {
+            std::this_thread::sleep_until(due);
+          }
+          drain();
+          print_window();
         }
-        drain();
       }
       if (stop_requested()) break;
       try {
@@ -321,6 +352,7 @@ int replay_recording(int argc, char** argv) {
       last_progress = Clock::now();
       if (is_frame) {
         ++frames;
+        ++window_frames;
         Outstanding& out = outstanding[key];
         out.first_sent = out.last_sent = Clock::now();
         if (lossless) out.bytes = std::move(e.bytes);

@@ -9,6 +9,7 @@ constexpr const char* kRecordingReplayUsage =
     "usage: pom_replay FILE [--rate R | --lossless] [--loop | --laps N] [--topics T1,T2,...]\n"
     "                  [--pace-on reid|relations] [--window N] [--readers N] [--timeout S]\n"
     "                  [--resend-after S] [--claim-ms MS] [--report FILE] [--check] [--domain N]\n"
+    "                  [--stats-every S]\n"
     "  Publishes the samples of a recording (pom_record) again, the same serialized bytes.\n"
     "  --rate R: at the recorded pace scaled by R (1 = as recorded, 2 = twice as fast).\n"
     "  --lossless (default, or --rate 0): in file order as fast as the pipeline acknowledges\n"
@@ -22,7 +23,8 @@ constexpr const char* kRecordingReplayUsage =
     "  change after the first lap). One replay per domain: a replay that finds another one\n"
     "  (pom/source, within --claim-ms, default 1000) refuses to start and names it. A sample\n"
     "  whose checksum fails is never published (counted). --check reads and validates the\n"
-    "  whole file (every checksum, every sample's CDR) and publishes nothing.\n"
+    "  whole file (every checksum, every sample's CDR) and publishes nothing. --stats-every S\n"
+    "  prints the frames acked and their latency over the last S seconds, every S seconds.\n"
     "  Exit: 0 done, 2 usage, 3 frames left unacked, 4 bad recording (or samples refused for a\n"
     "  bad checksum), 5 another replay holds the domain.\n";
 

@@ -22,3 +22,8 @@ target_link_libraries(bench_detector PRIVATE pom_memory pom_io pom_warnings)
 add_executable(bench_inprocess bench_inprocess.cpp)
 set_target_properties(bench_inprocess PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(bench_inprocess PRIVATE pom_memory pom_io pom_warnings)
+# bench_late_joiner: time for a process joining a running graph to hold the whole memory
+# (pom/object, transient-local), for bench_scale.sh.
+add_executable(bench_late_joiner bench_late_joiner.cpp)
+set_target_properties(bench_late_joiner PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_late_joiner PRIVATE pom_node_common pom_warnings)
