@@ -8,6 +8,10 @@
       <Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>
       <AllowMulticast>false</AllowMulticast>
       <MaxMessageSize>65500B</MaxMessageSize>
+      <!-- Retransmissions, which is how a late joiner gets the history of pom/object, in
+           messages as large as the others (default 1456 B): 10,000 objects in 3.7 s
+           instead of 7.3 s (tests/bench/bench_scale.sh). -->
+      <MaxRexmitMessageSize>65500B</MaxRexmitMessageSize>
     </General>
     <Discovery>
       <!-- A killed node is noticed after 2 s instead of the default 10 s. -->

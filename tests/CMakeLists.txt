@@ -134,6 +134,13 @@ pom_add_test(tools_answer_on_a_simulated_apartment_test
              pom_evaluation)
 add_dependencies(tools_answer_on_a_simulated_apartment_test pom_sim pom_offline)
 
+# The soak, two minutes of it: a recording looped through the realtime graph; fails on RSS
+# growth over 5 % after the first 30 s or on latency drift (tests/bench/soak.sh).
+add_test(NAME soak_two_minutes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/soak.sh 2
+                                       ${CMAKE_BINARY_DIR})
+set_tests_properties(soak_two_minutes PROPERTIES ENVIRONMENT
+                     "POM_SOAK_DOMAIN=121;POM_SOAK_WARMUP_S=30" TIMEOUT 240)
+
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

@@ -111,12 +111,14 @@ class Reid : public Node {
   //! A (re)started reid must not compute an update on a view that does not hold the owner's
   //! memory yet (it would create every object again): before the first frame it waits until
   //! it follows a serving owner (pom/owner) and the transient-local history of pom/object has
-  //! stopped arriving (kSettle without a sample), at most kSyncLimit (no owner at all: start
-  //! anyway).
+  //! stopped arriving (kSettle without a sample): without an owner at all it starts anyway
+  //! after kSyncLimit, with one after kSyncLimitWithOwner (a memory of 100,000 objects takes
+  //! seconds to arrive; starting on a part of it would create the rest again).
   bool view_synced(int objects_taken) {
     if (synced_) return true;
     constexpr auto kSettle = std::chrono::milliseconds(200);
     constexpr auto kSyncLimit = std::chrono::seconds(3);
+    constexpr auto kSyncLimitWithOwner = std::chrono::seconds(60);
     const auto now = std::chrono::steady_clock::now();
     if (objects_taken > 0) last_object_at_ = now;
     dds_subscription_matched_status_t st{};
@@ -125,7 +127,7 @@ class Reid : public Node {
       matched_at_ = now;
     }
     synced_ = (matched_at_ && now - *matched_at_ >= kSettle && now - last_object_at_ >= kSettle) ||
-              now - started_ >= kSyncLimit;
+              now - started_ >= (matched_at_ ? kSyncLimitWithOwner : kSyncLimit);
     if (synced_) {
       ctx_.log("view holds " + std::to_string(view_.memory().size()) + " objects at version " +
                std::to_string(view_.memory().version()) +

@@ -13,7 +13,7 @@
 #   POM_BENCH_RUNS=3 (runs of each side; the median is printed), POM_BENCH_DATA=DIR (a
 #   scenario folder made before; default: simulated here), POM_BENCH_SECURITY=off|on,
 #   POM_BENCH_RATE=30, POM_BENCH_DDS=FILE (a Cyclone config instead of config/dds.xml),
-#   POM_BENCH_DETECTIONS=node|frame: the oracle detections through pom_detector (default, as
+#   POM_BENCH_LOSSLESS=0 (skip the lossless runs), POM_BENCH_DETECTIONS=node|frame: the oracle detections through pom_detector (default, as
 #   config/graph.yaml runs it) or taken by pom_lifting from the frame itself (--detections
 #   frame, no detector process: one reader of the whole frame less).
 # DDS domains 203 and 204.
@@ -105,7 +105,11 @@ echo "bench_realtime: $frames frames of $data, $runs runs, DDS Security $securit
 for i in $(seq "$runs"); do
   "$n/../tests/bench/bench_inprocess" --dataset "$data" --out "$work/inproc" >"$work/inproc$i.json"
   graph_run 203 realtime "$work/rt$i.json"
-  graph_run 204 lossless "$work/ll$i.json"
+  if [ "${POM_BENCH_LOSSLESS:-1}" = 1 ]; then
+    graph_run 204 lossless "$work/ll$i.json"
+  else
+    cp "$work/rt$i.json" "$work/ll$i.json"  # not measured: the lossless line repeats realtime
+  fi
   echo "run $i (load $(cut -d' ' -f1 /proc/loadavg)): in-process $(cat "$work/inproc$i.json")"
   echo "  realtime $(cat "$work/rt$i.json")"
   echo "  lossless $(cat "$work/ll$i.json")"

@@ -4,7 +4,8 @@
 # (/proc/PID/status), processing latency p99 and inputs queued (its Health heartbeat, through
 # pom_monitor), and the replay's publication -> relations-ack p99, sampled every 10 s into
 # a table. At the end it checks, after the warm-up:
-#  - RSS: no node grows by more than 5 % from its first sample after the warm-up to the last;
+#  - RSS: no node grows by more than 5 % from the first samples after the warm-up to the last
+#    ones (medians of three: one frame in flight moves a single sample by a few per cent);
 #  - latency drift: the median of the replay's 10 s p99 in the last third is at most twice
 #    that of the first third plus 20 ms (generous: the machine is shared);
 #  - the graph kept processing (frames acked in every window of the last third).
@@ -43,6 +44,7 @@ fi
 }
 common=(--domain "$domain" --security off)
 names=(owner detector lifting reid relations)
+health_names=(memory_owner detector lifting reid relations)  # as they name themselves in Health
 "$n/pom_memory_owner" --db "$work/own.db" "${common[@]}" 2>"$work/owner.log" & pids+=($!)
 for node in detector lifting reid relations; do
   "$n/pom_$node" "${common[@]}" --mode realtime 2>"$work/$node.log" & pids+=($!)
@@ -67,14 +69,14 @@ while [ "$(date +%s)" -lt "$end" ]; do
     pid=${nodes[$i]}
     kill -0 "$pid" 2>/dev/null || { echo "soak: ${names[$i]} died" >&2; tail -5 "$work/${names[$i]}.log" >&2; exit 1; }
     rss=$(awk '/^VmRSS/ {print $2}' "/proc/$pid/status")
-    h=$(grep "^${names[$i]} " "$work/monitor.log" | tail -1 || true)
+    h=$(grep "^${health_names[$i]} " "$work/monitor.log" | tail -1 || true)
     p99=$(sed -n 's/.* p99 *\([0-9.]*\) .*/\1/p' <<<"$h")
     queued=$(sed -n 's/.*queued \([0-9]*\) .*/\1/p' <<<"$h")
     processed=$(sed -n 's/.*processed \([0-9]*\) .*/\1/p' <<<"$h")
     dropped=$(sed -n 's/.*dropped \([0-9]*\) .*/\1/p' <<<"$h")
     echo -e "$t\t${names[$i]}\t$rss\t${p99:-nan}\t${queued:-nan}\t${processed:-nan}\t${dropped:-nan}" >>"$table"
   done
-  w=$(grep "stats:" "$work/replay.log" | tail -1 | sed 's/^replay: stats: //')
+  w=$(grep "stats:" "$work/replay.log" | tail -1 | sed "s/^replay: stats: //" || true)
   echo -e "$t\treplay\t-\t$(sed -n 's/.*p99 \([0-9.]*\) ms.*/\1/p' <<<"$w")\t-\t$(sed -n 's/.*, \([0-9]*\) acked.*/\1/p' <<<"$w")\t-" >>"$table"
   echo "soak: ${t} s: replay $w"
 done
@@ -85,13 +87,17 @@ rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
 warmup = float(sys.argv[2])
 after = [r for r in rows if float(r["t_s"]) >= warmup]
 failed = []
-print("node        RSS first after warm-up -> last (growth)   p99 ms first -> last   queued max")
+print("node        RSS after warm-up -> at the end (growth)   p99 ms first -> last   queued max")
 for node in ["owner", "detector", "lifting", "reid", "relations"]:
     rs = [r for r in after if r["node"] == node]
     if len(rs) < 2:
         failed.append(f"{node}: fewer than 2 samples after the warm-up")
         continue
-    a, b = float(rs[0]["rss_kb"]), float(rs[-1]["rss_kb"])
+    # Medians of the first and the last three samples: a frame or two in flight (1.5 MB
+    # each) moves a single sample by a few per cent either way; a leak moves the medians.
+    k = min(3, len(rs) // 2)
+    a = st.median(float(r["rss_kb"]) for r in rs[:k])
+    b = st.median(float(r["rss_kb"]) for r in rs[-k:])
     growth = 100 * (b - a) / a
     q = max(float(r["queued"]) for r in rs if r["queued"] != "nan") if any(r["queued"] != "nan" for r in rs) else float("nan")
     print(f"{node:<11} {a / 1024:8.1f} MiB -> {b / 1024:8.1f} MiB ({growth:+.2f} %)   "
