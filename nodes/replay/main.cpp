@@ -70,6 +70,9 @@ std::vector<FrameInput> preload(const Dataset& ds, std::size_t n, double depth_s
     try {
       FrameInput f = ds.load(i);
       if (depth_scale > 0) f.depth = depth_to_raw(f.depth, depth_scale);
+      // write_frame publishes the pixels in place: each image must be one block.
+      if (!f.rgb.isContinuous()) f.rgb = f.rgb.clone();
+      if (!f.depth.isContinuous()) f.depth = f.depth.clone();
       frames.push_back(std::move(f));
     } catch (const InputError& e) {
       log("replay", std::string("skipping frame: ") + e.what());
@@ -81,6 +84,40 @@ std::vector<FrameInput> preload(const Dataset& ds, std::size_t n, double depth_s
                 per_frame * double(frames.size()) / 1048576);
   log("replay", line);
   return frames;
+}
+
+//! Publishes preloaded frame `f` without copying its pixels into the message: the image
+//! sequences point at the decoded images while dds_write serializes them, and are detached
+//! before the message is freed (one full-frame copy less per publication).
+void write_frame(const Writer<pom_msgs_Frame>& w, const FrameInput& f, double depth_scale) {
+  FrameInput header = f;
+  header.rgb = cv::Mat();
+  header.depth = cv::Mat();
+  Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
+  to_msg(header, *m, 0);  // everything but the pixels
+  const auto borrow = [](const cv::Mat& mat, const char* enc, pom_msgs_Image& im) {
+    dds_free(im.encoding);
+    im.encoding = dup(enc);
+    im.width = std::uint32_t(mat.cols);
+    im.height = std::uint32_t(mat.rows);
+    im.step = std::uint32_t(mat.cols * mat.elemSize());
+    im.data._buffer = const_cast<std::uint8_t*>(mat.ptr<std::uint8_t>());
+    im.data._length = im.data._maximum = std::uint32_t(mat.total() * mat.elemSize());
+    im.data._release = false;
+  };
+  if (!f.rgb.empty()) borrow(f.rgb, "bgr8", m->rgb);
+  borrow(f.depth, depth_scale > 0 ? "16UC1" : "32FC1", m->depth);
+  m->depth.depth_scale = depth_scale > 0 ? depth_scale : 0;
+  struct Detach {  // the pixels are the preloaded frame's, not the message's
+    pom_msgs_Frame& m;
+    ~Detach() {
+      for (pom_msgs_Image* im : {&m.rgb, &m.depth}) {
+        im->data._buffer = nullptr;
+        im->data._length = im->data._maximum = 0;
+      }
+    }
+  } detach{*m};
+  w.write(*m);
 }
 
 }  // namespace
@@ -180,9 +217,7 @@ int main(int argc, char** argv) {
         FrameInput again = decoded[f.index];  // shares the images
         again.frame_id = id;
         again.stamp = f.stamp;
-        Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
-        to_msg(again, *m, depth_scale);
-        frames.write(*m);
+        write_frame(frames, again, depth_scale);
         f.last_sent = now;
         ++resent;
         log("replay", "frame " + std::to_string(id) + " not acked after " +
@@ -248,12 +283,10 @@ int main(int argc, char** argv) {
       f.frame_id = FrameId(round * n) + f.frame_id;
       const std::int64_t t = now_ns();
       if (restamp) f.stamp = t;
-      Msg<pom_msgs_Frame> m(&pom_msgs_Frame_desc);
-      to_msg(f, *m, depth_scale);
       sent_at[f.frame_id] = t;
       if (lossless)
         in_flight[f.frame_id] = {std::size_t(next), f.stamp, std::chrono::steady_clock::now()};
-      frames.write(*m);
+      write_frame(frames, f, depth_scale);
       ++published;
       last_progress = std::chrono::steady_clock::now();
       ++next;

@@ -34,9 +34,17 @@ void lift(const pom_msgs_Frame& f, pom_msgs_Observations& out) {
   out.items._release = true;
   out.rejected._release = true;
   const int W = int(f.intrinsics.width), H = int(f.intrinsics.height);
-  const float* depth = reinterpret_cast<const float*>(f.depth.data._buffer);
-  if (std::strcmp(f.depth.encoding, "32FC1") != 0 || f.depth.data._length != std::size_t(W) * H * 4)
-    return;
+  // Depth as the IDL allows it: 16UC1 with its scale (what sources send) or 32FC1 metres.
+  const std::size_t npx = std::size_t(W) * H;
+  const bool u16 = std::strcmp(f.depth.encoding, "16UC1") == 0 && f.depth.depth_scale > 0 &&
+                   f.depth.data._length == npx * 2;
+  const bool f32 = std::strcmp(f.depth.encoding, "32FC1") == 0 && f.depth.data._length == npx * 4;
+  if (!u16 && !f32) return;
+  const auto depth_at = [&](std::size_t i) {
+    if (f32) return double(reinterpret_cast<const float*>(f.depth.data._buffer)[i]);
+    return double(reinterpret_cast<const std::uint16_t*>(f.depth.data._buffer)[i]) /
+           f.depth.depth_scale;
+  };
   std::uint32_t k = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
     const pom_msgs_Detection& d = f.detections._buffer[i];
@@ -49,7 +57,7 @@ void lift(const pom_msgs_Frame& f, pom_msgs_Observations& out) {
         if (d.has_mask && !d.mask.data._buffer[std::size_t(r) * d.w + c]) continue;
         const int u = d.x + c, v = d.y + r;
         if (u < 0 || v < 0 || u >= W || v >= H) continue;
-        const double z = depth[std::size_t(v) * W + u];
+        const double z = depth_at(std::size_t(v) * W + u);
         if (!(z > 0.05 && z < 20)) continue;
         const double xc = (u - f.intrinsics.cx) * z / f.intrinsics.fx;
         const double yc = (v - f.intrinsics.cy) * z / f.intrinsics.fy;
