@@ -277,6 +277,7 @@ int main(int argc, char** argv) {
           }
           drain();
         }
+        drain();  // also when behind the rate (no wait at all)
         next_time += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
       }
       FrameInput f = decoded[std::size_t(next)];  // a header: the images are shared

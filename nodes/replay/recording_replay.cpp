@@ -341,6 +341,8 @@ int replay_recording(int argc, char** argv) {
           drain();
           print_window();
         }
+        drain();  // also when behind the recorded pace (no wait at all)
+        print_window();
       }
       if (stop_requested()) break;
       try {
