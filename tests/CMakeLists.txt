@@ -104,7 +104,8 @@ foreach(name cabinet_test corrupt_recording_is_refused_test eval_cli_test
              rejected_frame_is_reported_not_resent_test replaying_again_changes_nothing_test
              flipped_bytes_are_caught_test dds_config_flag_wins_test
              unauthorised_writers_change_nothing_test
-             unlabelled_stream_through_the_graph_test)
+             unlabelled_stream_through_the_graph_test
+             realtime_nodes_take_the_newest_frame_test)
   pom_add_test(${name} integration/${name}.cpp pom_node_common pom_io pom_evaluation
                nlohmann_json::nlohmann_json SQLite::SQLite3)
   add_dependencies(${name} ${POM_EXECUTABLES})
@@ -133,6 +134,13 @@ pom_add_test(tools_answer_on_a_simulated_apartment_test
              integration/tools_answer_on_a_simulated_apartment_test.cpp pom_tools pom_simulator
              pom_evaluation)
 add_dependencies(tools_answer_on_a_simulated_apartment_test pom_sim pom_offline)
+
+# The soak, two minutes of it: a recording looped through the realtime graph; fails on RSS
+# growth over 5 % after the first 30 s or on latency drift (tests/bench/soak.sh).
+add_test(NAME soak_two_minutes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/soak.sh 2
+                                       ${CMAKE_BINARY_DIR})
+set_tests_properties(soak_two_minutes PROPERTIES ENVIRONMENT
+                     "POM_SOAK_DOMAIN=121;POM_SOAK_WARMUP_S=30" TIMEOUT 240)
 
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -17,3 +17,13 @@ add_dependencies(bench_view bench_tools pom_memory_owner pom_view)
 add_executable(bench_detector bench_detector.cpp)
 set_target_properties(bench_detector PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(bench_detector PRIVATE pom_memory pom_io pom_warnings)
+# bench_inprocess: pom_offline's loop on decoded frames, the in-process side of
+# bench_realtime.sh.
+add_executable(bench_inprocess bench_inprocess.cpp)
+set_target_properties(bench_inprocess PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_inprocess PRIVATE pom_memory pom_io pom_warnings)
+# bench_late_joiner: time for a process joining a running graph to hold the whole memory
+# (pom/object, transient-local), for bench_scale.sh.
+add_executable(bench_late_joiner bench_late_joiner.cpp)
+set_target_properties(bench_late_joiner PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(bench_late_joiner PRIVATE pom_node_common pom_warnings)
