@@ -20,6 +20,7 @@
 #include "demo_scene.hpp"
 #include "pom/memory/memory_updater.hpp"
 #include "pom/memory/object_store.hpp"
+#include "pom/memory/surface_tracker.hpp"
 
 namespace {
 
@@ -175,6 +176,58 @@ void BM_FrameUpdateWithFeatures(benchmark::State& state) { run(state, true); }
 // As pom_offline runs it: every batch is also written to SQLite (file in /tmp, WAL).
 void BM_FrameUpdateWithStore(benchmark::State& state) { run(state, true, true); }
 
+// The pose refinement alone (drift_correction.method surface): a camera walking a circle in a
+// furnished room at 640x480, 1.5 cm and 0.2 degrees of drift per frame, so that every frame is
+// aligned, corrected and (moving) added to the map. 60 frames rendered once, then looped.
+void BM_SurfaceTracker(benchmark::State& state) {
+  const Intrinsics K = Intrinsics::from_hfov(640, 480, 70 * M_PI / 180);
+  std::vector<test::SceneBox> scene = test::room(-3, -3, 3, 3);
+  for (int i = 0; i < 6; ++i) {
+    test::SceneBox b;
+    const double a = i * M_PI / 3;
+    b.box = {Eigen::Vector3d(2.0 * std::cos(a) - 0.3, 2.0 * std::sin(a) - 0.3, 0.0),
+             Eigen::Vector3d(2.0 * std::cos(a) + 0.3, 2.0 * std::sin(a) + 0.3, 0.4 + 0.2 * i)};
+    b.colour = cv::Vec3b(60 + 30 * i, 120, 180 - 20 * i);
+    scene.push_back(b);
+  }
+  struct View {
+    Pose truth;
+    cv::Mat depth;
+  };
+  std::vector<View> views;
+  for (int i = 0; i < 60; ++i) {
+    const double a = 2 * M_PI * i / 60;
+    const Eigen::Vector3d at(0.8 * std::cos(a), 0.8 * std::sin(a), 1.5);
+    const Pose pose =
+        look_at(at, Eigen::Vector3d(2.5 * std::cos(a + 0.6), 2.5 * std::sin(a + 0.6), 0.3));
+    views.push_back({pose, test::render(scene, K, pose).depth});
+  }
+  SurfaceTracker tracker(SurfaceTrackerConfig{});
+  std::vector<double> ms;
+  long frame = 0;
+  int used = 0;
+  for (auto _ : state) {
+    const View& v = views[frame % long(views.size())];
+    Pose given = v.truth;  // the pose source drifts steadily
+    given.t += Eigen::Vector3d(0.015, -0.01, 0.0) * double(frame);
+    given.R = Eigen::AngleAxisd(0.2 * M_PI / 180 * double(frame), Eigen::Vector3d::UnitZ())
+                  .toRotationMatrix() *
+              given.R;
+    ++frame;
+    const auto t0 = std::chrono::steady_clock::now();
+    const SurfaceAlignment a = tracker.track(given, v.depth, K);
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    used += a.used;
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["p50_ms"] = ms[ms.size() / 2];
+  state.counters["p99_ms"] = ms[std::min(ms.size() - 1, ms.size() * 99 / 100)];
+  state.counters["used_share"] = double(used) / double(frame);
+  state.counters["voxels"] = double(tracker.voxels());
+}
+
+BENCHMARK(BM_SurfaceTracker)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_FrameUpdate)
     ->Arg(1000)
     ->Arg(10000)
