@@ -177,8 +177,9 @@ void BM_FrameUpdateWithFeatures(benchmark::State& state) { run(state, true); }
 void BM_FrameUpdateWithStore(benchmark::State& state) { run(state, true, true); }
 
 // The pose refinement alone (drift_correction.method surface): a camera walking a circle in a
-// furnished room at 640x480, 1.5 cm and 0.2 degrees of drift per frame, so that every frame is
-// aligned, corrected and (moving) added to the map. 60 frames rendered once, then looped.
+// furnished room at 640x480, 3 mm and 0.05 degrees of drift per frame (ten times the realistic
+// preset's), so that every frame is aligned, corrected and (moving) added to the map. 60 frames
+// rendered once, then looped.
 void BM_SurfaceTracker(benchmark::State& state) {
   const Intrinsics K = Intrinsics::from_hfov(640, 480, 70 * M_PI / 180);
   std::vector<test::SceneBox> scene = test::room(-3, -3, 3, 3);
@@ -209,8 +210,8 @@ void BM_SurfaceTracker(benchmark::State& state) {
   for (auto _ : state) {
     const View& v = views[frame % long(views.size())];
     Pose given = v.truth;  // the pose source drifts steadily
-    given.t += Eigen::Vector3d(0.015, -0.01, 0.0) * double(frame);
-    given.R = Eigen::AngleAxisd(0.2 * M_PI / 180 * double(frame), Eigen::Vector3d::UnitZ())
+    given.t += Eigen::Vector3d(0.003, -0.002, 0.0) * double(frame);
+    given.R = Eigen::AngleAxisd(0.05 * M_PI / 180 * double(frame), Eigen::Vector3d::UnitZ())
                   .toRotationMatrix() *
               given.R;
     ++frame;
