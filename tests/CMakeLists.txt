@@ -140,7 +140,8 @@ add_dependencies(tools_answer_on_a_simulated_apartment_test pom_sim pom_offline)
 add_test(NAME soak_two_minutes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/soak.sh 2
                                        ${CMAKE_BINARY_DIR})
 set_tests_properties(soak_two_minutes PROPERTIES ENVIRONMENT
-                     "POM_SOAK_DOMAIN=121;POM_SOAK_WARMUP_S=30" TIMEOUT 240)
+                     "POM_SOAK_DOMAIN=121;POM_SOAK_WARMUP_S=30;POM_SOAK_DRIFT_FACTOR=4;POM_SOAK_DRIFT_MS=100"
+                     TIMEOUT 240)
 
 if(POM_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -6,8 +6,10 @@
 # a table. At the end it checks, after the warm-up:
 #  - RSS: no node grows by more than 5 % from the first samples after the warm-up to the last
 #    ones (medians of three: one frame in flight moves a single sample by a few per cent);
-#  - latency drift: the median of the replay's 10 s p99 in the last third is at most twice
-#    that of the first third plus 20 ms (generous: the machine is shared);
+#  - latency drift: the median of the replay's 10 s p99 in the last third is at most
+#    POM_SOAK_DRIFT_FACTOR (2) times that of the first third plus POM_SOAK_DRIFT_MS (20 ms);
+#    the ctest version, which runs beside the other tests on two cores and has only three
+#    windows per third, allows 4 times plus 100 ms: it is there to catch leaks and stalls;
 #  - the graph kept processing (frames acked in every window of the last third).
 # Exit 0 when all hold, 1 otherwise (naming what failed), 2 on a setup error.
 # usage: tests/bench/soak.sh MINUTES [BUILD_DIR]
@@ -82,7 +84,7 @@ while [ "$(date +%s)" -lt "$end" ]; do
 done
 [ -n "${POM_SOAK_OUT:-}" ] && cp "$table" "$POM_SOAK_OUT"
 python3 - "$table" "$warmup" <<'PY'
-import csv, statistics as st, sys
+import csv, os, statistics as st, sys
 rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
 warmup = float(sys.argv[2])
 after = [r for r in rows if float(r["t_s"]) >= warmup]
@@ -110,7 +112,9 @@ if len(rp) >= 3:
     first = st.median(float(r["p99_ms"]) for r in rp[:k])
     last = st.median(float(r["p99_ms"]) for r in rp[-k:])
     print(f"replay p99 (publication -> relations ack, per {len(rp)} windows): median of the first third {first:.1f} ms, of the last third {last:.1f} ms")
-    if last > 2 * first + 20:
+    factor = float(os.environ.get("POM_SOAK_DRIFT_FACTOR", "2"))
+    margin = float(os.environ.get("POM_SOAK_DRIFT_MS", "20"))
+    if last > factor * first + margin:
         failed.append(f"latency drift: p99 {first:.1f} ms -> {last:.1f} ms")
     if any(r["processed"] in ("", "0") for r in rp[-k:]):
         failed.append("the graph stopped acknowledging frames in the last third")
