@@ -227,12 +227,14 @@ const SurfaceTracker::Voxel* SurfaceTracker::pair_cached(std::size_t i, const Ei
   return c.voxel;
 }
 
-void SurfaceTracker::integrate(const Pose& pose) {
+void SurfaceTracker::integrate(const Pose& pose, const cv::Mat& depth, const Intrinsics& k,
+                               const std::vector<cv::Rect>& movable) {
   if (last_added_ && (pose.t - last_added_->t).norm() < config_.map_min_move_m &&
       Eigen::AngleAxisd(pose.R * last_added_->R.transpose()).angle() <
           config_.map_min_turn_deg * kDeg) {
-    return;
+    return;  // before sampling: a frame that adds nothing costs nothing here
   }
+  sample(depth, k, movable, config_.map_stride_px, map_samples_);
   if (!map_samples_.empty()) last_added_ = pose;
   const Eigen::Matrix3f R = pose.R.cast<float>();
   const Eigen::Vector3f t = pose.t.cast<float>();
@@ -254,12 +256,11 @@ void SurfaceTracker::integrate(const Pose& pose) {
 SurfaceAlignment SurfaceTracker::track(const Pose& pose, const cv::Mat& depth, const Intrinsics& k,
                                        const std::vector<cv::Rect>& movable) {
   sample(depth, k, movable, config_.stride_px, samples_);
-  sample(depth, k, movable, config_.map_stride_px, map_samples_);
   SurfaceAlignment a;
   a.samples = int(samples_.size());
   const Pose predicted = correct(pose);
   if (map_.empty() || samples_.empty()) {
-    integrate(predicted);
+    integrate(predicted, depth, k, movable);
     return a;
   }
   cache_.assign(samples_.size(), Cached{kEmpty, nullptr});
@@ -343,7 +344,7 @@ SurfaceAlignment SurfaceTracker::track(const Pose& pose, const cv::Mat& depth, c
       a.used = true;
     }
   }
-  integrate(used);
+  integrate(used, depth, k, movable);
   return a;
 }
 

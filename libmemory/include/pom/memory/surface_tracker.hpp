@@ -131,7 +131,10 @@ class SurfaceTracker {
   //! pair() for sample i, reusing the last step's result while the sample stays in its voxel.
   const Voxel* pair_cached(std::size_t i, const Eigen::Vector3f& w, const Eigen::Vector3f& n,
                            float gate);
-  void integrate(const Pose& pose);
+  //! Adds the frame's surfaces (every map_stride_px pixels) at `pose`, when the camera has moved
+  //! enough since the last frame added.
+  void integrate(const Pose& pose, const cv::Mat& depth, const Intrinsics& k,
+                 const std::vector<cv::Rect>& movable);
 
   SurfaceTrackerConfig config_;
   Pose correction_;
