@@ -24,15 +24,9 @@ runs="${POM_BENCH_RUNS:-3}"
 security="${POM_BENCH_SECURITY:-off}"
 rate="${POM_BENCH_RATE:-30}"
 detections="${POM_BENCH_DETECTIONS:-node}"
-work="$(mktemp -d /tmp/pom_bench_realtime.XXXXXX)"
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$work"
-}
-trap cleanup EXIT
-export CYCLONEDDS_URI="file://${POM_BENCH_DDS:-$root/config/dds.xml}"
+# shellcheck source=bench_lib.sh
+source "$root/tests/bench/bench_lib.sh"
+bench_begin bench_realtime
 n="$build/bin"
 data="${POM_BENCH_DATA:-}"
 if [ -z "$data" ]; then
@@ -53,17 +47,19 @@ graph_run() {  # DOMAIN MODE OUT_JSON: one replay through a fresh graph
   local d=$1 mode=$2 out=$3 replay_args
   rm -f "$work/own.db"*
   pids=()
+  names=()  # the node of each pid, for the per-node CPU
   local common=(--domain "$d" --security "$security")
   "$n/pom_memory_owner" --db "$work/own.db" "${common[@]}" 2>"$work/owner.log" & pids+=($!)
+  names+=(owner)
   if [ "$detections" = node ]; then
     "$n/pom_detector" "${common[@]}" --mode "$mode" 2>"$work/detector.log" & pids+=($!)
-  else
-    sleep 1000 & pids+=($!)  # no detector: a placeholder that uses no CPU
+    names+=(detector)
   fi
   "$n/pom_lifting" "${common[@]}" --mode "$mode" --detections "${detections/node/topic}" \
     2>"$work/lifting.log" & pids+=($!)
   "$n/pom_reid" "${common[@]}" --mode "$mode" 2>"$work/reid.log" & pids+=($!)
   "$n/pom_relations" "${common[@]}" --mode "$mode" 2>"$work/relations.log" & pids+=($!)
+  names+=(lifting reid relations)
   if [ "$mode" = realtime ]; then
     replay_args=(--rate "$rate" --restamp --mode realtime --pace-on relations)
   else
@@ -85,10 +81,10 @@ graph_run() {  # DOMAIN MODE OUT_JSON: one replay through a fresh graph
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   wait "${pids[@]}" 2>/dev/null || true
   pids=()
-  python3 - "$work/replay.json" "$before" "$after" "$out" <<'PY'
+  python3 - "$work/replay.json" "$before" "$after" "$out" "${names[*]}" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
-names = ["owner", "detector", "lifting", "reid", "relations"]
+names = sys.argv[5].split()
 d = [float(a) - float(b) for a, b in zip(sys.argv[3].split(), sys.argv[2].split())]
 r["node_cpu_s"] = dict(zip(names, d))
 nodes = sum(d)
@@ -105,22 +101,18 @@ echo "bench_realtime: $frames frames of $data, $runs runs, DDS Security $securit
 for i in $(seq "$runs"); do
   "$n/../tests/bench/bench_inprocess" --dataset "$data" --out "$work/inproc" >"$work/inproc$i.json"
   graph_run 203 realtime "$work/rt$i.json"
-  if [ "${POM_BENCH_LOSSLESS:-1}" = 1 ]; then
-    graph_run 204 lossless "$work/ll$i.json"
-  else
-    cp "$work/rt$i.json" "$work/ll$i.json"  # not measured: the lossless line repeats realtime
-  fi
+  if [ "${POM_BENCH_LOSSLESS:-1}" = 1 ]; then graph_run 204 lossless "$work/ll$i.json"; fi
   echo "run $i (load $(cut -d' ' -f1 /proc/loadavg)): in-process $(cat "$work/inproc$i.json")"
   echo "  realtime $(cat "$work/rt$i.json")"
-  echo "  lossless $(cat "$work/ll$i.json")"
+  if [ -f "$work/ll$i.json" ]; then echo "  lossless $(cat "$work/ll$i.json")"; fi
 done
 python3 - "$work" "$runs" "$frames" "$rate" <<'PY'
-import json, statistics as st, sys
+import json, os, statistics as st, sys
 w, runs, frames, rate = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 load = lambda k, i: json.load(open(f"{w}/{k}{i}.json"))
 ip = [load("inproc", i) for i in range(1, runs + 1)]
 rt = [load("rt", i) for i in range(1, runs + 1)]
-ll = [load("ll", i) for i in range(1, runs + 1)]
+ll = [load("ll", i) for i in range(1, runs + 1) if os.path.exists(f"{w}/ll{i}.json")]
 med = lambda xs: st.median(xs)
 ip_cpu = med([r["cpu_ms_per_frame"] for r in ip])
 rt_cpu = med([r["cpu_ms_per_frame"] for r in rt])
@@ -131,7 +123,10 @@ print(f"  graph at {rate} Hz, realtime: processed {med([100 * r['acked'] / max(1
       f"p50 {med([r['latency_p50_ms'] for r in rt]):.1f} ms, p99 {med([r['latency_p99_ms'] for r in rt]):.1f} ms; "
       f"{rt_cpu:.2f} ms CPU per frame (replay {med([1000 * r['cpu_s'] / max(1, r['acked']) for r in rt]):.2f})")
 print(f"  CPU per frame, graph / in process: {rt_cpu / ip_cpu:.2f}")
-print(f"  graph, lossless: {med([r['fps'] for r in ll]):.1f} frames/s, "
-      f"{med([r['cpu_ms_per_frame'] for r in ll]):.2f} ms CPU per frame, "
-      f"p50 {med([r['latency_p50_ms'] for r in ll]):.1f} ms, p99 {med([r['latency_p99_ms'] for r in ll]):.1f} ms")
+if ll:
+    print(f"  graph, lossless: {med([r['fps'] for r in ll]):.1f} frames/s, "
+          f"{med([r['cpu_ms_per_frame'] for r in ll]):.2f} ms CPU per frame, "
+          f"p50 {med([r['latency_p50_ms'] for r in ll]):.1f} ms, p99 {med([r['latency_p99_ms'] for r in ll]):.1f} ms")
+else:
+    print("  graph, lossless: not run (POM_BENCH_LOSSLESS=0)")
 PY

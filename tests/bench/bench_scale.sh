@@ -14,15 +14,9 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 build="${1:-$root/build}"
 sizes="${POM_SCALE_SIZES:-10000 100000}"
-work="$(mktemp -d /tmp/pom_bench_scale.XXXXXX)"
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$work"
-}
-trap cleanup EXIT
-export CYCLONEDDS_URI="file://$root/config/dds.xml"
+# shellcheck source=bench_lib.sh
+source "$root/tests/bench/bench_lib.sh"
+bench_begin bench_scale
 n="$build/bin"
 b="$build/tests/bench"
 data="${POM_BENCH_DATA:-}"

@@ -25,15 +25,9 @@ domain="${POM_SOAK_DOMAIN:-205}"
 warmup="${POM_SOAK_WARMUP_S:-300}"
 every="${POM_SOAK_SAMPLE_S:-10}"
 rate="${POM_SOAK_RATE:-2}"
-work="$(mktemp -d /tmp/pom_soak.XXXXXX)"
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  rm -rf "$work"
-}
-trap cleanup EXIT
-export CYCLONEDDS_URI="file://$root/config/dds.xml"
+# shellcheck source=bench_lib.sh
+source "$root/tests/bench/bench_lib.sh"
+bench_begin soak
 n="$build/bin"
 data="${POM_SOAK_DATA:-}"
 if [ -z "$data" ]; then
