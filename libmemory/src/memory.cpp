@@ -177,7 +177,7 @@ bool Memory::was_applied(const std::string& update_id) const {
 
 void Memory::remember_rejection(const std::string& update_id, const std::string& reason) {
   if (update_id.empty() || applied_.count(update_id)) return;
-  if (!rejected_.emplace(update_id, reason).second) return;
+  if (!rejected_.emplace(update_id, reason.substr(0, kMaxRefusalReason)).second) return;
   rejected_order_.push_back(update_id);
   if (rejected_order_.size() > kMaxRememberedRejections) {
     rejected_.erase(rejected_order_.front());
@@ -695,6 +695,7 @@ void Memory::load(MemorySnapshot s) {
   applied_ = std::set<std::string>(s.applied_update_ids.begin(), s.applied_update_ids.end());
   rejected_.clear();
   rejected_order_.clear();
+  for (const auto& [id, reason] : s.refused_updates) remember_rejection(id, reason);
   version_ = s.version;
   next_id_ = std::max(next_id_, s.next_id);
 }
@@ -708,6 +709,8 @@ MemorySnapshot Memory::snapshot() const {
   s.applied_update_ids.assign(applied_.begin(), applied_.end());
   s.history = history_.events();
   s.actions = actions_;
+  for (const std::string& id : rejected_order_)
+    s.refused_updates.emplace_back(id, rejected_.at(id));
   return s;
 }
 

@@ -192,6 +192,14 @@ void ObjectStore::thin_keyframes() {
   }
 }
 
+void ObjectStore::refuse(const std::string& update_id, const std::string& reason) {
+  Statements& s = *stmts_;
+  s.context = "record of the refused update '" + update_id + "'";
+  Statements::Transaction tx(s);
+  s.refuse(update_id, reason);
+  tx.commit();
+}
+
 void ObjectStore::save(const MemorySnapshot& snapshot) {
   Statements& s = *stmts_;
   s.context = "save of a snapshot";
@@ -199,7 +207,7 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   exec(
       "DELETE FROM Objects_Frames; DELETE FROM frame_observations; DELETE FROM frames; "
       "DELETE FROM object_history; DELETE FROM keyframes; DELETE FROM actions; "
-      "DELETE FROM applied_updates; "
+      "DELETE FROM applied_updates; DELETE FROM refused_updates; "
       "DELETE FROM object_relations; DELETE FROM object_features; "
       "DELETE FROM object_category_votes; DELETE FROM object_details; DELETE FROM Objects;");
   s.keyframe_bytes = 0;
@@ -210,6 +218,7 @@ void ObjectStore::save(const MemorySnapshot& snapshot) {
   for (const ActionRecord& a : snapshot.actions) s.write_action(a, "");
   // A snapshot does not say at which version each update was applied; the rowid keeps the order.
   for (const std::string& id : snapshot.applied_update_ids) s.record_update(id, snapshot.version);
+  for (const auto& [id, reason] : snapshot.refused_updates) s.refuse(id, reason);
   s.write_meta(snapshot.version, snapshot.next_id);
   tx.commit();
 }

@@ -4,6 +4,8 @@
 #include <utility>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
+#include "pom/memory/memory.hpp"
 #include "store_codec.hpp"
 
 namespace pom {
@@ -93,6 +95,12 @@ ObjectStore::Statements::Statements(sqlite3* d, const std::string& p) : db(d), p
       "decided_by, state_by, success, object_id) "
       "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
   insert_applied = prep("INSERT INTO applied_updates(update_id, version) VALUES(?1, ?2)");
+  insert_refused = prep(
+      "INSERT OR IGNORE INTO refused_updates(update_id, reason) SELECT ?1, ?2 "
+      "WHERE NOT EXISTS (SELECT 1 FROM applied_updates WHERE update_id = ?1)");
+  trim_refused = prep(
+      "DELETE FROM refused_updates WHERE rowid <= "
+      "(SELECT max(rowid) FROM refused_updates) - ?1");
   set_meta = prep(
       "INSERT INTO meta(key, value) VALUES(?1, ?2) "
       "ON CONFLICT(key) DO UPDATE SET value = excluded.value");
@@ -175,6 +183,17 @@ void ObjectStore::Statements::record_update(const std::string& update_id, std::u
   bind(insert_applied.get(), 1, std::string_view(update_id), "applied_updates", kNoId);
   bind(insert_applied.get(), 2, static_cast<std::int64_t>(version), "applied_updates", kNoId);
   run(insert_applied.get(), "recording the update_id in applied_updates");
+}
+
+void ObjectStore::Statements::refuse(const std::string& update_id, const std::string& reason) {
+  if (update_id.empty()) return;
+  const std::string_view why = std::string_view(reason).substr(0, kMaxRefusalReason);
+  bind(insert_refused.get(), 1, std::string_view(update_id), "refused_updates", kNoId);
+  bind(insert_refused.get(), 2, why, "refused_updates", kNoId);
+  run(insert_refused.get(), "recording the refused update_id");
+  bind(trim_refused.get(), 1, static_cast<std::int64_t>(Memory::kMaxRememberedRejections),
+       "refused_updates", kNoId);
+  run(trim_refused.get(), "keeping the newest refused update ids");
 }
 
 void ObjectStore::Statements::write_history(const HistoryEvent& e) {

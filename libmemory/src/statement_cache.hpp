@@ -49,6 +49,7 @@ struct ObjectStore::Statements {
   Stmt insert_frame, insert_object_frame;
   Stmt insert_observation, repoint_observations, delete_object_observations;
   Stmt insert_applied, set_meta;
+  Stmt insert_refused, trim_refused;
   Stmt insert_history;
   Stmt insert_keyframe;
   Stmt insert_action;
@@ -80,6 +81,9 @@ struct ObjectStore::Statements {
   void repoint(ObjectId removed, ObjectId survivor);
   void write_meta(std::uint64_t version, ObjectId next_id);
   void record_update(const std::string& update_id, std::uint64_t version);
+  //! A refused update id and why (an id applied or refused before is left alone); the table
+  //! keeps the newest Memory::kMaxRememberedRejections.
+  void refuse(const std::string& update_id, const std::string& reason);
 
   // BEGIN IMMEDIATE ... COMMIT, rolled back when left without commit() (an exception); inside
   // an ObjectStore::Group a savepoint of the group's transaction instead.

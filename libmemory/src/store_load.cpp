@@ -13,12 +13,14 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "pom/memory/errors.hpp"
 #include "pom/memory/history.hpp"
+#include "pom/memory/limits.hpp"
 #include "pom/memory/memory_update.hpp"
 #include "statement_cache.hpp"
 #include "store_codec.hpp"
@@ -50,6 +52,7 @@ class Loader {
     read_history();
     read_actions();
     read_applied_updates();
+    read_refused_updates();
     return std::move(out_);
   }
 
@@ -253,6 +256,30 @@ class Loader {
                            std::to_string(out_.version));
            }
            out_.applied_update_ids.push_back(id);
+         });
+  }
+
+  // A refused id was never applied (Memory::prepare refuses it again, so it cannot be later).
+  void read_refused_updates() {
+    // A read-only reader may open a store made before the table.
+    Stmt has =
+        prepare(db_, path_,
+                "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'refused_updates'");
+    if (sqlite3_step(has.get()) != SQLITE_ROW) return;
+    const std::set<std::string> applied(out_.applied_update_ids.begin(),
+                                        out_.applied_update_ids.end());
+    each("SELECT update_id, reason, rowid FROM refused_updates ORDER BY rowid", "refused_updates",
+         [&](Row& r) {
+           r.name("rowid " + r.id_text(2));
+           std::string id = r.name_text(0, kAnyLength);
+           r.name("rowid " + r.id_text(2) + " (update '" + id + "')");
+           if (applied.count(id)) r.fail(0, "is also in applied_updates");
+           std::string reason = r.text(1);
+           if (reason.size() > kMaxRefusalReason) {
+             r.fail(1, "is " + std::to_string(reason.size()) + " bytes, more than " +
+                           std::to_string(kMaxRefusalReason));
+           }
+           out_.refused_updates.emplace_back(std::move(id), std::move(reason));
          });
   }
 

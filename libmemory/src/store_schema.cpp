@@ -40,6 +40,11 @@ constexpr const char* kKeyframesSql = KEYFRAMES_SQL;
   "CREATE INDEX actions_by_stamp ON actions(stamp_ns);"                                        \
   "CREATE INDEX actions_by_object ON actions(object_id);"
 constexpr const char* kActionsSql = ACTIONS_SQL;
+// Added to schema version 3 too (an older store gets it on open): the update ids the owner
+// refused, with why, so that a restarted owner refuses a resend of them the same way.
+#define REFUSED_SQL \
+  "CREATE TABLE refused_updates(update_id TEXT PRIMARY KEY, reason TEXT NOT NULL);"
+constexpr const char* kRefusedSql = REFUSED_SQL;
 
 constexpr const char* kSchemaSql = R"sql(
 CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -105,7 +110,7 @@ CREATE TABLE object_history(
   stamp_ns INTEGER NOT NULL,
   value TEXT NOT NULL);
 CREATE INDEX object_history_by_object ON object_history(object_id, field, stamp_ns);
-)sql" KEYFRAMES_SQL ACTIONS_SQL;
+)sql" KEYFRAMES_SQL ACTIONS_SQL REFUSED_SQL;
 
 constexpr const char* kPomTables[] = {"meta",
                                       "Objects",
@@ -119,7 +124,8 @@ constexpr const char* kPomTables[] = {"meta",
                                       "frame_observations",
                                       "object_history",
                                       "keyframes",
-                                      "actions"};
+                                      "actions",
+                                      "refused_updates"};
 
 }  // namespace
 
@@ -158,14 +164,17 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
       // Only what is missing: a version 2 file may already hold a table of version 3.
       if (!has_table("keyframes")) exec(db, path, kKeyframesSql);
       if (!has_table("actions")) exec(db, path, kActionsSql);
+      if (!has_table("refused_updates")) exec(db, path, kRefusedSql);
       exec(db, path, "UPDATE meta SET value = '3' WHERE key = 'schema_version'");
     } else if (version != std::to_string(schema_version)) {
       throw StoreError(prefix(path) + "schema_version " + version +
                        " is not the one this build reads (" + std::to_string(schema_version) + ")");
-    } else if (!has_table("actions")) {
-      // A version 3 store made before the action buffer: it gets the table, as a version 2 one.
+    } else if (!has_table("actions") || !has_table("refused_updates")) {
+      // A version 3 store made before the action buffer or the refused ids: it gets the
+      // tables, as a version 2 one.
       if (!upgrade) return;
-      exec(db, path, kActionsSql);
+      if (!has_table("actions")) exec(db, path, kActionsSql);
+      if (!has_table("refused_updates")) exec(db, path, kRefusedSql);
     }
     for (const char* table : kPomTables) {
       if (!has_table(table)) {

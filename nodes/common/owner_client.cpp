@@ -77,11 +77,20 @@ void OwnerClient::skip(FrameId frame, StampNs stamp, const std::string& why) {
 }
 
 void OwnerClient::write_head() {
-  const Pending& p = queue_.front();
+  write(queue_.front());
+  sent_at_ = std::chrono::steady_clock::now();
+}
+
+void OwnerClient::repeat_last() {
+  if (!queue_.empty() || !last_done_) return;
+  ctx_.log("writing " + last_done_->update.update_id + " again for a reader of its ack");
+  write(*last_done_);
+}
+
+void OwnerClient::write(const Pending& p) {
   Msg<pom_msgs_MemoryUpdate> m(&pom_msgs_MemoryUpdate_desc);
   to_msg(p.update, p.frame, p.stamp, *m);
   writer_.write(*m);
-  sent_at_ = std::chrono::steady_clock::now();
 }
 
 void OwnerClient::poll(const std::function<void(const Ack&)>& observer) {
@@ -95,6 +104,7 @@ void OwnerClient::poll(const std::function<void(const Ack&)>& observer) {
           ctx_.health().rejected(a.reason);
           ctx_.log("update " + a.update_id + " rejected: " + a.reason);
         }
+        last_done_ = std::move(queue_.front());
         queue_.pop_front();
         last_ack_ = a;
         if (!queue_.empty()) write_head();

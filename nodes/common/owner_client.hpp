@@ -79,6 +79,10 @@ class OwnerClient {
   void poll(const std::function<void(const Ack&)>& observer = {});
   //! Writes the update in flight again when its ack is overdue.
   void resend_if_due();
+  //! Writes the last completed update again (nothing when there is none or one is in flight):
+  //! the owner answers it as a duplicate with the first ack's content, for a reader of
+  //! pom/update_ack that missed that ack.
+  void repeat_last();
 
   bool in_flight() const { return !queue_.empty(); }
   //! The ack of the last completed update (none before the first).
@@ -93,6 +97,7 @@ class OwnerClient {
     StampNs stamp = 0;
   };
   void write_head();
+  void write(const Pending& p);
 
   NodeContext& ctx_;
   Role role_;
@@ -102,6 +107,7 @@ class OwnerClient {
   std::deque<Pending> queue_;  //!< front: in flight
   std::chrono::steady_clock::time_point sent_at_;
   std::optional<Ack> last_ack_;
+  std::optional<Pending> last_done_;  //!< the update last_ack_ answered
 };
 
 }  // namespace pom::node

@@ -8,7 +8,9 @@
 // claim's token, and readers take only those of the owner they follow.
 
 #include <array>
+#include <deque>
 #include <filesystem>
+#include <unordered_map>
 
 #include "claim_topic.hpp"
 #include "convert.hpp"
@@ -98,10 +100,13 @@ class MemoryOwner : public Node {
       refuse(*ack, pom_msgs_ACK_STORE_FAILED, e.what());
     } catch (const std::exception& e) {  // InputError, UpdateRejected
       refuse(*ack, pom_msgs_ACK_REJECTED, e.what());
-      // The same id again (a resend, a second lap of a recording) is refused the same way.
-      memory_.remember_rejection(str(m.update_id), e.what());
+      // The same id again (a resend, a second lap of a recording) is refused the same way,
+      // also after a restart.
+      remember_refusal(str(m.update_id), e.what());
     }
-    ack->memory_version = memory_.version();
+    if (ack->status != pom_msgs_ACK_APPLIED && ack->status != pom_msgs_ACK_DUPLICATE) {
+      ack->memory_version = memory_.version();
+    }
     acks_.write(*ack);
     ctx_.health().set_memory_version(memory_.version());
     ctx_.health().processed(since_ms(t0));
@@ -118,9 +123,21 @@ class MemoryOwner : public Node {
     // An update with nothing to change (no relation changed, no action decided) is recorded
     // without a new version, so that the same id again is a duplicate (Memory::prepare).
     const PreparedUpdate prepared = memory_.prepare(u);
-    if (prepared.duplicate) return pom_msgs_ACK_DUPLICATE;
+    if (prepared.duplicate) {
+      // A resend is answered with what its first ack said, when this owner still holds it: a
+      // reader that missed the first ack (relations matched late, the writer restarted) learns
+      // from the second what changed, at the version it changed.
+      if (const ApplyResult* first = recent_.find(u.update_id)) {
+        to_msg(*first, ack);
+        ack.memory_version = first->version;
+      } else {
+        ack.memory_version = memory_.version();
+      }
+      return pom_msgs_ACK_DUPLICATE;
+    }
     store_.commit(prepared);
     const ApplyResult r = memory_.commit(prepared);
+    recent_.add(u.update_id, r);
     for (ObjectId id : r.changed) publish_entry(*memory_.find(id), r.version);
     for (ObjectId id : r.removed) {
       Msg<pom_msgs_ObjectEntry> key(&pom_msgs_ObjectEntry_desc);
@@ -135,6 +152,7 @@ class MemoryOwner : public Node {
       records_.write(*rec);
     }
     to_msg(r, ack);
+    ack.memory_version = r.version;
     return pom_msgs_ACK_APPLIED;
   }
 
@@ -147,12 +165,44 @@ class MemoryOwner : public Node {
              " update '" + str(ack.update_id) + "': " + why);
   }
 
+  void remember_refusal(const std::string& update_id, const std::string& why) {
+    if (update_id.empty() || memory_.was_applied(update_id)) return;
+    memory_.remember_rejection(update_id, why);
+    try {
+      store_.refuse(update_id, why);
+    } catch (const StoreError& e) {  // the refusal holds until a restart
+      ctx_.health().rejected(e.what());
+      ctx_.log(std::string("could not record the refusal: ") + e.what());
+    }
+  }
+
   void publish_entry(const ObjectEntry& e, std::uint64_t version) {
     Msg<pom_msgs_ObjectEntry> m(&pom_msgs_ObjectEntry_desc);
     to_msg(e, version, *m);
     m->owner = claim_->token();
     objects_.write(*m);
   }
+
+  //! The results of the last kRecentAcks applied updates, by update id.
+  class RecentAcks {
+   public:
+    void add(const std::string& id, const ApplyResult& r) {
+      if (by_id_.emplace(id, r).second) order_.push_back(id);
+      if (order_.size() > kRecentAcks) {
+        by_id_.erase(order_.front());
+        order_.pop_front();
+      }
+    }
+    const ApplyResult* find(const std::string& id) const {
+      const auto it = by_id_.find(id);
+      return it == by_id_.end() ? nullptr : &it->second;
+    }
+
+   private:
+    static constexpr std::size_t kRecentAcks = 1024;
+    std::unordered_map<std::string, ApplyResult> by_id_;
+    std::deque<std::string> order_;
+  };
 
   NodeContext& ctx_;
   std::unique_ptr<Claimant> claim_;  //!< first: nothing is opened before the claim holds
@@ -162,6 +212,7 @@ class MemoryOwner : public Node {
   Writer<pom_msgs_UpdateAck> acks_;
   Writer<pom_msgs_ObjectEntry> objects_;
   Writer<pom_msgs_FrameRecord> records_;
+  RecentAcks recent_;
 };
 
 }  // namespace pom::node

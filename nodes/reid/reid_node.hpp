@@ -36,6 +36,7 @@ class Reid : public Node {
   Reid(NodeContext& ctx, const Options& o)
       : ctx_(ctx),
         wait_for_relations_(o.wait_for_relations.value_or(!ctx.realtime())),
+        resend_after_(o.resend_ms),
         engine_(engine_config(ctx.options(), o.engine)),
         frames_(ctx.reader<pom_msgs_Frame>(topics::kFrame)),
         observations_(ctx.reader<pom_msgs_Observations>(topics::kObservations)),
@@ -75,6 +76,8 @@ class Reid : public Node {
   struct Awaiting {
     FrameId frame_id = -1;
     std::optional<Ack> relations_ack;
+    //! Since when our ack is in and the relations update is awaited.
+    std::optional<std::chrono::steady_clock::time_point> relations_wait_since;
   };
 
   void take_frame(const pom_msgs_Frame& m) {
@@ -145,9 +148,26 @@ class Reid : public Node {
     const std::optional<Ack>& rel = awaiting_->relations_ack;
     const bool relations_done = !wait_for_relations_ || own.rejected() ||
                                 (rel && view_.caught_up(rel->version, rel->changed, rel->removed));
-    if (!relations_done) return false;
+    if (!relations_done) {
+      repeat_if_relations_overdue();
+      return false;
+    }
     awaiting_.reset();
     return true;
+  }
+
+  //! Acks are volatile: a relations node that matched the owner after our ack went out (it
+  //! started late, or restarted) never saw it and will not compute the frame's relations.
+  //! After resend_ms without them our update goes out again; the owner answers the duplicate
+  //! with the first ack's content, which relations then takes.
+  void repeat_if_relations_overdue() {
+    const auto now = std::chrono::steady_clock::now();
+    if (!awaiting_->relations_wait_since) awaiting_->relations_wait_since = now;
+    if (now - *awaiting_->relations_wait_since < resend_after_) return;
+    ctx_.log("no relations update for frame " + std::to_string(awaiting_->frame_id) + " after " +
+             std::to_string(resend_after_.count()) + " ms");
+    owner_.repeat_last();
+    awaiting_->relations_wait_since = now;
   }
 
   //! The next frame: the oldest complete one (lossless) or the newest (realtime).
@@ -171,7 +191,7 @@ class Reid : public Node {
       it = pending_.erase(it);
     }
     const auto t0 = std::chrono::steady_clock::now();
-    awaiting_ = Awaiting{id, std::nullopt};
+    awaiting_ = Awaiting{id, std::nullopt, std::nullopt};
     if (!s.bad) {
       try {
         FrameReport report;
@@ -192,6 +212,7 @@ class Reid : public Node {
 
   NodeContext& ctx_;
   const bool wait_for_relations_;
+  const std::chrono::milliseconds resend_after_;
   MemoryUpdater engine_;
   Reader<pom_msgs_Frame> frames_;
   Reader<pom_msgs_Observations> observations_;

@@ -94,6 +94,18 @@ std::string ask_tool_server(const std::string& run_dir) {
   return nlohmann::json::parse(r->body)["text"].get<std::string>();
 }
 
+//! The tail of every node's log in the launcher's run dir, for a failure message.
+std::string node_logs(const std::string& run_dir) {
+  std::string out;
+  std::error_code ec;
+  for (const auto& f : fs::directory_iterator(run_dir + "/logs", ec)) {
+    const std::string text = read_text(f.path().string());
+    out += "\n--- " + f.path().filename().string() + " (last 3000 bytes)\n" +
+           text.substr(text.size() > 3000 ? text.size() - 3000 : 0);
+  }
+  return out;
+}
+
 struct GraphRun {
   MemorySnapshot memory;
   std::string replay_log, launch_log;
@@ -144,7 +156,7 @@ GraphRun run_graph(const TempDir& d, const std::string& tag, int domain,
     }
     const auto code = replay.wait(120s);
     r.replay_log = read_text(d / ("replay_" + tag + ".log"));
-    EXPECT_EQ(code.value_or(-1), 0) << r.replay_log;
+    EXPECT_EQ(code.value_or(-1), 0) << r.replay_log << node_logs(run_dir);
     if (kill_reid) {
       // The tool server, killed too, comes back and answers the same.
       const std::string before = ask_tool_server(run_dir);

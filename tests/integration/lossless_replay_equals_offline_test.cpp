@@ -1,6 +1,8 @@
 // A lossless replay of the demo scene through all the nodes (separate processes over DDS on
 // loopback) gives the same memory, object for object, as pom_offline on the same data; a late
-// joiner on pom/object receives the whole memory.
+// joiner on pom/object receives the whole memory. A relations node that starts after reid's
+// first ack (a slow secure handshake, a restart) still answers that frame: the ack it never saw
+// comes again (docs/protocol.md, "Resend with idempotent update ids").
 #include <dds/dds.h>
 
 #include "convert.hpp"
@@ -12,6 +14,7 @@ namespace pom::test {
 namespace {
 
 constexpr int kDomain = 21;
+constexpr int kDomainLateRelations = 25;
 
 TEST(LosslessReplay, EqualsOfflineObjectForObjectAndLateJoinerGetsTheMemory) {
   const Reference& ref = reference();
@@ -40,6 +43,35 @@ TEST(LosslessReplay, EqualsOfflineObjectForObjectAndLateJoinerGetsTheMemory) {
     ASSERT_EQ(got.size(), offline.entries.size());
     for (const ObjectEntry& e : offline.entries) EXPECT_EQ(got[e.id], e.category);
   }
+  g.stop();
+  expect_same_memory(StoreReader(g.db).load(), StoreReader(ref.offline_db).load());
+}
+
+TEST(LosslessReplay, ARelationsNodeStartedAfterReidsFirstAckStillAnswersIt) {
+  const Reference& ref = reference();
+  TempDir dir("late_relations");
+  Graph g(kDomainLateRelations, dir / "owner.db", dir.path.string());
+  g.relations.stop();
+  Process replay = g.replay();
+  // Frame 0's reid update applied, with nobody there to take its ack.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::uint64_t version = 0;
+  while (version == 0 && replay.running() && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    try {
+      version = StoreReader(g.db).load().version;
+    } catch (const std::exception&) {  // being created
+    }
+  }
+  ASSERT_GT(version, 0u) << read_file(dir / "replay.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  g.relations.start(bin("pom_relations"), {"--domain", std::to_string(kDomainLateRelations)},
+                    dir / "relations_late.log", g.env);
+  ASSERT_EQ(replay.wait(std::chrono::seconds(120)), 0)
+      << read_file(dir / "replay.log") << read_file(dir / "reid.log");
+  EXPECT_NE(read_file(dir / "replay.log").find("0 rejected"), std::string::npos);
+  EXPECT_NE(read_file(dir / "reid.log").find("no relations update for frame 0"), std::string::npos)
+      << read_file(dir / "reid.log");
   g.stop();
   expect_same_memory(StoreReader(g.db).load(), StoreReader(ref.offline_db).load());
 }

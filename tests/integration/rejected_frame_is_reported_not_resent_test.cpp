@@ -2,7 +2,8 @@
 // frames"): in a recording where two different frames carry frame id 5, the owner refuses the
 // second ("frame 5 is already recorded"), relations passes that frame on as skipped, the replay
 // counts it as rejected and goes on at once (no resend), and every other frame is in the
-// memory. The refusal is counted in the Health of the owner, reid and relations.
+// memory. The refusal is counted in the Health of the owner, reid and relations, and recorded
+// in the store.
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -106,6 +107,12 @@ TEST(RejectedFrame, IsCountedReportedAndThePipelineMovesOn) {
   EXPECT_EQ(ids.size(), 73u);
   EXPECT_TRUE(ids.count(5));
   EXPECT_FALSE(ids.count(6));
+  // The refusal is in the store (refused_updates), so a restarted owner refuses it again the
+  // same way (ObjectStore.RefusedIdsAreKeptAcrossAReopen).
+  ASSERT_EQ(s.refused_updates.size(), 1u);
+  EXPECT_EQ(s.refused_updates[0].first.rfind("reid/5/", 0), 0u) << s.refused_updates[0].first;
+  EXPECT_NE(s.refused_updates[0].second.find("frame 5 is already recorded"), std::string::npos)
+      << s.refused_updates[0].second;
 }
 
 }  // namespace

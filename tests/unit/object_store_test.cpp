@@ -20,6 +20,8 @@
 #include <vector>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
+#include "pom/memory/memory.hpp"
 #include "pom/memory/store_reader.hpp"
 #include "store_dump.hpp"
 #include "temp_dir.hpp"
@@ -333,6 +335,62 @@ TEST(ObjectStore, DuplicateBatchIsANoOp) {
   store.commit(again);
   EXPECT_EQ(dump(path), before);
   expect_snapshot(store.load(), three_objects());
+}
+
+// Refused update ids survive a reopen, in the order refused, so that a restarted owner refuses a
+// resend the same way; an applied id is never recorded as refused, a long reason is cut, and
+// the table keeps the newest Memory::kMaxRememberedRejections.
+TEST(ObjectStore, RefusedIdsAreKeptAcrossAReopen) {
+  TempDir dir("object_store");
+  const std::string path = dir / "memory.db";
+  {
+    ObjectStore store(path);
+    commit_three_objects(store);
+    store.refuse("state/3/300", "update 'state/3/300' (state): no such object 9");
+    store.refuse("reid-20", "applied, so never refused");
+    store.refuse("state/3/300", "a second reason is not kept");
+    store.refuse("relations/4/400", std::string(10000, 'x'));
+  }
+  const MemorySnapshot s = StoreReader(path).load();
+  ASSERT_EQ(s.refused_updates.size(), 2u);
+  EXPECT_EQ(s.refused_updates[0].first, "state/3/300");
+  EXPECT_EQ(s.refused_updates[0].second, "update 'state/3/300' (state): no such object 9");
+  EXPECT_EQ(s.refused_updates[1].first, "relations/4/400");
+  EXPECT_EQ(s.refused_updates[1].second, std::string(kMaxRefusalReason, 'x'));
+
+  // A memory loaded from it refuses the id again with the first reason, whatever the ops.
+  Memory m;
+  m.load(s);
+  MemoryUpdate again;
+  again.update_id = "state/3/300";
+  again.role = Role::kState;
+  try {
+    m.prepare(again);
+    ADD_FAILURE() << "a refused id was prepared after the reload";
+  } catch (const UpdateRejected& e) {
+    EXPECT_NE(std::string(e.what()).find("was refused before: update 'state/3/300' (state): no "
+                                         "such object 9"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(m.snapshot().refused_updates, s.refused_updates);
+
+  // save() writes them as they are; the table keeps the newest kMaxRememberedRejections.
+  ObjectStore store(path);
+  store.save(m.snapshot());
+  EXPECT_EQ(store.load().refused_updates, s.refused_updates);
+  {
+    ObjectStore::Group g(store);
+    for (std::size_t i = 0; i < Memory::kMaxRememberedRejections; ++i) {
+      store.refuse("reid/" + std::to_string(i) + "/0", "late");
+    }
+    g.commit();
+  }
+  const MemorySnapshot full = store.load();
+  ASSERT_EQ(full.refused_updates.size(), Memory::kMaxRememberedRejections);
+  EXPECT_EQ(full.refused_updates.front().first, "reid/0/0");  // the two oldest went first
+  EXPECT_EQ(full.refused_updates.back().first,
+            "reid/" + std::to_string(Memory::kMaxRememberedRejections - 1) + "/0");
 }
 
 // A batch that fails after some of its rows were written must leave nothing of itself.

@@ -202,6 +202,22 @@ TEST(StoreValidation, InconsistentVersionsAreRefused) {
                  {"table applied_updates", "rowid 3", "column version", "is above"});
 }
 
+TEST(StoreValidation, ARefusedIdThatWasAppliedOrAnEndlessReasonIsRefused) {
+  TempDir d("store_validation");
+  const std::string applied = written().snapshot.applied_update_ids.front();
+  expect_refused(broken(d, "INSERT INTO refused_updates(update_id, reason) VALUES ('" + applied +
+                               "', 'stale')"),
+                 {"table refused_updates", "rowid 1", "update '" + applied + "'",
+                  "column update_id", "is also in applied_updates"});
+  expect_refused(broken(d,
+                        "INSERT INTO refused_updates(update_id, reason) VALUES ('reid/9/9', "
+                        "printf('%.5000c', 'x'))"),
+                 {"table refused_updates", "update 'reid/9/9'", "column reason",
+                  "is 5000 bytes, more than 4096"});
+  expect_refused(broken(d, "INSERT INTO refused_updates(update_id, reason) VALUES ('', 'why')"),
+                 {"table refused_updates", "rowid 1", "column update_id"});
+}
+
 TEST(StoreValidation, ReferencesToMissingRowsAreRefused) {
   TempDir d("store_validation");
   const ObjectEntry& e = related_one();

@@ -39,6 +39,8 @@ constexpr double kMaxTranslationM = 1e4;
 constexpr std::size_t kMaxActionText = 1024;   //!< bytes of ActionRecord::narration
 constexpr std::size_t kMaxActionVerb = 64;     //!< bytes of ActionRecord::verb
 constexpr std::size_t kMaxActionObjects = 16;  //!< ActionRecord::object_ids, narration nouns
+//! Bytes of the reason kept with a refused update id (longer ones are cut).
+constexpr std::size_t kMaxRefusalReason = 4096;
 
 //! Throws InputError "<what>: category '<first bytes>...' has N bytes (at most 128)". The
 //! message never holds more than the first 32 bytes of the name.

@@ -55,6 +55,8 @@ struct MemorySnapshot {
   std::vector<std::string> applied_update_ids;
   std::vector<HistoryEvent> history;  //!< in the order they were made
   std::vector<ActionRecord> actions;  //!< the action buffer, in the order recorded
+  //! Update ids the owner refused, with why, oldest first (Memory::remember_rejection).
+  std::vector<std::pair<std::string, std::string>> refused_updates;
 };
 
 class Memory {
@@ -93,8 +95,8 @@ class Memory {
   PreparedUpdate prepare(const MemoryUpdate& update) const;
   //! Remembers that `update_id` was refused with `reason`: prepare() refuses the same id again
   //! with that reason, whatever its ops now say (a resent or recomputed update of an input the
-  //! owner already answered changes nothing). Kept for the life of this Memory, the last
-  //! kMaxRememberedRejections ids; not persisted.
+  //! owner already answered changes nothing). The last kMaxRememberedRejections ids are kept,
+  //! and are in snapshot() (the owner also records them in its store: ObjectStore::refuse).
   void remember_rejection(const std::string& update_id, const std::string& reason);
   static constexpr std::size_t kMaxRememberedRejections = 100000;
   //! Applies a batch returned by prepare() on this memory, unchanged since. Does not throw.

@@ -69,6 +69,11 @@ class ObjectStore {
   //! sizes, references, versions); a file that breaks a rule gives nothing but a StoreCorrupt
   //! naming the table, the row and the column.
   MemorySnapshot load() const;
+  //! Records that update `update_id` was refused, with why (cut at kMaxRefusalReason bytes),
+  //! in table refused_updates, which keeps the newest Memory::kMaxRememberedRejections; load()
+  //! gives them back, so that a restarted owner refuses a resend of it the same way. An id
+  //! recorded before, or applied, is left as it is. Throws StoreError.
+  void refuse(const std::string& update_id, const std::string& reason);
   //! Replaces the whole content by `snapshot` in one transaction.
   void save(const MemorySnapshot& snapshot);
 
