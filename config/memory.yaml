@@ -93,6 +93,11 @@ tracks:                     # ours (docs/algorithms.md, Tracks): track life and 
   carry_volsim_gate: 0.5    # a hand hides part of a carried object
   absent_after_frames: 3    # place seen empty in 3 frames -> absent (0 = never)
 
+state:                      # ours: the STATE objects start with, before any narration (the
+                            #   paper: all `normal`); set by the state writer (pom_offline,
+                            #   pom_vlm_state --engine) once an object is confirmed
+  starts_closed: [fridge, refrigerator, freezer, microwave, oven, dishwasher, washing machine]
+
 drift_correction:           # ours (docs/algorithms.md, Drift): the frame poses are refined
   enabled: true             # false = the paper: poses used as given
   method: surface           # surface: each frame's depth aligned with a map of the room's

@@ -284,6 +284,7 @@ static UpdaterConfig updater_config_from_node(const YAML::Node& root, const std:
   section("merge").get("averaging", c.merge.averaging);
   section("merge").get("reset_box_on_move", c.merge.reset_box_on_move);
   section("tracks").get("follow_carried", c.tracks.follow_carried);
+  section("state").get("starts_closed", c.initial_state.starts_closed);
   section("drift_correction").get("enabled", c.drift.enabled);
   section("drift_correction").get("method", c.drift.method);
   section("relations").get("enabled", c.relations_enabled);

@@ -39,6 +39,7 @@ void UpdaterConfig::validate() const {
   keyframes.validate();
   merge.validate();
   tracks.validate();
+  initial_state.validate();
   drift.validate();
   relations.validate();
   detector.validate();
@@ -853,6 +854,19 @@ FrameReport MemoryUpdater::process(const FrameInput& frame, Memory& memory, Obje
       memory.commit(rp);
       report.relation_changes = int(rel.ops.size());
     }
+  }
+  // The state writer's part (pom_vlm_state in the graph): newly confirmed objects get their
+  // initial STATE.
+  for (ObjectId id : applied.changed) {
+    const ObjectEntry* e = memory.find(id);
+    if (!e) continue;
+    const std::optional<MemoryUpdate> s =
+        initial_state_update(*e, config_.initial_state, memory.version());
+    if (!s || memory.was_applied(s->update_id)) continue;
+    const PreparedUpdate sp = memory.prepare(*s);
+    if (store) store->commit(sp);
+    memory.commit(sp);
+    ++report.initial_states;
   }
   report.version = memory.version();
   if (prepared.frame) report.visible = prepared.frame->visible_ids;

@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "pom/memory/errors.hpp"
+#include "pom/memory/limits.hpp"
 
 namespace pom {
 namespace {
@@ -254,6 +255,34 @@ MemoryUpdate action_update(const Narration& given, const ActionDecision& d, cons
 MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory) {
   const std::optional<ActionDecision> d = decide_by_rules(n, memory);
   return action_update(n, d ? *d : ActionDecision{}, memory);
+}
+
+void InitialStateConfig::validate() const {
+  for (std::size_t i = 0; i < starts_closed.size(); ++i) {
+    check_category(starts_closed[i], "state.starts_closed item " + std::to_string(i));
+  }
+}
+
+std::optional<MemoryUpdate> initial_state_update(const ObjectEntry& e,
+                                                 const InitialStateConfig& config,
+                                                 std::uint64_t base_version) {
+  if (e.status != TrackStatus::kConfirmed || e.state != ObjectState::kNormal) return std::nullopt;
+  const bool closed =
+      std::any_of(config.starts_closed.begin(), config.starts_closed.end(),
+                  [&](const std::string& c) { return names_category(e.category, c); });
+  if (!closed) return std::nullopt;
+  MemoryUpdate u;
+  u.update_id = make_update_id(Role::kState, e.first_seen_frame, e.first_seen_stamp,
+                               "initial-" + std::to_string(e.id));
+  u.role = Role::kState;
+  u.base_version = base_version;
+  MemoryOp op;
+  op.kind = OpKind::kSetState;
+  op.object_id = e.id;
+  op.base_revision = e.revision;
+  op.state = ObjectState::kClose;
+  u.ops.push_back(op);
+  return u;
 }
 
 }  // namespace pom

@@ -54,9 +54,10 @@ int OwnerObjects::take_stamped(
 
 MemoryView::MemoryView(NodeContext& ctx) : objects_(ctx) {}
 
-int MemoryView::poll() {
+int MemoryView::poll(std::vector<ObjectId>* changed) {
   return objects_.take(
       [&](const ObjectEntry& e, std::uint64_t version) {
+        if (changed) changed->push_back(e.id);
         memory_.replicate(e, version);
         seen_at_[e.id] = version;
         removed_at_.erase(e.id);

@@ -57,8 +57,9 @@ class MemoryView {
  public:
   //! Reads pom/object through `ctx` (its data wakes the node's loop).
   explicit MemoryView(NodeContext& ctx);
-  //! Applies every pending sample of pom/object. Returns the number taken.
-  int poll();
+  //! Applies every pending sample of pom/object. Returns the number taken; the ids of the
+  //! entries that arrived (set, not removed) are added to `changed` when given.
+  int poll(std::vector<ObjectId>* changed = nullptr);
   const Memory& memory() const { return memory_; }
   //! True when every id in `changed` is held at a memory version >= v and every id in
   //! `removed` is gone.

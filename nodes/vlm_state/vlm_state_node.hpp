@@ -8,9 +8,13 @@
 // With a VLM configured the node keeps the last frame_keep_s seconds of pom/frame (at most
 // max_frames) to find the frame of a narration; a narration waits up to frame_wait_ms for its
 // frame and is then decided without one (by the rules).
+//
+// It also gives each newly confirmed object its initial STATE (the engine config's
+// state.starts_closed: a fridge starts `close`), as pom_offline does (initial_state_update).
 
 #include <deque>
 #include <memory>
+#include <set>
 
 #include "convert.hpp"
 #include "owner_client.hpp"
@@ -25,6 +29,7 @@ namespace pom::node {
 class VlmState : public Node {
  public:
   struct Options {
+    std::string engine;  //!< the engine config, for its state section ("": built-in values)
     actions::DeciderConfig decider;
     int resend_ms = 1500;
     llm::ChatConfig llm;         //!< the noun extractor ("" base_url: the parser)
@@ -41,6 +46,9 @@ class VlmState : public Node {
                  "vlm: the vlm endpoint over the frame with id markers)");
     set.add("resend_ms", o.resend_ms, "resend an update not acked after this (ms)",
             options::Range::closed(1, 3600000));
+    set.add("engine", o.engine,
+            "engine config file, for the initial STATE of its state section (default: built-in "
+            "values)");
     set.add("frame_keep_s", o.frame_keep_s, "seconds of pom/frame kept for the VLM",
             options::Range::closed(0.1, 60));
     set.add("max_frames", o.max_frames, "frames kept for the VLM at most",
@@ -70,6 +78,7 @@ class VlmState : public Node {
       : ctx_(ctx),
         options_(o),
         decider_(o.decider, backend(o.llm), backend(o.vlm)),
+        initial_state_(engine_config(ctx.options(), o.engine).initial_state),
         narrations_(ctx.reader<pom_msgs_Narration>(topics::kNarration)),
         owner_(ctx, Role::kState, std::chrono::milliseconds(o.resend_ms)),
         view_(ctx) {
@@ -85,7 +94,9 @@ class VlmState : public Node {
   }
 
   void spin_once() override {
-    view_.poll();
+    std::vector<ObjectId> changed;
+    view_.poll(&changed);
+    set_initial_states(changed);
     owner_.poll();
     owner_.resend_if_due();
     if (frames_reader_) take_frames();
@@ -157,6 +168,21 @@ class VlmState : public Node {
     return best;
   }
 
+  //! Newly confirmed objects of a starts_closed category get `close`, once per object (the
+  //! owner acks a second one, from a restarted node, as a duplicate).
+  void set_initial_states(const std::vector<ObjectId>& changed) {
+    for (ObjectId id : changed) {
+      const ObjectEntry* e = view_.memory().find(id);
+      if (!e || initial_sent_.count(id)) continue;
+      std::optional<MemoryUpdate> u =
+          initial_state_update(*e, initial_state_, view_.memory().version());
+      if (!u) continue;
+      initial_sent_.insert(id);
+      ctx_.log("object " + std::to_string(id) + " (" + e->category + ") starts close");
+      owner_.send(std::move(*u), e->first_seen_frame, e->first_seen_stamp);
+    }
+  }
+
   //! Decides the narrations in order; one waits (and those after it) until its frame is here
   //! or frame_wait_ms passed.
   void decide_ready() {
@@ -190,6 +216,8 @@ class VlmState : public Node {
       with_nouns.objects = d.objects;
       MemoryUpdate u = action_update(with_nouns, *d.action, view_.memory());
       const ActionDecision& a = *d.action;
+      // Acted on: its STATE is the narration's now, never an initial one sent after it.
+      initial_sent_.insert(a.object_ids.front());
       ctx_.log("\"" + n.text + "\" -> object " + std::to_string(a.object_ids.front()) + " " +
                std::string(to_string(a.state)) + " (" + std::string(to_string(a.decided_by)) +
                ", state by " + std::string(to_string(a.state_by)) + ", success " +
@@ -202,6 +230,9 @@ class VlmState : public Node {
   NodeContext& ctx_;
   Options options_;
   actions::ActionDecider decider_;
+  const InitialStateConfig initial_state_;
+  //! Objects given their initial STATE, or acted on by a narration, by this process.
+  std::set<ObjectId> initial_sent_;
   Reader<pom_msgs_Narration> narrations_;
   std::unique_ptr<Reader<pom_msgs_Frame>> frames_reader_;
   OwnerClient owner_;

@@ -2,7 +2,8 @@
 // (open the fridge, take a food item, close it, put the item in the microwave: open, place,
 // close), narrated, goes through pom_offline and through the node graph with pom_vlm_state
 // (built-in rules); both memory files hold the same actions, in the order they happened, each
-// with the STATE it set, and the graph's survive a kill -9 of the owner.
+// with the STATE it set, and the graph's survive a kill -9 of the owner. Both start the fridge
+// and the microwave closed (state.starts_closed).
 #include <sqlite3.h>
 
 #include <thread>
@@ -25,6 +26,23 @@ std::vector<Step> steps_in(const std::string& db) {
   std::vector<Step> out;
   for (const ActionRecord& a : s.actions) {
     out.emplace_back(a.verb, std::string(to_string(a.state)), category[a.object_ids.front()]);
+  }
+  return out;
+}
+
+// The STATE values the history of the (first) object of `category` went through, in order.
+std::vector<std::string> states_of(const std::string& db, const std::string& category) {
+  const MemorySnapshot s = StoreReader(db).load();
+  ObjectId id = -1;
+  for (const ObjectEntry& e : s.entries) {
+    if (e.category == category) {
+      id = e.id;
+      break;
+    }
+  }
+  std::vector<std::string> out;
+  for (const HistoryEvent& h : s.history) {
+    if (h.object_id == id && h.field == HistoryField::kState) out.push_back(h.value);
   }
   return out;
 }
@@ -56,6 +74,12 @@ TEST(NarratedActions, FridgeOpenTakeCloseFillsTheActionBuffer) {
   EXPECT_EQ(std::get<1>(offline[4]), "normal");
   EXPECT_EQ(std::get<2>(offline[4]), food);
   EXPECT_EQ(offline[5], (Step{"close", "close", "microwave"}));
+  // Created `normal` (tentative), each appliance is closed once confirmed, before its first
+  // narration (state.starts_closed).
+  const std::vector<std::string> closed_open_closed = {"normal", "close", "open", "close"};
+  EXPECT_EQ(states_of(dir / "offline" + std::string("/memory.db"), "fridge"), closed_open_closed);
+  EXPECT_EQ(states_of(dir / "offline" + std::string("/memory.db"), "microwave"),
+            closed_open_closed);
 
   // The same through the node graph, with pom_vlm_state deciding.
   const std::string recording = dir / "scenario.lcm";
@@ -79,6 +103,8 @@ TEST(NarratedActions, FridgeOpenTakeCloseFillsTheActionBuffer) {
   vlm_state.stop();
   g.stop();
   EXPECT_EQ(steps_in(g.db), offline) << read_file(dir / "vlm_state.log");
+  EXPECT_EQ(states_of(g.db, "fridge"), closed_open_closed) << read_file(dir / "vlm_state.log");
+  EXPECT_EQ(states_of(g.db, "microwave"), closed_open_closed);
   const MemorySnapshot graph = StoreReader(g.db).load();
   for (const ActionRecord& a : graph.actions) {
     EXPECT_EQ(a.decided_by, ActionSource::kRules);

@@ -49,6 +49,7 @@ TEST(Config, ShippedFileHoldsThePapersValues) {
   EXPECT_EQ(c.drift.method, d.drift.method);
   EXPECT_EQ(c.drift.surface.min_constraint, d.drift.surface.min_constraint);
   EXPECT_EQ(c.drift.surface.max_voxels, d.drift.surface.max_voxels);
+  EXPECT_EQ(c.initial_state.starts_closed, d.initial_state.starts_closed);
 }
 
 TEST(Config, EmptyDocumentGivesDefaults) {
@@ -88,6 +89,11 @@ TEST(Config, BadKeysAndValuesNameTheKey) {
   EXPECT_NE(error_of("[1, 2]").find("must be a map"), std::string::npos);
   EXPECT_THROW(load_updater_config("/nonexistent/memory.yaml"), InputError);
   EXPECT_TRUE(error_of("lifting: {trim_fraction: 0.1}").empty());
+  EXPECT_NE(error_of("state: {starts_closed: [fridge, '']}").find("state.starts_closed item 1"),
+            std::string::npos);
+  EXPECT_NE(error_of("state: {starts_closed: 3}").find("state.starts_closed"), std::string::npos);
+  EXPECT_EQ(updater_config_from_yaml("state: {starts_closed: []}", "t").initial_state.starts_closed,
+            std::vector<std::string>{});
 }
 
 TEST(Config, UnknownEncoderIsRefusedWhenTheUpdaterIsBuilt) {

@@ -103,6 +103,47 @@ TEST(StateRules, UpdateGoesThroughTheMemoryAsTheStateRole) {
   EXPECT_TRUE(state_update_from_narration(parse_narration("#C C looks at the mug"), m).ops.empty());
 }
 
+// A confirmed fridge starts closed, once, through the state role; other objects, tentative
+// ones and ones a narration already set keep their STATE.
+TEST(StateRules, AppliancesWithADoorStartClosed) {
+  Memory m = scene();
+  const InitialStateConfig config;
+  for (ObjectId mug : {0, 1, 3}) EXPECT_FALSE(initial_state_update(*m.find(mug), config, 1));
+  ObjectEntry fridge = *m.find(2);
+  fridge.first_seen_frame = 9;
+  fridge.first_seen_stamp = 900;
+  const std::optional<MemoryUpdate> u = initial_state_update(fridge, config, m.version());
+  ASSERT_TRUE(u);
+  EXPECT_EQ(u->update_id, "state/9/900/initial-2");
+  EXPECT_EQ(u->role, Role::kState);
+  ASSERT_EQ(u->ops.size(), 1u);
+  EXPECT_EQ(u->ops[0].kind, OpKind::kSetState);
+  EXPECT_EQ(u->ops[0].state, ObjectState::kClose);
+  m.apply(*u);
+  EXPECT_EQ(m.find(2)->state, ObjectState::kClose);
+  EXPECT_TRUE(m.actions().empty());  // a prior, not an action
+  EXPECT_TRUE(m.apply(*u).duplicate);
+  EXPECT_FALSE(initial_state_update(*m.find(2), config, m.version()));  // not normal any more
+
+  fridge.state = ObjectState::kNormal;
+  fridge.status = TrackStatus::kTentative;
+  EXPECT_FALSE(initial_state_update(fridge, config, 1));
+  fridge.status = TrackStatus::kConfirmed;
+  fridge.category = "Fridges";  // names_category: case and plural
+  EXPECT_TRUE(initial_state_update(fridge, config, 1));
+  EXPECT_FALSE(initial_state_update(fridge, InitialStateConfig{{}}, 1));  // the paper: none
+
+  InitialStateConfig bad;
+  bad.starts_closed = {"fridge", ""};
+  try {
+    bad.validate();
+    ADD_FAILURE() << "an empty category was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("state.starts_closed item 1"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(StateRules, TheAgentsOwnActionNamesItsTargetAndIsTakenAsSuccessful) {
   Memory m = scene();
   Narration n = parse_narration("#C C picks the mug");

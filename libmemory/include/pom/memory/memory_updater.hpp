@@ -22,6 +22,7 @@
 #include "pom/memory/merge.hpp"
 #include "pom/memory/reid.hpp"
 #include "pom/memory/relations.hpp"
+#include "pom/memory/state_rules.hpp"
 #include "pom/memory/tracks.hpp"
 
 namespace pom {
@@ -58,6 +59,9 @@ struct UpdaterConfig {
   DedupConfig dedup;
   //! Tentative / confirmed / absent entries and following carried objects (ours).
   TrackConfig tracks;
+  //! The STATE objects start with (ours): set by the state writer (pom_vlm_state in the graph,
+  //! process() in process), not by compute_reid_update, which does not own STATE.
+  InitialStateConfig initial_state;
   //! Pose-drift correction against the memory's well-observed objects (ours).
   DriftConfig drift;
   bool relations_enabled = true;
@@ -97,6 +101,7 @@ struct FrameReport {
   int swaps = 0;  //!< static matches vetoed because the object looks like another one (a swap)
   int revalidated = 0;
   int relation_changes = 0;
+  int initial_states = 0;    //!< objects given their initial STATE (InitialStateConfig)
   int drift_anchors = 0;     //!< static matches the drift correction used (method anchors)
   SurfaceAlignment surface;  //!< the frame's alignment with the surface map (method surface)
   Pose correction;           //!< the drift correction after this frame (memory world <- pose world)
@@ -136,7 +141,9 @@ class MemoryUpdater {
                                        const std::string& update_id) const;
 
   //! The whole of Algorithm 4 for one frame, applied to `memory` (and written to `store` in the
-  //! same step when given). A bad frame throws InputError and changes nothing.
+  //! same step when given): the reid update, the relations update, and the initial STATE of the
+  //! objects it confirmed (initial_state_update). A bad frame throws InputError and changes
+  //! nothing.
   FrameReport process(const FrameInput& frame, Memory& memory, ObjectStore* store = nullptr);
 
   //! Goes on with the keyframe cadence of a run whose last keyframe was made at `stamp` (a run

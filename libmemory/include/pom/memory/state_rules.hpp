@@ -100,4 +100,24 @@ MemoryUpdate action_update(const Narration& n, const ActionDecision& d, const Me
 //! nothing is decided). What pom_offline and the rules backend of pom_vlm_state send.
 MemoryUpdate state_update_from_narration(const Narration& n, const Memory& memory);
 
+//! The STATE an object has before any narration (ours; the paper starts every object
+//! `normal`): a closed door is what an appliance with a door is left as, so `starts_closed`
+//! categories start `close`. The memory still cannot see a door that was left open: only a
+//! narration (or a VLM asked then) changes it.
+struct InitialStateConfig {
+  //! Categories (names_category: "fridges" names "fridge") whose objects start `close`.
+  std::vector<std::string> starts_closed = {"fridge", "refrigerator", "freezer",        "microwave",
+                                            "oven",   "dishwasher",   "washing machine"};
+  void validate() const;  //!< throws InputError naming a bad category
+};
+
+//! The update that gives `e` its initial STATE: a set_state `close` when `e` is confirmed,
+//! still `normal`, and of a starts_closed category; nullopt otherwise. Its id is
+//! make_update_id(kState, first seen frame, its stamp, "initial-<id>"), so each object gets it
+//! once (a resend, a second replay or a restarted writer is a duplicate); a caller skips it
+//! when `memory.was_applied` says so (the owner's memory) or it sent it before (a replica).
+std::optional<MemoryUpdate> initial_state_update(const ObjectEntry& e,
+                                                 const InitialStateConfig& config,
+                                                 std::uint64_t base_version);
+
 }  // namespace pom
