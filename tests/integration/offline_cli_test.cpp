@@ -16,8 +16,10 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kBin = POM_BIN_DIR;
 
-int run(const std::string& cmd) {
-  const int rc = std::system((cmd + " >/tmp/pom_offline_cli_test.log 2>&1").c_str());
+// Runs `cmd` with its output in `log` (each test its own: ctest runs them side by side).
+int run(const std::string& cmd, const fs::path& log) {
+  fs::create_directories(log.parent_path());
+  const int rc = std::system((cmd + " >" + log.string() + " 2>&1").c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
@@ -26,11 +28,14 @@ using pom::test::TempDir;
 TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
   TempDir d("offline_cli");
   ASSERT_EQ(run(kBin + "/pom_demo_scene --out " + (d.path / "data").string() +
-                " --width 320 --height 240"),
+                    " --width 320 --height 240",
+                d.path / "scene.log"),
             0);
   ASSERT_EQ(run(kBin + "/pom_offline --dataset " + (d.path / "data").string() + " --config " +
-                POM_SOURCE_DIR + "/config/memory.yaml --out " + (d.path / "out").string()),
-            0);
+                    POM_SOURCE_DIR + "/config/memory.yaml --out " + (d.path / "out").string(),
+                d.path / "offline.log"),
+            0)
+      << std::ifstream(d.path / "offline.log").rdbuf();
   std::ifstream in(d.path / "out" / "memory.json");
   const nlohmann::json memory = nlohmann::json::parse(in);
   ASSERT_TRUE(memory.is_array());
@@ -66,15 +71,18 @@ TEST(OfflineCli, DemoSceneGivesOneMugOnTheSecondTable) {
 
 TEST(OfflineCli, BadArgumentsAndMissingDatasetAreClearErrors) {
   TempDir d("offline_cli");
-  EXPECT_EQ(run(kBin + "/pom_offline --bogus"), 2);
-  EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --out " + (d.path / "o").string()), 1);
-  std::ifstream log("/tmp/pom_offline_cli_test.log");
+  EXPECT_EQ(run(kBin + "/pom_offline --bogus", d.path / "bogus.log"), 2);
+  EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --out " + (d.path / "o").string(),
+                d.path / "run.log"),
+            1);
+  std::ifstream log(d.path / "run.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});
   EXPECT_NE(text.find("/nonexistent"), std::string::npos) << text;
   fs::create_directories(d.path);
   std::ofstream(d.path / "bad.yaml") << "split: {methd: depth}\n";
   EXPECT_EQ(run(kBin + "/pom_offline --dataset /nonexistent --config " +
-                (d.path / "bad.yaml").string() + " --out " + (d.path / "o").string()),
+                    (d.path / "bad.yaml").string() + " --out " + (d.path / "o").string(),
+                d.path / "bad_config.log"),
             1);
 }
 
