@@ -177,12 +177,7 @@ bool Memory::was_applied(const std::string& update_id) const {
 
 void Memory::remember_rejection(const std::string& update_id, const std::string& reason) {
   if (update_id.empty() || applied_.count(update_id)) return;
-  if (!rejected_.emplace(update_id, reason.substr(0, kMaxRefusalReason)).second) return;
-  rejected_order_.push_back(update_id);
-  if (rejected_order_.size() > kMaxRememberedRejections) {
-    rejected_.erase(rejected_order_.front());
-    rejected_order_.pop_front();
-  }
+  rejected_.add(update_id, reason.substr(0, kMaxRefusalReason));
 }
 
 namespace {
@@ -513,8 +508,8 @@ PreparedUpdate Memory::prepare(const MemoryUpdate& update) const {
     out.next_id = next_id_;
     return out;
   }
-  if (const auto r = rejected_.find(update.update_id); r != rejected_.end()) {
-    throw UpdateRejected("update '" + update.update_id + "' was refused before: " + r->second);
+  if (const std::string* r = rejected_.find(update.update_id)) {
+    throw UpdateRejected("update '" + update.update_id + "' was refused before: " + *r);
   }
   Batch b(entries_,
           "update '" + update.update_id + "' (" + std::string(to_string(update.role)) + ")",
@@ -694,7 +689,6 @@ void Memory::load(MemorySnapshot s) {
   for (const FrameRecord& f : frames_) frame_ids_.insert(f.frame_id);
   applied_ = std::set<std::string>(s.applied_update_ids.begin(), s.applied_update_ids.end());
   rejected_.clear();
-  rejected_order_.clear();
   for (const auto& [id, reason] : s.refused_updates) remember_rejection(id, reason);
   version_ = s.version;
   next_id_ = std::max(next_id_, s.next_id);
@@ -709,8 +703,9 @@ MemorySnapshot Memory::snapshot() const {
   s.applied_update_ids.assign(applied_.begin(), applied_.end());
   s.history = history_.events();
   s.actions = actions_;
-  for (const std::string& id : rejected_order_)
-    s.refused_updates.emplace_back(id, rejected_.at(id));
+  rejected_.for_each([&](const std::string& id, const std::string& reason) {
+    s.refused_updates.emplace_back(id, reason);
+  });
   return s;
 }
 

@@ -13,7 +13,6 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -266,21 +265,21 @@ class Loader {
         prepare(db_, path_,
                 "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'refused_updates'");
     if (sqlite3_step(has.get()) != SQLITE_ROW) return;
-    const std::set<std::string> applied(out_.applied_update_ids.begin(),
-                                        out_.applied_update_ids.end());
-    each("SELECT update_id, reason, rowid FROM refused_updates ORDER BY rowid", "refused_updates",
-         [&](Row& r) {
-           r.name("rowid " + r.id_text(2));
-           std::string id = r.name_text(0, kAnyLength);
-           r.name("rowid " + r.id_text(2) + " (update '" + id + "')");
-           if (applied.count(id)) r.fail(0, "is also in applied_updates");
-           std::string reason = r.text(1);
-           if (reason.size() > kMaxRefusalReason) {
-             r.fail(1, "is " + std::to_string(reason.size()) + " bytes, more than " +
-                           std::to_string(kMaxRefusalReason));
-           }
-           out_.refused_updates.emplace_back(std::move(id), std::move(reason));
-         });
+    each(
+        "SELECT r.update_id, r.reason, r.rowid, a.update_id IS NOT NULL FROM refused_updates r "
+        "LEFT JOIN applied_updates a ON a.update_id = r.update_id ORDER BY r.rowid",
+        "refused_updates", [&](Row& r) {
+          r.name("rowid " + r.id_text(2));
+          std::string id = r.name_text(0, kAnyLength);
+          r.name("rowid " + r.id_text(2) + " (update '" + id + "')");
+          if (r.integer(3) != 0) r.fail(0, "is also in applied_updates");
+          std::string reason = r.text(1);
+          if (reason.size() > kMaxRefusalReason) {
+            r.fail(1, "is " + std::to_string(reason.size()) + " bytes, more than " +
+                          std::to_string(kMaxRefusalReason));
+          }
+          out_.refused_updates.emplace_back(std::move(id), std::move(reason));
+        });
   }
 
   sqlite3* db_;

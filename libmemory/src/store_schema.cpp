@@ -1,6 +1,7 @@
 #include "store_schema.hpp"
 
 #include <string>
+#include <utility>
 
 #include "pom/memory/errors.hpp"
 #include "statement_cache.hpp"
@@ -143,6 +144,14 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
     sqlite3_bind_text(s.get(), 1, table, -1, SQLITE_STATIC);
     return sqlite3_step(s.get()) == SQLITE_ROW;
   };
+  // The tables added to a store made before them (version 2, or an early version 3).
+  auto add_missing_tables = [&] {
+    for (auto [table, sql] :
+         {std::pair{"keyframes", kKeyframesSql}, std::pair{"actions", kActionsSql},
+          std::pair{"refused_updates", kRefusedSql}}) {
+      if (!has_table(table)) exec(db, path, sql);
+    }
+  };
   // Version 2 stores (before keyframes and actions) are upgraded in place under the write lock.
   constexpr int kUpgradableVersion = 2;
   auto check_pom = [&](bool upgrade) {
@@ -162,9 +171,7 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
     if (version == std::to_string(kUpgradableVersion) && schema_version == 3) {
       if (!upgrade) return;  // checked again, and upgraded, under the write lock
       // Only what is missing: a version 2 file may already hold a table of version 3.
-      if (!has_table("keyframes")) exec(db, path, kKeyframesSql);
-      if (!has_table("actions")) exec(db, path, kActionsSql);
-      if (!has_table("refused_updates")) exec(db, path, kRefusedSql);
+      add_missing_tables();
       exec(db, path, "UPDATE meta SET value = '3' WHERE key = 'schema_version'");
     } else if (version != std::to_string(schema_version)) {
       throw StoreError(prefix(path) + "schema_version " + version +
@@ -173,8 +180,7 @@ void open_schema(sqlite3* db, const std::string& path, int schema_version) {
       // A version 3 store made before the action buffer or the refused ids: it gets the
       // tables, as a version 2 one.
       if (!upgrade) return;
-      if (!has_table("actions")) exec(db, path, kActionsSql);
-      if (!has_table("refused_updates")) exec(db, path, kRefusedSql);
+      add_missing_tables();
     }
     for (const char* table : kPomTables) {
       if (!has_table(table)) {

@@ -8,9 +8,7 @@
 // claim's token, and readers take only those of the owner they follow.
 
 #include <array>
-#include <deque>
 #include <filesystem>
-#include <unordered_map>
 
 #include "claim_topic.hpp"
 #include "convert.hpp"
@@ -86,6 +84,7 @@ class MemoryOwner : public Node {
     ack->frame_id = m.frame_id;
     ack->stamp_ns = m.stamp_ns;
     ack->reason = dup("");
+    ack->memory_version = memory_.version();  // an applied update or a repeated ack says its own
     try {
       // The topic is what DDS Security grants a writer (docs/security.md); the role field is
       // data anyone on that topic could set.
@@ -103,9 +102,6 @@ class MemoryOwner : public Node {
       // The same id again (a resend, a second lap of a recording) is refused the same way,
       // also after a restart.
       remember_refusal(str(m.update_id), e.what());
-    }
-    if (ack->status != pom_msgs_ACK_APPLIED && ack->status != pom_msgs_ACK_DUPLICATE) {
-      ack->memory_version = memory_.version();
     }
     acks_.write(*ack);
     ctx_.health().set_memory_version(memory_.version());
@@ -130,8 +126,6 @@ class MemoryOwner : public Node {
       if (const ApplyResult* first = recent_.find(u.update_id)) {
         to_msg(*first, ack);
         ack.memory_version = first->version;
-      } else {
-        ack.memory_version = memory_.version();
       }
       return pom_msgs_ACK_DUPLICATE;
     }
@@ -183,27 +177,6 @@ class MemoryOwner : public Node {
     objects_.write(*m);
   }
 
-  //! The results of the last kRecentAcks applied updates, by update id.
-  class RecentAcks {
-   public:
-    void add(const std::string& id, const ApplyResult& r) {
-      if (by_id_.emplace(id, r).second) order_.push_back(id);
-      if (order_.size() > kRecentAcks) {
-        by_id_.erase(order_.front());
-        order_.pop_front();
-      }
-    }
-    const ApplyResult* find(const std::string& id) const {
-      const auto it = by_id_.find(id);
-      return it == by_id_.end() ? nullptr : &it->second;
-    }
-
-   private:
-    static constexpr std::size_t kRecentAcks = 1024;
-    std::unordered_map<std::string, ApplyResult> by_id_;
-    std::deque<std::string> order_;
-  };
-
   NodeContext& ctx_;
   std::unique_ptr<Claimant> claim_;  //!< first: nothing is opened before the claim holds
   ObjectStore store_;
@@ -212,7 +185,8 @@ class MemoryOwner : public Node {
   Writer<pom_msgs_UpdateAck> acks_;
   Writer<pom_msgs_ObjectEntry> objects_;
   Writer<pom_msgs_FrameRecord> records_;
-  RecentAcks recent_;
+  //! What the last 1,024 applied updates changed, by update id: a duplicate's ack repeats it.
+  BoundedMap<std::string, ApplyResult> recent_{1024};
 };
 
 }  // namespace pom::node

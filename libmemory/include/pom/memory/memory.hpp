@@ -5,16 +5,15 @@
 // never disagree.
 
 #include <cstdint>
-#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
 #include <set>
 #include <string>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
+#include "pom/memory/bounded_map.hpp"
 #include "pom/memory/history.hpp"
 #include "pom/memory/memory_update.hpp"
 #include "pom/memory/spatial_index.hpp"
@@ -123,8 +122,8 @@ class Memory {
   std::vector<FrameRecord> frames_;
   std::set<FrameId> frame_ids_;
   std::set<std::string> applied_;
-  std::unordered_map<std::string, std::string> rejected_;  //!< update id -> reason
-  std::deque<std::string> rejected_order_;                 //!< oldest first
+  //! update id -> reason, the newest kMaxRememberedRejections
+  BoundedMap<std::string, std::string> rejected_{kMaxRememberedRejections};
   //! other id -> objects whose related list names it (to drop references on removal)
   std::map<ObjectId, std::set<ObjectId>> referenced_by_;
   void set_entry(ObjectEntry e);
